@@ -1,0 +1,75 @@
+"""The ``avabsorber derive`` command (a plug-in of the ``avabsorber`` CLI).
+
+Importing this module is cheap: SymPy is only imported when the command runs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+__all__ = ["register", "run"]
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add the ``derive`` sub-command to the ``avabsorber`` parser."""
+    p = subparsers.add_parser(
+        "derive",
+        help="derive models from layouts and regenerate their numpy modules",
+        description=(
+            "Derive the equations of motion, state space, outputs and cost of each layout "
+            "with SymPy and render its numpy module. Without LAYOUT files, regenerates "
+            "the shipped catalogue into the avabsorber.generated package."
+        ),
+    )
+    p.add_argument("layouts", nargs="*", metavar="LAYOUT", help="layout files (Python, defining LAYOUT)")
+    p.add_argument("--out", type=Path, help="output folder (required with LAYOUT files)")
+    p.add_argument("--check", action="store_true",
+                   help="regenerate into a temporary folder and fail with a diff if the output is stale")
+    p.add_argument("--force", action="store_true",
+                   help="overwrite files that were edited by hand or not generated")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from .layout import LayoutError
+    from .regenerate import GENERATED_DIR, RegenerationError, check, regenerate, render_catalogue, render_layout_files
+
+    start = time.perf_counter()
+    try:
+        if args.layouts:
+            if args.out is None:
+                print("avabsorber derive: --out DIR is required with layout files", file=sys.stderr)
+                return 2
+            files, out, complete = render_layout_files(args.layouts), args.out, False
+        else:
+            files, out, complete = render_catalogue(), args.out or GENERATED_DIR, True
+    except LayoutError as exc:
+        print(f"avabsorber derive: layout error: {exc}", file=sys.stderr)
+        return 2
+    if args.check:
+        report = check(files, out, complete)
+        if not report.ok:
+            sys.stdout.write(report.diff)
+            for kind in ("stale", "edited", "missing", "extra"):
+                for name in getattr(report, kind):
+                    print(f"{kind}: {Path(out) / name}", file=sys.stderr)
+            print(f"avabsorber derive --check: {out} is out of date; run `avabsorber derive`",
+                  file=sys.stderr)
+            return 1
+        print(f"{len(files)} files in {out} are up to date ({time.perf_counter() - start:.2f} s)")
+        return 0
+    try:
+        report = regenerate(files, out, force=args.force, complete=complete)
+    except RegenerationError as exc:
+        print(f"avabsorber derive: {exc}", file=sys.stderr)
+        return 1
+    for name in report.written:
+        print(f"wrote {Path(out) / name}")
+    for name in report.extra:
+        print(f"removed {Path(out) / name} (no longer in the catalogue)")
+    print(f"{len(report.written)} written, {len(report.unchanged)} unchanged "
+          f"({time.perf_counter() - start:.2f} s)")
+    return 0

@@ -1,0 +1,278 @@
+"""Equations of motion, state-space form, outputs and cost of a layout.
+
+Newton's second law per body, with element forces written from element
+deflections (Reina and Delle Rose 2016, eqs. 1-3), then the change of variables
+to the paper's states (eq. 4): tree deflections and absolute velocities, which
+gives x' = A x + B1 d + B2 u (eqs. 5-7) with d = h' the road velocity.  The
+performance outputs y = C x + D u (eq. 8) and the cost expansion
+Q = C^T W C, N = C^T W D, R = D^T W D (eqs. 12-14) follow.
+
+This is the route used for code generation; :mod:`avabsorber.derive.lagrange`
+is an independent second route used to verify it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import sympy as sp
+
+from .layout import (
+    Acceleration, Actuator, ActuatorForce, Damper, Deflection, Inerter, Layout,
+    LayoutError, RelativeVelocity, Spring, OUTPUT_UNITS,
+)
+
+__all__ = ["SymbolicModel", "derive_model", "equations_of_motion"]
+
+
+def _symbols(layout: Layout) -> dict:
+    """One SymPy symbol per name; physical parameters are positive."""
+    table = {p: sp.Symbol(p, positive=True) for p in layout.parameters()}
+    table.update({w: sp.Symbol(w, nonnegative=True) for w in layout.weights()})
+    t = sp.Symbol("t")
+    for b in layout.bodies:
+        table["z" + b.name] = sp.Function("z" + b.name)(t)
+    for r in layout.roads:
+        table[r.elevation] = sp.Function(r.elevation)(t)
+    for a in layout.actuators:
+        table[a.name] = sp.Symbol(a.name)
+    table["t"] = t
+    return table
+
+
+def _parents(layout: Layout) -> dict:
+    out = {}
+    for b in layout.bodies:
+        e = layout.element(b.hangs_from)
+        out[b.name] = e.b if e.a == b.name else e.a
+    return out
+
+
+def _root(parents: dict, node: str) -> str:
+    while node in parents:
+        node = parents[node]
+    return node
+
+
+def equations_of_motion(layout: Layout) -> tuple:
+    """Equations of motion in absolute coordinates, eqs. (1)-(3).
+
+    Returns
+    -------
+    eoms : list of sympy.Expr
+        One residual per body, ``m z'' + (element forces) - (actuator forces)``,
+        which equals zero along motions; the paper's form of eqs. (1)-(3).
+    symbols : dict
+        The symbol table (parameters, coordinates ``z<body>(t)``, road
+        elevations, controls, ``t``).
+    """
+    s = _symbols(layout)
+    t = s["t"]
+    roads = {r.name: r for r in layout.roads}
+
+    def z(node: str) -> sp.Expr:
+        return s[roads[node].elevation] if node in roads else s["z" + node]
+
+    force = {b.name: sp.Integer(0) for b in layout.bodies}
+
+    def push(node: str, f: sp.Expr) -> None:
+        if node in force:
+            force[node] += f
+
+    for e in layout.elements:
+        if isinstance(e, Spring):
+            f = -s[e.stiffness] * (z(e.a) - z(e.b))
+        elif isinstance(e, Damper):
+            f = -s[e.damping] * sp.diff(z(e.a) - z(e.b), t)
+        elif isinstance(e, Inerter):
+            f = -s[e.inertance] * sp.diff(z(e.a) - z(e.b), t, 2)
+        else:
+            f = s[e.name]
+        push(e.a, f)
+        push(e.b, -f)
+    eoms = [
+        s[b.mass] * sp.diff(z(b.name), t, 2) - force[b.name] for b in layout.bodies
+    ]
+    return eoms, s
+
+
+@dataclass(frozen=True)
+class SymbolicModel:
+    """The derived model of one layout, all entries SymPy expressions.
+
+    Attributes follow the paper: ``A, B1, B2`` of eq. (7); ``C, D`` of the named
+    outputs (eq. 8); ``Q, N, R`` of eq. (14).
+    """
+
+    layout: Layout
+    parameters: tuple  # sympy symbols, in layout order
+    weights: tuple
+    states: tuple  # x1..xn symbols
+    state_definitions: tuple  # e.g. "zs - zn"
+    state_units: tuple
+    disturbances: tuple  # road velocity symbols
+    controls: tuple
+    outputs: tuple  # output names
+    output_units: tuple
+    output_definitions: tuple
+    eoms: tuple
+    A: sp.Matrix
+    B1: sp.Matrix
+    B2: sp.Matrix
+    C: sp.Matrix
+    D: sp.Matrix
+    Q: sp.Matrix
+    N: sp.Matrix
+    R: sp.Matrix
+
+
+def derive_model(layout: Layout) -> SymbolicModel:
+    """Derive state space, outputs and cost of ``layout`` (eqs. 1-14)."""
+    eoms, s = equations_of_motion(layout)
+    t = s["t"]
+    bodies = layout.bodies
+    nb = len(bodies)
+    parents = _parents(layout)
+    roads = {r.name: r for r in layout.roads}
+    names = [b.name for b in bodies]
+
+    x = sp.symbols(f"x1:{2 * nb + 1}")
+    delta = {b.name: x[2 * i] for i, b in enumerate(bodies)}
+    vel = {b.name: x[2 * i + 1] for i, b in enumerate(bodies)}
+    dist = tuple(sp.Symbol(r.velocity) for r in layout.roads)
+    d_of = {r.name: dist[i] for i, r in enumerate(layout.roads)}
+    u = tuple(s[a.name] for a in layout.actuators)
+
+    def rel(node: str) -> sp.Expr:
+        """Displacement of ``node`` above its root road node, in states."""
+        out = sp.Integer(0)
+        while node in parents:
+            out += delta[node]
+            node = parents[node]
+        return out
+
+    def root_of(node: str) -> str:
+        return node if node in roads else _root(parents, node)
+
+    def coord(node: str) -> str:
+        return roads[node].elevation if node in roads else "z" + node
+
+    def velocity(node: str) -> sp.Expr:
+        return d_of[node] if node in roads else vel[node]
+
+    # Absolute coordinates in states: z_b = rel(b) + h_root; road h stays h.
+    h_sym = {r.name: sp.Symbol(r.elevation) for r in layout.roads}
+    acc = sp.symbols(f"_a1:{nb + 1}")
+    subs = {}
+    for i, b in enumerate(bodies):
+        zb = s["z" + b.name]
+        subs[sp.diff(zb, t, 2)] = acc[i]
+        subs[sp.diff(zb, t)] = vel[b.name]
+    for r in layout.roads:
+        subs[sp.diff(s[r.elevation], t)] = d_of[r.name]
+    for i, b in enumerate(bodies):
+        subs[s["z" + b.name]] = rel(b.name) + h_sym[_root(parents, b.name)]
+    for r in layout.roads:
+        subs[s[r.elevation]] = h_sym[r.name]
+
+    residuals = sp.Matrix([sp.expand(e.subs(subs)) for e in eoms])
+    for r in layout.roads:
+        if residuals.diff(h_sym[r.name]) != sp.zeros(nb, 1):
+            bad = _spanning_elements(layout, parents)
+            raise LayoutError(
+                f"elements {bad}: they connect nodes that hang from different road nodes; "
+                "the road elevation difference would have to be a state"
+            )
+    M = residuals.jacobian(acc)
+    rhs = -(residuals - M * sp.Matrix(acc))
+    accel = M.LUsolve(rhs) if not M.is_diagonal() else sp.Matrix(
+        [rhs[i] / M[i, i] for i in range(nb)]
+    )
+
+    f = []
+    for i, b in enumerate(bodies):
+        f.append(vel[b.name] - velocity(parents[b.name]))
+        f.append(accel[i])
+    f = sp.Matrix(f)
+    xs = sp.Matrix(x)
+    A = _clean(f.jacobian(xs))
+    B1 = _clean(f.jacobian(sp.Matrix(dist)))
+    B2 = _clean(f.jacobian(sp.Matrix(u))) if u else sp.zeros(2 * nb, 0)
+
+    rows, units, definitions = [], [], []
+    for o in layout.outputs:
+        if isinstance(o, Acceleration):
+            expr = accel[names.index(o.body)]
+            definition = f"z{o.body}''"
+        elif isinstance(o, Deflection):
+            expr = rel(o.a) - rel(o.b)
+            definition = f"{coord(o.a)} - {coord(o.b)}"
+            if root_of(o.a) != root_of(o.b):
+                raise LayoutError(
+                    f"output {o.name!r}: nodes {o.a!r} and {o.b!r} hang from different "
+                    "road nodes, so their relative displacement is not a function of the states"
+                )
+        elif isinstance(o, RelativeVelocity):
+            expr = velocity(o.a) - velocity(o.b)
+            definition = f"{coord(o.a)}' - {coord(o.b)}'"
+        else:
+            expr = s[o.actuator]
+            definition = o.actuator
+        expr = sp.expand(expr)
+        if any(expr.diff(d) != 0 for d in dist):
+            raise LayoutError(
+                f"output {o.name!r}: it depends directly on the road velocity, so its "
+                "variance under white-noise road velocity would be infinite"
+            )
+        rows.append(expr)
+        units.append(OUTPUT_UNITS[type(o)])
+        definitions.append(definition)
+    y = sp.Matrix(rows)
+    C = _clean(y.jacobian(xs))
+    D = _clean(y.jacobian(sp.Matrix(u))) if u else sp.zeros(len(rows), 0)
+
+    out_names = [o.name for o in layout.outputs]
+    W = sp.zeros(len(rows), len(rows))
+    for name, w in layout.cost:
+        i = out_names.index(name)
+        W[i, i] = s[w] if isinstance(w, str) else sp.nsimplify(w)
+    Q = _clean(C.T * W * C)
+    N = _clean(C.T * W * D)
+    R = _clean(D.T * W * D)
+
+    state_definitions, state_units = [], []
+    for b in bodies:
+        state_definitions.append(f"z{b.name} - {coord(parents[b.name])}")
+        state_units.append("m")
+        state_definitions.append(f"z{b.name}'")
+        state_units.append("m/s")
+
+    return SymbolicModel(
+        layout=layout,
+        parameters=tuple(s[p] for p in layout.parameters()),
+        weights=tuple(s[w] for w in layout.weights()),
+        states=tuple(x),
+        state_definitions=tuple(state_definitions),
+        state_units=tuple(state_units),
+        disturbances=dist,
+        controls=u,
+        outputs=tuple(out_names),
+        output_units=tuple(units),
+        output_definitions=tuple(definitions),
+        eoms=tuple(eoms),
+        A=A, B1=B1, B2=B2, C=C, D=D, Q=Q, N=N, R=R,
+    )
+
+
+def _clean(m: sp.Matrix) -> sp.Matrix:
+    """Put every entry in a canonical form, so printing is deterministic."""
+    return m.applyfunc(lambda e: sp.factor_terms(sp.cancel(e)))
+
+
+def _spanning_elements(layout: Layout, parents: dict) -> list:
+    roads = {r.name for r in layout.roads}
+
+    def root(n: str) -> str:
+        return n if n in roads else _root(parents, n)
+
+    return [e.name for e in layout.elements if not isinstance(e, Actuator) and root(e.a) != root(e.b)]

@@ -1,0 +1,446 @@
+"""Declarative description of a lumped vertical vehicle model.
+
+A layout is pure data: bodies, two-node elements (springs, dampers, inerters,
+actuators), road contact nodes, named performance outputs and the weighted
+cost built from them.  Every body hangs from a parent node (a body or a road)
+through one of its elements; the displacement state of the body is the
+deflection of that element (child minus parent) and its velocity state is its
+absolute velocity, bodies in layout order.  For the paper's model this is
+exactly the state vector of Reina and Delle Rose (2016), eq. (4).
+
+Layout names become Python identifiers in generated code, so every name is
+checked here: a layout can never inject code into a generated module.
+"""
+
+from __future__ import annotations
+
+import keyword
+import re
+from dataclasses import dataclass
+from typing import Union
+
+__all__ = [
+    "LayoutError",
+    "Body",
+    "Road",
+    "Spring",
+    "Damper",
+    "Inerter",
+    "Actuator",
+    "Acceleration",
+    "Deflection",
+    "RelativeVelocity",
+    "ActuatorForce",
+    "Layout",
+]
+
+
+class LayoutError(ValueError):
+    """A layout that cannot describe a model; the message names the element."""
+
+
+_IDENTIFIER = re.compile(r"[A-Za-z][A-Za-z0-9_]*\Z")
+# Free text lands in docstrings and comments; keep it to one printable line
+# without quotes or backslashes so it cannot close a string literal.
+_TEXT = re.compile(r"[A-Za-z0-9 _.,;:()+\-*/=<>'^%&\[\]{}|~?!@#$²³·−–—αβγδεζηθλμνξπρστφψωΔ]*\Z")
+_RESERVED = frozenset({"np", "numpy", "shape", "self", "cls", "out"})
+
+
+def _check_name(kind: str, name: object, where: str = "") -> str:
+    """Return ``name`` if it is a safe identifier, else raise naming it."""
+    label = f"{kind} {name!r}" + (f" ({where})" if where else "")
+    if not isinstance(name, str):
+        raise LayoutError(f"{label}: a name must be a str, got {type(name).__name__}")
+    if not _IDENTIFIER.match(name):
+        raise LayoutError(
+            f"{label}: names must be ASCII identifiers (a letter, then letters, "
+            "digits or underscores)"
+        )
+    if keyword.iskeyword(name) or keyword.issoftkeyword(name):
+        raise LayoutError(f"{label}: {name!r} is a Python keyword")
+    if name.startswith("_") or name in _RESERVED:
+        raise LayoutError(f"{label}: {name!r} is reserved for generated code")
+    return name
+
+
+def _check_text(kind: str, name: str, text: object) -> str:
+    if not isinstance(text, str):
+        raise LayoutError(f"{kind} {name!r}: description must be a str, got {type(text).__name__}")
+    if not _TEXT.match(text):
+        bad = sorted({ch for ch in text if not _TEXT.match(ch)})
+        raise LayoutError(
+            f"{kind} {name!r}: description may not contain {bad!r} "
+            "(one line of text, no quotes or backslashes)"
+        )
+    return text
+
+
+@dataclass(frozen=True)
+class Body:
+    """A rigid body moving vertically.
+
+    Parameters
+    ----------
+    name : str
+        Node name; the body's coordinate is ``z<name>`` (``"s"`` gives ``zs``).
+    mass : str
+        Symbol of its mass (kg), e.g. ``"ms"``.
+    hangs_from : str
+        Name of the element that connects it to its parent node.
+    description : str
+        One line of text for docstrings.
+    """
+
+    name: str
+    mass: str
+    hangs_from: str
+    description: str = ""
+
+
+@dataclass(frozen=True)
+class Road:
+    """A road contact node with prescribed elevation ``h`` and velocity ``d = h'``."""
+
+    name: str
+    elevation: str = "h"
+    velocity: str = "d"
+    description: str = "road elevation at the contact point"
+
+
+@dataclass(frozen=True)
+class Spring:
+    """Linear spring between nodes ``a`` and ``b``: force ``-k (za - zb)`` on ``a``."""
+
+    name: str
+    a: str
+    b: str
+    stiffness: str
+
+
+@dataclass(frozen=True)
+class Damper:
+    """Viscous damper between ``a`` and ``b``: force ``-c (za' - zb')`` on ``a``."""
+
+    name: str
+    a: str
+    b: str
+    damping: str
+
+
+@dataclass(frozen=True)
+class Inerter:
+    """Inerter between ``a`` and ``b``: force ``-b (za'' - zb'')`` on ``a``."""
+
+    name: str
+    a: str
+    b: str
+    inertance: str
+
+
+@dataclass(frozen=True)
+class Actuator:
+    """Force actuator with control input ``name``: ``+u`` on ``a``, ``-u`` on ``b``."""
+
+    name: str
+    a: str
+    b: str
+
+
+@dataclass(frozen=True)
+class Acceleration:
+    """Output: absolute acceleration of ``body`` (m/s^2)."""
+
+    name: str
+    body: str
+    description: str = ""
+
+
+@dataclass(frozen=True)
+class Deflection:
+    """Output: relative displacement ``za - zb`` (m)."""
+
+    name: str
+    a: str
+    b: str
+    description: str = ""
+
+
+@dataclass(frozen=True)
+class RelativeVelocity:
+    """Output: relative velocity ``za' - zb'`` (m/s)."""
+
+    name: str
+    a: str
+    b: str
+    description: str = ""
+
+
+@dataclass(frozen=True)
+class ActuatorForce:
+    """Output: force of ``actuator`` (N)."""
+
+    name: str
+    actuator: str
+    description: str = ""
+
+
+Element = Union[Spring, Damper, Inerter, Actuator]
+Output = Union[Acceleration, Deflection, RelativeVelocity, ActuatorForce]
+
+_COEFFICIENT = {Spring: "stiffness", Damper: "damping", Inerter: "inertance"}
+PARAMETER_KINDS = {
+    "mass": ("kg", "positive"),
+    "stiffness": ("N/m", "positive"),
+    "damping": ("N*s/m", "nonnegative"),
+    "inertance": ("kg", "nonnegative"),
+}
+OUTPUT_UNITS = {
+    Acceleration: "m/s^2",
+    Deflection: "m",
+    RelativeVelocity: "m/s",
+    ActuatorForce: "N",
+}
+
+
+@dataclass(frozen=True)
+class Layout:
+    """A complete model description.
+
+    Parameters
+    ----------
+    name : str
+        Model name; it becomes the generated module's name.
+    bodies, roads, elements, outputs : tuple
+        The parts, in order.  Bodies' order fixes the state order.
+    cost : tuple of (output name, weight)
+        The integrand of the cost, eq. (12): ``sum(weight * output**2)``; a
+        weight is a symbol name (e.g. ``"rho1"``) or the number 1.
+    description, reference : str
+        One line each, copied into docstrings.
+    """
+
+    name: str
+    bodies: tuple
+    roads: tuple
+    elements: tuple
+    outputs: tuple
+    cost: tuple = ()
+    description: str = ""
+    reference: str = ""
+
+    def __post_init__(self) -> None:
+        for attr in ("bodies", "roads", "elements", "outputs", "cost"):
+            value = getattr(self, attr)
+            if not isinstance(value, (tuple, list)):
+                raise LayoutError(
+                    f"layout {self.name!r}: {attr} must be a tuple, got {type(value).__name__}"
+                )
+            object.__setattr__(self, attr, tuple(value))
+        _validate(self)
+
+    # Convenience views used by the derivation.
+    @property
+    def node_names(self) -> tuple:
+        return tuple(b.name for b in self.bodies) + tuple(r.name for r in self.roads)
+
+    @property
+    def actuators(self) -> tuple:
+        return tuple(e for e in self.elements if isinstance(e, Actuator))
+
+    def element(self, name: str) -> Element:
+        for e in self.elements:
+            if e.name == name:
+                return e
+        raise KeyError(name)
+
+    def parameters(self) -> tuple:
+        """Parameter symbols in order: masses by body, then element coefficients."""
+        names = [b.mass for b in self.bodies]
+        for e in self.elements:
+            attr = _COEFFICIENT.get(type(e))
+            if attr and getattr(e, attr) not in names:
+                names.append(getattr(e, attr))
+        return tuple(names)
+
+    def parameter_kinds(self) -> dict:
+        kinds = {b.mass: "mass" for b in self.bodies}
+        for e in self.elements:
+            attr = _COEFFICIENT.get(type(e))
+            if attr:
+                kinds.setdefault(getattr(e, attr), attr)
+        return kinds
+
+    def weights(self) -> tuple:
+        """Weight symbols of the cost, in order of first use."""
+        out: list = []
+        for _, w in self.cost:
+            if isinstance(w, str) and w not in out:
+                out.append(w)
+        return tuple(out)
+
+
+def _validate(layout: Layout) -> None:
+    _check_name("layout", layout.name)
+    _check_text("layout", layout.name, layout.description)
+    _check_text("layout", layout.name, layout.reference)
+    if not layout.bodies:
+        raise LayoutError(f"layout {layout.name!r}: it has no bodies")
+    if not layout.roads:
+        raise LayoutError(f"layout {layout.name!r}: it has no road node")
+
+    # Separate namespaces: nodes, elements, outputs, and the symbols that
+    # become code (parameters, weights, controls, road signals, coordinates).
+    spaces: dict = {"node": {}, "element": {}, "output": {}, "symbol": {}}
+    symbols = spaces["symbol"]
+
+    def claim(name: str, what: str, space: str = "symbol") -> None:
+        taken = spaces[space]
+        if name in taken:
+            raise LayoutError(f"{what} {name!r}: duplicate name, already used by {taken[name]}")
+        taken[name] = f"{what} {name!r}"
+
+    nodes: dict = {}
+    for b in layout.bodies:
+        if not isinstance(b, Body):
+            raise LayoutError(f"layout {layout.name!r}: bodies must be Body, got {b!r}")
+        _check_name("body", b.name)
+        _check_text("body", b.name, b.description)
+        if not isinstance(b.mass, str) or not b.mass:
+            raise LayoutError(f"body {b.name!r}: it has no mass symbol")
+        _check_name("mass of body", b.mass, f"body {b.name!r}")
+        claim(b.name, "body", "node")
+        claim("z" + b.name, f"coordinate of body {b.name!r}:")
+        claim(b.mass, f"mass of body {b.name!r}:")
+        nodes[b.name] = b
+    for r in layout.roads:
+        if not isinstance(r, Road):
+            raise LayoutError(f"layout {layout.name!r}: roads must be Road, got {r!r}")
+        _check_name("road", r.name)
+        _check_name("elevation of road", r.elevation, f"road {r.name!r}")
+        _check_name("velocity of road", r.velocity, f"road {r.name!r}")
+        _check_text("road", r.name, r.description)
+        claim(r.name, "road", "node")
+        claim(r.elevation, f"elevation of road {r.name!r}:")
+        claim(r.velocity, f"velocity of road {r.name!r}:")
+        nodes[r.name] = r
+
+    coefficient_kind: dict = {}
+    for e in layout.elements:
+        kind = type(e).__name__.lower()
+        if not isinstance(e, (Spring, Damper, Inerter, Actuator)):
+            raise LayoutError(f"layout {layout.name!r}: unknown element {e!r}")
+        _check_name(kind, e.name)
+        claim(e.name, kind, "element")
+        if isinstance(e, Actuator):
+            claim(e.name, f"control of actuator {e.name!r}:")
+        for end in ("a", "b"):
+            node = getattr(e, end)
+            if node not in nodes:
+                raise LayoutError(
+                    f"{kind} {e.name!r}: unknown node {node!r} at end {end!r} "
+                    f"(nodes are {sorted(nodes)})"
+                )
+        if e.a == e.b:
+            raise LayoutError(f"{kind} {e.name!r}: both ends are node {e.a!r}")
+        if isinstance(e, Inerter) and (isinstance(nodes[e.a], Road) or isinstance(nodes[e.b], Road)):
+            raise LayoutError(
+                f"inerter {e.name!r}: an inerter on a road node would make the road "
+                "acceleration an input; connect it between bodies"
+            )
+        attr = _COEFFICIENT.get(type(e))
+        if attr:
+            sym = getattr(e, attr)
+            _check_name(f"{attr} of {kind}", sym, f"{kind} {e.name!r}")
+            if sym in coefficient_kind:
+                if coefficient_kind[sym] != attr:
+                    raise LayoutError(
+                        f"{kind} {e.name!r}: symbol {sym!r} is already a {coefficient_kind[sym]}"
+                    )
+            else:
+                claim(sym, f"{attr} of {kind} {e.name!r}:")
+                coefficient_kind[sym] = attr
+
+    # The tree: each body hangs from its parent through one of its elements.
+    parent: dict = {}
+    for b in layout.bodies:
+        try:
+            e = layout.element(b.hangs_from)
+        except KeyError:
+            raise LayoutError(
+                f"body {b.name!r}: hangs_from names unknown element {b.hangs_from!r}"
+            ) from None
+        if isinstance(e, (Actuator, Inerter)):
+            raise LayoutError(
+                f"body {b.name!r}: it hangs from {type(e).__name__.lower()} {e.name!r}; a body "
+                "hangs from a spring or a damper, whose deflection is its displacement state"
+            )
+        if b.name not in (e.a, e.b):
+            raise LayoutError(
+                f"body {b.name!r}: element {e.name!r} it hangs from connects "
+                f"{e.a!r} and {e.b!r}, not this body"
+            )
+        parent[b.name] = e.b if e.a == b.name else e.a
+    for b in layout.bodies:
+        seen = [b.name]
+        node = b.name
+        while node in parent:
+            node = parent[node]
+            if node in seen:
+                raise LayoutError(
+                    f"body {b.name!r}: no path to a road node (loop {' -> '.join(seen + [node])})"
+                )
+            seen.append(node)
+    hung = {b.hangs_from for b in layout.bodies}
+    if len(hung) != len(layout.bodies):
+        dup = [b.name for b in layout.bodies if [c.hangs_from for c in layout.bodies].count(b.hangs_from) > 1]
+        raise LayoutError(f"bodies {dup}: more than one body hangs from the same element")
+    used_roads = {_root(parent, b.name) for b in layout.bodies}
+    for r in layout.roads:
+        if r.name not in used_roads:
+            raise LayoutError(f"road {r.name!r}: no body hangs from it")
+
+    actuators = {e.name for e in layout.elements if isinstance(e, Actuator)}
+    for o in layout.outputs:
+        kind = type(o).__name__
+        if not isinstance(o, (Acceleration, Deflection, RelativeVelocity, ActuatorForce)):
+            raise LayoutError(f"layout {layout.name!r}: unknown output {o!r}")
+        _check_name(f"output {kind}", o.name)
+        _check_text("output", o.name, o.description)
+        claim(o.name, "output", "output")
+        if isinstance(o, Acceleration):
+            if o.body not in parent:
+                raise LayoutError(f"output {o.name!r}: {o.body!r} is not a body")
+        elif isinstance(o, ActuatorForce):
+            if o.actuator not in actuators:
+                raise LayoutError(f"output {o.name!r}: {o.actuator!r} is not an actuator")
+        else:
+            for end in (o.a, o.b):
+                if end not in nodes:
+                    raise LayoutError(f"output {o.name!r}: unknown node {end!r}")
+            if o.a == o.b:
+                raise LayoutError(f"output {o.name!r}: both ends are node {o.a!r}")
+
+    outputs = {o.name for o in layout.outputs}
+    seen_cost: set = set()
+    for term in layout.cost:
+        if not (isinstance(term, tuple) and len(term) == 2):
+            raise LayoutError(f"layout {layout.name!r}: cost terms are (output, weight), got {term!r}")
+        out, w = term
+        if out not in outputs:
+            raise LayoutError(f"cost term {out!r}: not an output of the layout")
+        if out in seen_cost:
+            raise LayoutError(f"cost term {out!r}: duplicate")
+        seen_cost.add(out)
+        if isinstance(w, str):
+            _check_name("weight", w, f"cost term {out!r}")
+            if w in symbols and not symbols[w].startswith("weight"):
+                raise LayoutError(f"weight {w!r}: duplicate name, already used by {symbols[w]}")
+            symbols.setdefault(w, f"weight {w!r}")
+        elif not (isinstance(w, (int, float)) and not isinstance(w, bool) and w > 0):
+            raise LayoutError(f"cost term {out!r}: weight must be a symbol name or a positive number, got {w!r}")
+
+
+def _root(parent: dict, node: str) -> str:
+    while node in parent:
+        node = parent[node]
+    return node

@@ -1,0 +1,9 @@
+"""The shipped catalogue of layouts, one module per model.
+
+Each module defines ``LAYOUT``; :data:`CATALOGUE` lists them in the order
+``avabsorber derive`` generates them.
+"""
+
+__all__ = ["CATALOGUE"]
+
+CATALOGUE = ("conventional", "absorber", "active_suspension")

@@ -1,0 +1,51 @@
+"""Printer of SymPy expressions as vectorised numpy code.
+
+A subclass of SymPy's :class:`~sympy.printing.numpy.NumPyPrinter` that writes
+integer powers as integers (``1/ms**2``, not ``ms**(-2.0)``) and square roots
+as ``numpy.sqrt``, so the generated code is exact where it can be and reads
+like the paper.
+"""
+
+from __future__ import annotations
+
+import sympy as sp
+from sympy.printing.numpy import NumPyPrinter
+from sympy.printing.precedence import PRECEDENCE
+
+__all__ = ["BatchPrinter", "print_code"]
+
+
+class BatchPrinter(NumPyPrinter):
+    """NumPy printer for elementwise expressions over a batch of parameters."""
+
+    def __init__(self, settings: dict | None = None) -> None:
+        base = {"fully_qualified_modules": True, "inline": True, "allow_unknown_functions": False}
+        base.update(settings or {})
+        super().__init__(base)
+
+    def _print_Pow(self, expr: sp.Pow, rational: bool = False) -> str:
+        base, exp = expr.base, expr.exp
+        prec = PRECEDENCE["Pow"]
+        if exp.is_Integer:
+            b = self.parenthesize(base, prec, strict=True)
+            if exp == -1:
+                return f"1/{b}"
+            if exp < 0:
+                return f"1/{b}**{-int(exp)}"
+            return f"{b}**{int(exp)}"
+        if exp == sp.S.Half:
+            return f"{self._module_format('numpy.sqrt')}({self._print(base)})"
+        if exp == -sp.S.Half:
+            return f"1/{self._module_format('numpy.sqrt')}({self._print(base)})"
+        return super()._print_Pow(expr, rational=rational)
+
+    def _print_Rational(self, expr: sp.Rational) -> str:
+        return f"({int(expr.p)}/{int(expr.q)})"
+
+    def _print_Integer(self, expr: sp.Integer) -> str:
+        return str(int(expr))
+
+
+def print_code(expr: sp.Expr) -> str:
+    """Print ``expr`` as numpy code."""
+    return BatchPrinter().doprint(expr)

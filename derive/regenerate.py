@@ -1,0 +1,168 @@
+"""Regenerate, or check, a folder of generated modules.
+
+:func:`regenerate` renders every layout and writes the files that changed.  It
+never overwrites a file that is not an intact generated file (hand-edited, or
+not generated at all) unless ``force`` is given.  :func:`check` renders into
+memory and reports a unified diff against the folder.
+"""
+
+from __future__ import annotations
+
+import difflib
+import importlib
+import importlib.util
+import os
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from .codegen import GeneratedFile, load_layout_file, parse_header, render_model, render_package_index
+from .layout import LayoutError
+from .layouts import CATALOGUE
+
+__all__ = [
+    "GENERATED_DIR",
+    "Report",
+    "RegenerationError",
+    "render_catalogue",
+    "render_layout_files",
+    "regenerate",
+    "check",
+]
+
+# The source folder of avabsorber.generated, wherever the package is installed.
+GENERATED_DIR = Path(importlib.util.find_spec("avabsorber.generated").origin).parent
+
+
+class RegenerationError(RuntimeError):
+    """Refused to write: a target file is not an intact generated file."""
+
+
+@dataclass
+class Report:
+    """What a regeneration or check found, file by file."""
+
+    written: list = field(default_factory=list)
+    unchanged: list = field(default_factory=list)
+    stale: list = field(default_factory=list)
+    missing: list = field(default_factory=list)
+    extra: list = field(default_factory=list)
+    edited: list = field(default_factory=list)
+    diff: str = ""
+
+    @property
+    def ok(self) -> bool:
+        return not (self.stale or self.missing or self.extra or self.edited)
+
+
+def render_catalogue() -> list:
+    """Render every shipped layout and the package index."""
+    files, names, sources = [], [], []
+    for name in CATALOGUE:
+        module = importlib.import_module(f"{__package__}.layouts.{name}")
+        source = Path(module.__file__).read_bytes()
+        layout = module.LAYOUT
+        if layout.name != name:
+            raise LayoutError(f"layouts/{name}.py: LAYOUT is named {layout.name!r}, expected {name!r}")
+        files.append(render_model(layout, source, source=name))
+        names.append(name)
+        sources.append(source)
+    files.append(render_package_index(names, sources))
+    return files
+
+
+def render_layout_files(paths: list) -> list:
+    """Render the user's layout files; every file is rendered before any is written."""
+    files, seen = [], {}
+    for path in paths:
+        layout, source = load_layout_file(path)
+        if layout.name in seen:
+            raise LayoutError(f"{path}: layout name {layout.name!r} is also used by {seen[layout.name]}")
+        seen[layout.name] = path
+        try:
+            files.append(render_model(layout, source, source=Path(path).name))
+        except LayoutError as exc:
+            raise LayoutError(f"{path}: {exc}") from None
+    return files
+
+
+def _is_generated(path: Path) -> bool:
+    return path.suffix == ".py" and parse_header(path.read_text(encoding="utf-8")) is not None
+
+
+def check(files: list, out: Path, complete: bool) -> Report:
+    """Regenerate ``files`` into a temporary folder and compare with ``out``.
+
+    ``complete`` says the files are the whole content of the folder, so other
+    generated modules in it are reported as ``extra``.
+    """
+    out = Path(out)
+    report = Report()
+    diffs = []
+    with tempfile.TemporaryDirectory(prefix="avabsorber-derive-") as tmp:
+        for f in files:
+            _write_atomic(Path(tmp) / f.name, f.text)
+        fresh = {f.name: (Path(tmp) / f.name).read_text(encoding="utf-8") for f in files}
+    for f in files:
+        target = out / f.name
+        new = fresh[f.name]
+        if not target.exists():
+            report.missing.append(f.name)
+            diffs += difflib.unified_diff([], new.splitlines(True), "/dev/null", str(target))
+            continue
+        old = target.read_text(encoding="utf-8")
+        if old == new:
+            report.unchanged.append(f.name)
+            continue
+        header = parse_header(old)
+        (report.stale if header and header["intact"] else report.edited).append(f.name)
+        diffs += difflib.unified_diff(
+            old.splitlines(True), new.splitlines(True), str(target), f"{target} (regenerated)"
+        )
+    if complete and out.is_dir():
+        names = {f.name for f in files}
+        for path in sorted(out.glob("*.py")):
+            if path.name not in names and _is_generated(path):
+                report.extra.append(path.name)
+    report.diff = "".join(diffs)
+    return report
+
+
+def regenerate(files: list, out: Path, force: bool = False, complete: bool = False) -> Report:
+    """Write ``files`` into ``out``, refusing to overwrite what is not ours.
+
+    A target that exists and is not an intact generated file (edited by hand,
+    or never generated) is only overwritten with ``force``.  Nothing is written
+    when anything is refused.  With ``complete``, generated modules in ``out``
+    that are no longer produced are removed (only intact generated ones).
+    """
+    out = Path(out)
+    report = check(files, out, complete)
+    if report.edited and not force:
+        raise RegenerationError(
+            f"refusing to overwrite {', '.join(report.edited)} in {out}: "
+            "edited by hand or not generated by avabsorber.derive (use --force to overwrite)"
+        )
+    out.mkdir(parents=True, exist_ok=True)
+    for f in files:
+        if f.name in report.unchanged:
+            continue
+        _write_atomic(out / f.name, f.text)
+        report.written.append(f.name)
+    for name in report.extra:
+        path = out / name
+        if parse_header(path.read_text(encoding="utf-8"))["intact"] or force:
+            path.unlink()
+    return report
+
+
+def _write_atomic(path: Path, text: str) -> None:
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as fh:
+            fh.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
