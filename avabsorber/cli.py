@@ -21,8 +21,11 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
+    seen = set()
     for ep in sorted(entry_points(group="avabsorber.commands"), key=lambda e: e.name):
-        ep.load()(sub)
+        if ep.name not in seen:  # one install may be visible twice (e.g. editable + wheel)
+            seen.add(ep.name)
+            ep.load()(sub)
     return parser
 
 

@@ -128,7 +128,7 @@ def parse_header(text: str) -> dict | None:
 def _assignments(name: str, matrix: sp.Matrix, printer: BatchPrinter) -> list:
     """(target, entry) pairs of the nonzero entries, row-major."""
     return [
-        (f"{name}[..., {i}, {j}]", matrix[i, j])
+        (f"{name}[{i}, {j}]", matrix[i, j])
         for i in range(matrix.rows)
         for j in range(matrix.cols)
         if matrix[i, j] != 0

@@ -1,0 +1,134 @@
+"""Bad layouts give errors that name the element; names cannot inject code."""
+
+import jinja2
+import pytest
+
+from avabsorber.derive import codegen
+from avabsorber.derive.equations import derive_model
+from avabsorber.derive.layout import (
+    Acceleration, Actuator, Body, Damper, Deflection, Inerter, Layout, LayoutError, Road, Spring,
+)
+
+from conftest import run_cli
+
+
+def quarter_car(**change):
+    parts = dict(
+        name="qc",
+        bodies=(Body("s", "ms", "k"), Body("n", "mn", "kp")),
+        roads=(Road("road"),),
+        elements=(Spring("k", "s", "n", "k"), Damper("c", "s", "n", "c"), Spring("kp", "n", "road", "kp")),
+        outputs=(Acceleration("acc", "s"), Deflection("tyre", "n", "road")),
+        cost=(("acc", 1), ("tyre", "rho2")),
+    )
+    parts.update(change)
+    return Layout(**parts)
+
+
+def test_quarter_car_is_valid():
+    assert quarter_car().parameters() == ("ms", "mn", "k", "c", "kp")
+
+
+@pytest.mark.parametrize(
+    "change, match",
+    [
+        ({"elements": (Spring("k", "s", "wheel", "k"), Spring("kp", "n", "road", "kp"))},
+         r"spring 'k': unknown node 'wheel'"),
+        ({"bodies": (Body("s", "ms", "k"), Body("s", "mn", "kp"))}, r"body 's': duplicate name"),
+        ({"elements": (Spring("k", "s", "n", "k"), Spring("k", "n", "road", "kp"))},
+         r"spring 'k': duplicate name"),
+        ({"bodies": (Body("s", "ms", "k"), Body("n", "ms", "kp"))}, r"mass of body 'n': 'ms': duplicate"),
+        ({"name": "my-model"}, r"layout 'my-model': names must be ASCII identifiers"),
+        ({"name": "class"}, r"'class' is a Python keyword"),
+        ({"bodies": (Body("s", "ms", "k"), Body("n", "mn)\nimport os#", "kp"))},
+         r"mass of body 'mn\)\\nimport os#'.*identifiers"),
+        ({"bodies": (Body("s", "ms", "k"), Body("n", "", "kp"))}, r"body 'n': it has no mass symbol"),
+        ({"bodies": (Body("s", "ms", "k"), Body("n", "mn", "kp", description='x"""; import os'))},
+         r"body 'n': description may not contain"),
+        ({"bodies": (Body("s", "ms", "k"), Body("n", "mn", "c"))}, r"body 'n': it hangs from element 'c'|no path"),
+        ({"bodies": (Body("s", "ms", "k"), Body("n", "mn", "shock"))}, r"body 'n': hangs_from names unknown element 'shock'"),
+        ({"bodies": (Body("s", "ms", "k"), Body("n", "_mn", "kp"))}, r"'_mn'.*identifiers"),
+        ({"bodies": (Body("s", "numpy", "k"), Body("n", "mn", "kp"))}, r"reserved"),
+        ({"outputs": (Acceleration("acc", "road"),)}, r"output 'acc': 'road' is not a body"),
+        ({"cost": (("speed", 1),)}, r"cost term 'speed': not an output"),
+        ({"cost": (("acc", -1.0),)}, r"cost term 'acc': weight must be"),
+        ({"elements": (Spring("k", "s", "n", "k"), Damper("c", "s", "n", "k"), Spring("kp", "n", "road", "kp"))},
+         r"damper 'c': symbol 'k' is already a stiffness"),
+        ({"elements": (Spring("k", "s", "n", "k"), Spring("kp", "n", "road", "kp"), Inerter("b", "n", "road", "b"))},
+         r"inerter 'b': an inerter on a road node"),
+        ({"roads": (Road("road"), Road("road2", "h2", "d2"))}, r"road 'road2': no body hangs from it"),
+        ({"elements": (Spring("k", "s", "n", "k"), Spring("kp", "n", "road", "kp"), Actuator("u", "s", "s"))},
+         r"actuator 'u': both ends are node 's'"),
+    ],
+)
+def test_bad_layouts_name_the_element(change, match):
+    with pytest.raises(LayoutError, match=match):
+        quarter_car(**change)
+
+
+def test_body_loop_has_no_path_to_the_road():
+    with pytest.raises(LayoutError, match=r"no path to a road node"):
+        Layout(
+            name="loop",
+            bodies=(Body("a", "ma", "k1"), Body("b", "mb", "k2")),
+            roads=(Road("road"),),
+            elements=(Spring("k1", "a", "b", "k1"), Spring("k2", "b", "a", "k2"), Spring("k3", "a", "road", "k3")),
+            outputs=(),
+        )
+
+
+def test_body_hanging_from_an_actuator_is_refused():
+    with pytest.raises(LayoutError, match=r"body 'n': it hangs from actuator 'u'"):
+        quarter_car(
+            bodies=(Body("s", "ms", "k"), Body("n", "mn", "u")),
+            elements=(Spring("k", "s", "n", "k"), Spring("kp", "n", "road", "kp"), Actuator("u", "n", "road")),
+        )
+
+
+def test_element_between_two_roads_trees_is_refused():
+    layout = Layout(
+        name="two_wheels",
+        bodies=(Body("a", "ma", "ka"), Body("b", "mb", "kb")),
+        roads=(Road("front", "h1", "d1"), Road("rear", "h2", "d2")),
+        elements=(Spring("ka", "a", "front", "ka"), Spring("kb", "b", "rear", "kb"), Spring("kab", "a", "b", "kab")),
+        outputs=(),
+    )
+    with pytest.raises(LayoutError, match=r"elements \['kab'\]: they connect nodes that hang from different road"):
+        derive_model(layout)
+
+
+def test_output_with_road_velocity_feedthrough_is_refused():
+    layout = quarter_car(
+        elements=(Spring("k", "s", "n", "k"), Spring("kp", "n", "road", "kp"), Damper("ct", "n", "road", "ct")),
+        outputs=(Acceleration("wheel_acc", "n"),), cost=(),
+    )
+    with pytest.raises(LayoutError, match=r"output 'wheel_acc': it depends directly on the road velocity"):
+        derive_model(layout)
+
+
+def test_templates_are_strict():
+    env = codegen._environment()
+    assert env.undefined is jinja2.StrictUndefined
+    with pytest.raises(jinja2.UndefinedError):
+        env.get_template("model.py.j2").render(name="x")
+
+
+def test_layout_file_errors_name_the_file_and_write_nothing(tmp_path):
+    bad = tmp_path / "broken.py"
+    bad.write_text("from avabsorber.derive.layout import *\nLAYOUT = Layout(name='x',\n")
+    out = tmp_path / "out"
+    res = run_cli("derive", bad, "--out", out)
+    assert res.returncode == 2
+    assert "broken.py" in res.stderr and "syntax error" in res.stderr
+    assert not out.exists()
+
+    unsafe = tmp_path / "unsafe.py"
+    unsafe.write_text(
+        "from avabsorber.derive.layout import *\n"
+        "LAYOUT = Layout(name='ok', bodies=(Body('s', 'ms; import os', 'k'),), roads=(Road('road'),),\n"
+        "    elements=(Spring('k', 's', 'road', 'k'),), outputs=())\n"
+    )
+    res = run_cli("derive", unsafe, "--out", out)
+    assert res.returncode == 2
+    assert "unsafe.py" in res.stderr and "mass of body 'ms; import os'" in res.stderr
+    assert not out.exists()

@@ -1,0 +1,53 @@
+"""The wheel holds one top-level package, and the installed copy works."""
+
+import os
+import subprocess
+import sys
+import zipfile
+
+import pytest
+
+from conftest import ROOT
+
+
+@pytest.fixture(scope="module")
+def wheel(tmp_path_factory):
+    out = tmp_path_factory.mktemp("wheel")
+    res = subprocess.run(
+        [sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", str(out), str(ROOT)],
+        capture_output=True, text=True, timeout=600,
+    )
+    assert res.returncode == 0, res.stderr[-3000:]
+    (path,) = out.glob("avabsorber-*.whl")
+    return path
+
+
+def test_wheel_has_only_the_namespaced_packages(wheel):
+    names = zipfile.ZipFile(wheel).namelist()
+    top = {n.split("/")[0] for n in names if not n.split("/")[0].endswith(".dist-info")}
+    assert top == {"avabsorber"}
+    for needed in (
+        "avabsorber/generated/absorber.py",
+        "avabsorber/derive/templates/model.py.j2",
+        "avabsorber/derive/layouts/absorber.py",
+        "avabsorber/derive/equations.py",
+    ):
+        assert needed in names
+
+
+def test_installed_wheel_imports_and_checks(wheel, tmp_path):
+    target = tmp_path / "site"
+    subprocess.run(
+        [sys.executable, "-m", "pip", "install", "--no-deps", "-q", "--target", str(target), str(wheel)],
+        check=True, capture_output=True, timeout=600,
+    )
+    env = dict(os.environ, PYTHONPATH=str(target))
+    code = (
+        "import avabsorber, avabsorber.generated.absorber as m\n"
+        "assert m.__file__.startswith(%r), m.__file__\n"
+        "from avabsorber.cli import main\n"
+        "raise SystemExit(main(['derive', '--check']))\n" % str(target)
+    )
+    res = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, cwd=tmp_path)
+    assert res.returncode == 0, res.stdout[-2000:] + res.stderr[-2000:]
+    assert "up to date" in res.stdout
