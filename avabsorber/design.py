@@ -1,0 +1,138 @@
+"""Passive and LQR designs of a model, as batched closed loops.
+
+:func:`passive_design` keeps u = 0 (the passive absorber, or a conventional
+suspension); :func:`lqr_design` closes the loop with the LQR gain of the
+model's cost (paper eqs. 12-16).  Both return a :class:`ClosedLoop` whose
+outputs are the model's named outputs, the control force included
+(y = (C - D G) x), ready for r.m.s., H2 cost, frequency response and time
+simulation.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Mapping
+
+import numpy as np
+
+from .h2 import h2_cost, output_covariance
+from .lyapunov import covariance
+from .model import Model, load_model
+from .riccati import LQRResult, lqr
+
+__all__ = ["ClosedLoop", "passive_design", "lqr_design"]
+
+
+@dataclass(frozen=True)
+class ClosedLoop:
+    """x' = A x + B1 d, y = C x, for a batch of designs of one model.
+
+    Attributes
+    ----------
+    model : Model
+    A : ndarray, shape (*S, n, n)
+        Closed-loop state matrix (A - B2 G, or A when passive).
+    B1 : ndarray, shape (*S, n, q)
+        Road-velocity input matrix.
+    C : ndarray, shape (*S, p, n)
+        Rows of ``outputs`` (C - D G).
+    G : ndarray, shape (*S, m, n)
+        Feedback gain, u = -G x (zeros when passive).
+    output_weights : ndarray, shape (*S, p)
+        Weight of each output in the cost J (eq. 12).
+    lqr : LQRResult or None
+        The LQR solution for active designs.
+    """
+
+    model: Model
+    A: np.ndarray
+    B1: np.ndarray
+    C: np.ndarray
+    G: np.ndarray
+    output_weights: np.ndarray
+    lqr: LQRResult | None = None
+
+    @property
+    def outputs(self) -> tuple:
+        return self.model.outputs
+
+    @property
+    def shape(self) -> tuple:
+        return self.A.shape[:-2]
+
+    def output_row(self, name: str) -> np.ndarray:
+        """The closed-loop row of output ``name``, shape (*S, n)."""
+        return self.C[..., self.model.output_index(name), :]
+
+    def covariance(self, W=1.0) -> np.ndarray:
+        """State covariance under white road velocity of intensity W [m^2/s]."""
+        return covariance(self.A, self.B1, W)
+
+    def rms(self, W=1.0, X=None) -> dict:
+        """r.m.s. of every named output, {name: array of shape S}."""
+        Y = output_covariance(self.A, self.B1, self.C, W, X)
+        values = np.sqrt(np.maximum(np.diagonal(Y, axis1=-2, axis2=-1), 0.0))
+        return {name: values[..., i] for i, name in enumerate(self.outputs)}
+
+    def cost(self, W=1.0, X=None) -> np.ndarray:
+        """J of eq. (12) under white road velocity of intensity W, shape S."""
+        return h2_cost(self.A, self.B1, self.C, self.output_weights, W, X)
+
+
+def _weights_vector(model: Model, weights: Mapping, shape: tuple) -> np.ndarray:
+    terms = dict(model.cost_terms)
+    cols = []
+    for name in model.outputs:
+        term = terms.get(name, 0.0)
+        cols.append(np.asarray(weights[term] if isinstance(term, str) else term, dtype=float))
+    w = np.stack(np.broadcast_arrays(*cols), axis=-1)
+    return np.broadcast_to(w, shape + (len(cols),))
+
+
+def _split(model: Model, values: Mapping) -> tuple:
+    unknown = sorted(set(values) - set(model.parameters) - set(model.weights))
+    if unknown:
+        raise TypeError(
+            f"{model.name}: unknown argument {', '.join(map(repr, unknown))}; parameters are "
+            f"{', '.join(model.parameters)}, weights {', '.join(model.weights)}"
+        )
+    missing = [p for p in model.parameters + model.weights if p not in values]
+    if missing:
+        raise TypeError(f"{model.name}: missing {', '.join(map(repr, missing))}")
+    params = {p: values[p] for p in model.parameters}
+    weights = {w: values[w] for w in model.weights}
+    return params, weights
+
+
+def passive_design(model, **values) -> ClosedLoop:
+    """The model with u = 0, for parameters and weights given by keyword.
+
+    Weights are needed for the cost J; parameters broadcast (numpy rules).
+    """
+    model = load_model(model)
+    params, weights = _split(model, values)
+    A, B1, B2 = model.state_space(**params)
+    C, D = model.output_matrices(**params)
+    Q, N, R = model.cost(**params, **weights)  # checks the weights
+    shape = A.shape[:-2]
+    G = np.zeros(shape + (model.m, model.n))
+    return ClosedLoop(model, np.ascontiguousarray(A), np.ascontiguousarray(B1),
+                      np.ascontiguousarray(C), G, _weights_vector(model, weights, shape))
+
+
+def lqr_design(model, **values) -> ClosedLoop:
+    """LQR design of the model's actuators for its cost (eqs. 12-16)."""
+    model = load_model(model)
+    if model.m == 0:
+        raise ValueError(f"{model.name}: the model has no actuator (CONTROLS is empty); use passive_design")
+    params, weights = _split(model, values)
+    A, B1, B2 = model.state_space(**params)
+    C, D = model.output_matrices(**params)
+    Q, N, R = model.cost(**params, **weights)
+    design = lqr(A, B2, Q, R, N)
+    shape = design.G.shape[:-2]
+    A_cl = design.A - design.B @ design.G
+    C_cl = np.broadcast_to(C, shape + C.shape[-2:]) - np.broadcast_to(D, shape + D.shape[-2:]) @ design.G
+    B1 = np.broadcast_to(B1, shape + B1.shape[-2:])
+    return ClosedLoop(model, A_cl, np.ascontiguousarray(B1), C_cl, design.G,
+                      _weights_vector(model, weights, shape), design)

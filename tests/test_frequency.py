@@ -1,0 +1,59 @@
+"""Frequency responses against direct evaluation and scipy.signal."""
+
+import numpy as np
+import pytest
+import scipy.signal as ss
+
+import avabsorber as av
+from helpers import WEIGHTS_ACTIVE, paper_absorber
+
+
+def test_matches_direct_evaluation_over_a_batch():
+    c = av.damping_from_ratio(np.array([0.1, 0.3, 0.9]), 454.5, 27625.0)
+    design = av.lqr_design("absorber", **paper_absorber(c), **WEIGHTS_ACTIVE)
+    w = np.logspace(-1, 3, 50)
+    H = av.frequency_response(design.A, design.B1, design.C, omega=w)
+    assert H.shape == (3, 50, len(design.outputs), 1)
+    for i in range(3):
+        for f in (0, 17, 49):
+            direct = design.C[i] @ np.linalg.inv(1j * w[f] * np.eye(6) - design.A[i]) @ design.B1[i]
+            np.testing.assert_allclose(H[i, f], direct, rtol=1e-10)
+
+
+@pytest.mark.filterwarnings("ignore::scipy.signal.BadCoefficients")
+def test_matches_scipy_signal_for_one_output():
+    design = av.passive_design("conventional", ms=454.5, mn=45.45, k=27625.0, c=2801.0, kp=221000.0,
+                               rho1=5e4, rho2=5e3)
+    w = np.logspace(0, 2.5, 40)
+    row = design.model.output_index("tyre_deflection")
+    H = av.frequency_response(design.A, design.B1, design.C[row:row + 1], omega=w)[:, 0, 0]
+    _, expected = ss.freqresp(ss.StateSpace(design.A, design.B1, design.C[row:row + 1], np.zeros((1, 1))), w)
+    np.testing.assert_allclose(H, expected, rtol=1e-10)
+
+
+def test_feedthrough_and_displacement_input():
+    A, B, C, D = -np.eye(1), np.ones((1, 1)), np.ones((1, 1)), 2 * np.ones((1, 1))
+    w = np.array([0.0, 1.0])
+    H = av.frequency_response(A, B, C, D, omega=w)
+    np.testing.assert_allclose(H[:, 0, 0], 1 / (1j * w + 1) + 2)
+    Hh = av.road_displacement_response(H, w)
+    np.testing.assert_allclose(Hh[:, 0, 0], 1j * w * (1 / (1j * w + 1) + 2))
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        (dict(omega=np.array([-1.0])), r"omega must be a 1-D array of nonnegative"),
+        (dict(omega=np.ones((2, 2))), r"omega must be a 1-D array"),
+        (dict(omega=[np.nan]), r"omega must be finite"),
+        (dict(), r"omega .* is required"),
+    ],
+)
+def test_bad_frequencies(kwargs, match):
+    with pytest.raises((ValueError, TypeError), match=match):
+        av.frequency_response(-np.eye(2), np.ones((2, 1)), np.ones((1, 2)), **kwargs)
+
+
+def test_bad_output_matrix():
+    with pytest.raises(ValueError, match=r"C must have shape \(\.\.\., p, 2\)"):
+        av.frequency_response(-np.eye(2), np.ones((2, 1)), np.ones((1, 3)), omega=[1.0])

@@ -1,0 +1,59 @@
+"""Road input: ISO 8608, the paper's Table 2, and their relation."""
+
+import math
+
+import numpy as np
+import pytest
+
+import avabsorber as av
+from avabsorber import road
+
+# Reina and Delle Rose (2016), Table 2 (Gr x 1e-7, m^2 cycle/m) and Section 4.2.
+PAPER_TABLE_2 = {"A": 4, "B": 16, "C": 64, "D": 256, "E": 1024, "F": 4096, "G": 16384}
+
+
+def test_tables_are_the_published_values():
+    assert road.PAPER_GR == pytest.approx({k: v * 1e-7 for k, v in PAPER_TABLE_2.items()})
+    assert road.ISO_GD["C"] == pytest.approx(256e-6)
+    assert road.N0 == 0.1
+
+
+def test_iso_intensity_from_the_slope_spectrum():
+    """W from first principles: the one-sided slope PSD (2 pi n0)^2 Gd(n0) [per cycle/m]
+    becomes V (2 pi n0)^2 Gd(n0) per Hz for d = V dh/dx; two-sided W is half of it."""
+    V = 25.0
+    one_sided = V * (2 * math.pi * 0.1) ** 2 * 256e-6
+    assert road.iso_intensity("C", V) == pytest.approx(one_sided / 2, rel=1e-14)
+
+
+@pytest.mark.parametrize("cls", list("ABCDEFG"))
+def test_paper_is_iso_over_40_and_its_intensity_ratio(cls):
+    assert road.PAPER_GR[cls] == pytest.approx(road.ISO_GD[cls] / 40, rel=1e-12)
+    assert road.paper_to_iso_ratio(cls) == pytest.approx(1 / (0.4 * math.pi), rel=1e-12)
+    assert road.paper_intensity(cls, 25.0) == pytest.approx(2 * math.pi * road.PAPER_GR[cls] * 25.0)
+
+
+def test_white_noise_is_seeded_and_has_variance_w_over_dt():
+    a = road.white_noise(2e-3, 1e-3, 200_000, rng=7)
+    b = road.white_noise(2e-3, 1e-3, 200_000, rng=7)
+    np.testing.assert_array_equal(a, b)
+    var = a.var()
+    se = 2.0 * np.sqrt(2 / a.size)  # s.e. of a sample variance, in units of W/dt; 2 sigma x2
+    assert abs(var / 2.0 - 1) < 2 * se
+
+
+@pytest.mark.parametrize(
+    "call, match",
+    [
+        (lambda: road.iso_intensity("Z", 25.0), r"road_class must be one of A, B, C"),
+        (lambda: road.paper_intensity("H", 25.0), r"road_class must be one of A, B, C, D, E, F, G"),
+        (lambda: road.iso_intensity("C", -1.0), r"V \(vehicle speed, m/s\) must be finite and positive"),
+        (lambda: road.iso_intensity("C", 25.0, Gd=-1.0), r"Gd must be finite and positive"),
+        (lambda: road.white_noise(1.0, 0.0, 10), r"dt must be finite and positive"),
+        (lambda: road.white_noise(1.0, 1e-3, 0), r"steps must be a positive integer"),
+        (lambda: road.white_noise(-1.0, 1e-3, 10), r"W \(noise intensity\) must be finite and nonnegative"),
+    ],
+)
+def test_bad_road_inputs(call, match):
+    with pytest.raises(ValueError, match=match):
+        call()

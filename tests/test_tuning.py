@@ -1,0 +1,47 @@
+"""Tuning rules: C1 (copt of Table 1), Den Hartog's closed forms, damping ratio."""
+
+import numpy as np
+import pytest
+
+import avabsorber as av
+from helpers import TABLE_1
+
+
+def test_c1_copt_of_table_1():
+    """C1: Table 1 prints copt = 2801 N s/m; the formula gives it from k, ms, kp."""
+    ms, k, kp = TABLE_1["ms"], TABLE_1["k"], TABLE_1["kp"]
+    value = float(av.c_opt(ms, k, kp))
+    assert value == pytest.approx((k * ms / 2 * (kp + 2 * k) / kp) ** 0.5, rel=1e-15)
+    assert round(value) == TABLE_1["copt"]
+
+
+def test_den_hartog_tuning_closed_forms():
+    """kd tunes the absorber to w_s/(1 + mu); cd gives zeta_d = sqrt(3 mu / (8 (1 + mu)^3))."""
+    ms, k = 454.5, 27625.0
+    for mu in (0.01, 0.05, 0.2):
+        md = mu * ms
+        kd, cd = av.den_hartog(ms, md, k)
+        assert np.sqrt(kd / md) == pytest.approx(np.sqrt(k / ms) / (1 + mu), rel=1e-14)
+        assert cd / (2 * np.sqrt(kd * md)) == pytest.approx(np.sqrt(3 * mu / (8 * (1 + mu) ** 3)), rel=1e-14)
+
+
+def test_damping_ratio_round_trip_and_absorber_mass():
+    xi = np.linspace(0.05, 1.5, 7)
+    c = av.damping_from_ratio(xi, 454.5, 27625.0)
+    np.testing.assert_allclose(av.damping_ratio(c, 454.5, 27625.0), xi, rtol=1e-15)
+    assert av.absorber_mass(454.5) == pytest.approx(22.725)
+
+
+@pytest.mark.parametrize(
+    "call, match",
+    [
+        (lambda: av.c_opt(-1.0, 27625.0, 221000.0), r"ms must be finite and positive"),
+        (lambda: av.den_hartog(454.5, 0.0, 27625.0), r"md must be finite and positive"),
+        (lambda: av.damping_ratio(-5.0, 454.5, 27625.0), r"c must be finite and nonnegative"),
+        (lambda: av.damping_from_ratio(np.nan, 454.5, 27625.0), r"xi must be finite"),
+        (lambda: av.absorber_mass(454.5, fraction=0), r"fraction must be finite and positive"),
+    ],
+)
+def test_bad_tuning_inputs(call, match):
+    with pytest.raises(ValueError, match=match):
+        call()
