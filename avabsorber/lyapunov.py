@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ._parallel import _blockwise
 from ._checks import _array, _at, _broadcast, _square, _symmetric, _transpose
 
 __all__ = ["solve_lyapunov", "covariance", "lyapunov_residual", "NotStableError"]
@@ -58,14 +59,16 @@ def _smith(A: np.ndarray, Q: np.ndarray | None = None, F: np.ndarray | None = No
     F = None if F is None else F.reshape((-1, n, F.shape[-1]))
     X = np.empty_like(A)
     ok = np.zeros(A.shape[0], dtype=bool)
-    for start in range(0, A.shape[0], _BLOCK):
-        part = slice(start, start + _BLOCK)
+
+    def kernel(part: slice) -> None:
         try:
             X[part], ok[part] = _smith_block(
                 A[part], None if Q is None else Q[part], None if F is None else F[part], max_doublings
             )
         except np.linalg.LinAlgError:  # A - pI exactly singular: A is not Hurwitz
             ok[part] = False
+
+    _blockwise(kernel, A.shape[0], _BLOCK)
     return X.reshape(shape + (n, n)), ok.reshape(shape)
 
 
@@ -85,12 +88,11 @@ def _smith_block(A, Q, F, max_doublings):
             X = 2 * p * (G @ np.ascontiguousarray(_transpose(G)))
         else:
             X = 2 * p * (M @ Q @ np.ascontiguousarray(_transpose(M)))
-        AkT = np.ascontiguousarray(_transpose(Ak))
         active = np.arange(A.shape[0])
         for _ in range(max_doublings):
-            X += Ak @ X @ AkT
+            # a contiguous copy of Ak^T: products with a transposed view are ~2x slower
+            X += (Ak @ X) @ np.ascontiguousarray(_transpose(Ak))
             Ak = Ak @ Ak
-            AkT = AkT @ AkT
             size = np.einsum("bij,bij->b", Ak, Ak)
             done = size < tol
             stuck = ~np.isfinite(size)
@@ -99,7 +101,7 @@ def _smith_block(A, Q, F, max_doublings):
                 X_out[active[done]] = X[done]
                 converged[active[done]] = True
                 keep = ~(done | stuck)
-                active, X, Ak, AkT = active[keep], X[keep], Ak[keep], AkT[keep]
+                active, X, Ak = active[keep], X[keep], Ak[keep]
             if active.size == 0:
                 break
         X_out = (X_out + _transpose(X_out)) / 2

@@ -33,6 +33,7 @@ from functools import cached_property
 import numpy as np
 
 from ._checks import _array, _at, _broadcast, _square, _symmetric, _transpose
+from ._parallel import _blockwise
 from .lyapunov import _smith
 
 __all__ = [
@@ -141,14 +142,14 @@ def _sda(A, G, H, max_iter: int = 60, tol: float = 1e-15) -> tuple:
     """SDA on flat (batch, n, n) arrays; returns (P, converged)."""
     P = np.empty_like(A)
     ok = np.zeros(A.shape[0], dtype=bool)
-    for start in range(0, A.shape[0], _BLOCK):
-        part = slice(start, start + _BLOCK)
+
+    def kernel(part: slice) -> None:
         try:
             P[part], ok[part] = _sda_block(A[part], G[part], H[part], max_iter, tol)
         except np.linalg.LinAlgError:
             # An exactly singular matrix in the block (a shift that hits an
             # eigenvalue, or a member without a solution): retry one by one.
-            for i in range(part.start, min(part.stop, A.shape[0])):
+            for i in range(part.start, part.stop):
                 for factor in (1.0, 1.618, 0.618):
                     try:
                         P[i:i + 1], ok[i:i + 1] = _sda_block(
@@ -156,6 +157,8 @@ def _sda(A, G, H, max_iter: int = 60, tol: float = 1e-15) -> tuple:
                         break
                     except np.linalg.LinAlgError:
                         ok[i] = False
+
+    _blockwise(kernel, A.shape[0], _BLOCK)
     return P, ok
 
 

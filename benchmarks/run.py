@@ -105,15 +105,94 @@ def section_codegen(args) -> None:
         f"target >= 100x {note}")
 
 
-SECTIONS = {"codegen": section_codegen}
+def _absorber_plants(size: int, seed: int = SEED) -> tuple:
+    from avabsorber.generated import absorber
+
+    rng = np.random.default_rng(seed)
+    p = absorber_parameters(size, rng)
+    rho3 = 10 ** rng.uniform(-7, -2, size)
+    A, B1, B2 = absorber.state_space(**p)
+    Q, N, R = absorber.cost(**p, rho1=5e4, rho2=5e3, rho3=rho3)
+    return tuple(np.ascontiguousarray(x) for x in (A, B1, B2, Q, N, R))
+
+
+def section_riccati(args) -> None:
+    import control
+    import scipy.linalg as sl
+
+    import avabsorber as av
+
+    size = args.size_riccati
+    A, B1, B2, Q, N, R = _absorber_plants(size)
+    eye = np.eye(A.shape[-1])
+    P, res = av.solve_care(A, B2, Q, R, N, return_residual=True)
+    t_ours = best(lambda: av.solve_care(A, B2, Q, R, N))
+    n_scipy = min(size, args.loop_limit)
+    t_scipy = best(lambda: [sl.solve_continuous_are(A[i], B2[i], Q[i], R[i], e=eye, s=N[i])
+                            for i in range(n_scipy)], repeat=1) * size / n_scipy
+    n_ctrl = min(size, args.control_limit)
+    t_ctrl = best(lambda: [control.lqr(A[i], B2[i], Q[i], R[i], N[i]) for i in range(n_ctrl)],
+                  repeat=1) * size / n_ctrl
+    Ps = np.array([sl.solve_continuous_are(A[i], B2[i], Q[i], R[i], e=eye, s=N[i]) for i in range(0, size, 97)])
+    err = (np.linalg.norm(P[::97] - Ps, axis=(1, 2)) / np.linalg.norm(Ps, axis=(1, 2))).max()
+    scaled = f"(scipy loop on {n_scipy}, control on {n_ctrl}, scaled)"
+    row("riccati", "solve_care (SDA)", size, t_ours, t_scipy, "scipy solve_continuous_are loop",
+        f"target >= 30x; vs control.lqr loop {t_ctrl / t_ours:.0f}x ({t_ctrl * 1e3:.0f} ms); "
+        f"max residual {res.max():.1e}, max |P - P_scipy|/|P| {err:.1e} {scaled}")
+    t_lqr = best(lambda: av.lqr(A, B2, Q, R, N))
+    row("riccati", "lqr (P and G)", size, t_lqr, t_ctrl, "control.lqr loop", scaled)
+
+
+def section_lyapunov(args) -> None:
+    import scipy.linalg as sl
+
+    import avabsorber as av
+
+    size = args.size_lyapunov
+    A, B1, *_ = _absorber_plants(size)
+    X = av.covariance(A, B1)
+    res = av.lyapunov_residual(A, X, B1 @ np.transpose(B1, (0, 2, 1)))
+    t_ours = best(lambda: av.covariance(A, B1))
+    t_scipy = best(lambda: [sl.solve_continuous_lyapunov(A[i], -B1[i] @ B1[i].T) for i in range(size)],
+                   repeat=1)
+    row("lyapunov", "covariance (Smith doubling)", size, t_ours, t_scipy,
+        "scipy solve_continuous_lyapunov loop", f"target >= 20x; max residual {res.max():.1e}")
+
+
+def section_simulate(args) -> None:
+    import avabsorber as av
+
+    sys.path.insert(0, str(ROOT / "tests"))
+    from helpers import WEIGHTS_ACTIVE, paper_absorber
+
+    design = av.lqr_design("absorber", **paper_absorber(), **WEIGHTS_ACTIVE)
+    R, T = args.realisations, args.steps
+    W = av.road.paper_intensity("C", 25.0)
+
+    def run():
+        av.simulate_road(design, W, 1e-3, T, realisations=R,
+                         outputs=("sprung_acceleration", "tyre_deflection"), rng=SEED)
+
+    t = best(run, repeat=2)
+    row("simulate", f"simulate_road {R} roads x {T} steps", R * T, t, extra="target <= 1000 ms")
+
+
+SECTIONS = {"codegen": section_codegen, "riccati": section_riccati,
+            "lyapunov": section_lyapunov, "simulate": section_simulate}
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("sections", nargs="*", choices=[*SECTIONS, []], default=[])
+    parser.add_argument("sections", nargs="*", default=[], help=f"any of {', '.join(SECTIONS)}")
     parser.add_argument("--size-codegen", type=int, default=100_000)
+    parser.add_argument("--size-riccati", type=int, default=10_000)
+    parser.add_argument("--size-lyapunov", type=int, default=10_000)
+    parser.add_argument("--realisations", type=int, default=1000)
+    parser.add_argument("--steps", type=int, default=10_000)
     parser.add_argument("--loop-limit", type=int, default=100_000,
                         help="largest number of designs a slow baseline loop runs before scaling")
+    parser.add_argument("--control-limit", type=int, default=300,
+                        help="designs the python-control loop runs before scaling (15 ms each)")
     args = parser.parse_args()
     import scipy
 
@@ -121,6 +200,8 @@ def main() -> None:
           f"{os.cpu_count()} cores")
     print(f"{'section':9s} {'routine':38s} {'batch':>8} {'time':>13} {'ratio':>10} baseline")
     for name in args.sections or SECTIONS:
+        if name not in SECTIONS:
+            parser.error(f"unknown section {name!r}; choose from {', '.join(SECTIONS)}")
         SECTIONS[name](args)
 
 
