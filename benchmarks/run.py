@@ -177,7 +177,22 @@ def section_simulate(args) -> None:
     row("simulate", f"simulate_road {R} roads x {T} steps", R * T, t, extra="target <= 1000 ms")
 
 
-SECTIONS = {"codegen": section_codegen, "riccati": section_riccati,
+def section_reproduce(args) -> None:
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as tmp:
+        cmd = [sys.executable, "-m", "avabsorber", "reproduce", "--out", tmp, "--force"]
+
+        def run():
+            res = subprocess.run(cmd, capture_output=True, text=True)
+            if res.returncode:
+                raise SystemExit(f"reproduce failed:\n{res.stderr[-2000:]}")
+
+        t = best(run, repeat=2)
+    row("reproduce", "avabsorber reproduce (wall)", "paper", t, extra="target <= 15000 ms")
+
+
+SECTIONS = {"codegen": section_codegen, "reproduce": section_reproduce, "riccati": section_riccati,
             "lyapunov": section_lyapunov, "simulate": section_simulate}
 
 

@@ -1,0 +1,158 @@
+"""The paper's Figures 2-6, 8 and 9 from a :class:`~avabsorber.reproduce.Reproduction`.
+
+Line styles follow the paper: conventional suspension dashed black, passive
+absorber solid grey, active absorber solid black; in Figures 5, 8 and 9 the
+other system (standard suspension, active suspension) is solid grey.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["FIGURES", "write_figures"]
+
+FIGURES = (
+    "fig2_J_vs_damping.png",
+    "fig3_frequency_response.png",
+    "fig4_comfort_handling.png",
+    "fig5_time_response.png",
+    "fig6_absorber_stroke_power.png",
+    "fig8_active_suspension.png",
+    "fig9_control_force.png",
+)
+
+STYLE = {
+    "conventional": dict(color="black", linestyle="--", linewidth=1.4, label="conventional (c = copt)"),
+    "passive_absorber": dict(color="0.55", linestyle="-", linewidth=1.8, label="passive absorber"),
+    "active_absorber": dict(color="black", linestyle="-", linewidth=1.6, label="active absorber"),
+    "active_suspension": dict(color="0.55", linestyle="-", linewidth=1.8, label="active suspension"),
+}
+PANELS = (
+    ("sprung_acceleration", "sprung-mass acceleration\n[(m/s²) per m/s]"),
+    ("suspension_stroke", "suspension stroke\n[m per m/s]"),
+    ("tyre_deflection", "tyre deflection\n[m per m/s]"),
+)
+
+
+def _pyplot():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    plt.rcParams.update({"figure.dpi": 110, "font.size": 9, "axes.grid": True, "grid.alpha": 0.3,
+                         "savefig.bbox": "tight"})
+    return plt
+
+
+def _frequency_panels(plt, r, names, title):
+    f = r.omega / (2 * np.pi)
+    fig, axes = plt.subplots(3, 1, figsize=(6.4, 8.0), sharex=True)
+    for ax, (output, label) in zip(axes, PANELS):
+        for name in names:
+            ax.loglog(f, np.abs(r.responses[name][output]), **STYLE[name])
+        ax.set_ylabel(label)
+    axes[-1].set_xlabel("frequency [Hz]")
+    axes[0].legend(loc="lower left")
+    axes[0].set_title(title)
+    return fig
+
+
+def write_figures(r, out: Path) -> list:
+    """Write every figure into ``out``; returns their paths."""
+    plt = _pyplot()
+    out = Path(out)
+    paths = []
+
+    def save(fig, name):
+        path = out / name
+        fig.savefig(path)
+        plt.close(fig)
+        paths.append(path)
+
+    # Figure 2
+    fig, ax = plt.subplots(figsize=(6.4, 4.0))
+    for kind, style, offset in (("passive", STYLE["passive_absorber"], (-30, 12)),
+                                ("active", STYLE["active_absorber"], (6, -16))):
+        J = r.sweeps[kind].J
+        ax.plot(r.xi, J, **style)
+        x = r.xi_opt[kind]
+        j = r.J[f"{kind}_absorber"]
+        ax.plot([x], [j], "o", color=style["color"])
+        ax.annotate(f"ξ_opt = {x:.3f}", (x, j), textcoords="offset points", xytext=offset,
+                    color=style["color"])
+    ax.axhline(r.J["conventional"], **STYLE["conventional"])
+    ax.set_xlabel("damping ratio ξ = c / (2 √(ms k))")
+    ax.set_ylabel("J per unit road-velocity intensity [s⁻³]")
+    ax.set_title("Figure 2: J(ξ), stated weights (ρ1 = 5e4, ρ2 = 5e3)")
+    ax.legend()
+    save(fig, FIGURES[0])
+
+    # Figure 3
+    save(_frequency_panels(plt, r, ("conventional", "passive_absorber", "active_absorber"),
+                           "Figure 3: frequency response per unit road velocity h'"), FIGURES[1])
+
+    # Figure 4
+    fig, ax = plt.subplots(figsize=(6.4, 4.6))
+    sw = np.sqrt(r.W)
+    for kind, style, dy in (("passive", STYLE["passive_absorber"], 8), ("active", STYLE["active_absorber"], -14)):
+        s = r.sweeps[kind]
+        tyre = s.rms["tyre_deflection"] * sw * 1e3
+        acc = s.rms["sprung_acceleration"] * sw
+        ax.plot(tyre, acc, **style)
+        i = int(np.argmin(np.abs(r.xi - r.xi_opt[kind])))
+        ax.plot([tyre[i]], [acc[i]], "o", color=style["color"])
+        ax.annotate(f"{kind} ξ_opt {r.xi_opt[kind]:.2f}", (tyre[i], acc[i]), textcoords="offset points",
+                    xytext=(6, dy), color=style["color"])
+        for label, k in (("comfort", np.argmin(acc)), ("handling", np.argmin(tyre))):
+            ax.plot([tyre[k]], [acc[k]], "s", mfc="none", color=style["color"])
+            ax.annotate(f"{label} ξ {r.xi[k]:.2f}", (tyre[k], acc[k]), textcoords="offset points",
+                        xytext=(6, dy), color=style["color"], fontsize=8)
+    ax.set_xlabel("r.m.s. tyre deflection [mm]")
+    ax.set_ylabel("r.m.s. sprung-mass acceleration [m/s²]")
+    ax.set_title("Figure 4: comfort vs handling over ξ (class C road, 25 m/s)")
+    ax.legend(loc="upper right")
+    save(fig, FIGURES[2])
+
+    # Figure 5
+    conv, act = r.simulation["conventional"], r.simulation["active_absorber"]
+    t = conv.t
+    fig, axes = plt.subplots(2, 1, figsize=(6.4, 5.6), sharex=True)
+    for ax, (output, label, scale) in zip(axes, (("sprung_acceleration", "acceleration [m/s²]", 1.0),
+                                                 ("tyre_deflection", "tyre deflection [mm]", 1e3))):
+        ax.plot(t, conv.outputs[output][0] * scale, color="0.6", linewidth=1.8, label="conventional suspension")
+        ax.plot(t, act.outputs[output][0] * scale, color="black", linewidth=0.8, label="active absorber")
+        ax.set_ylabel(label)
+    axes[0].legend(loc="upper right")
+    axes[0].set_title("Figure 5: white-noise road velocity, class C, 25 m/s, 250 m")
+    axes[-1].set_xlabel("time [s]")
+    save(fig, FIGURES[3])
+
+    # Figure 6
+    fig, axes = plt.subplots(2, 1, figsize=(6.4, 5.6), sharex=True)
+    axes[0].plot(t, act.outputs["absorber_stroke"][0] * 100, color="black", linewidth=0.8)
+    axes[0].set_ylabel("absorber stroke x5 [cm]")
+    P = act.outputs["actuator_force"][0] * act.outputs["actuator_velocity"][0]
+    axes[1].plot(t, P, color="black", linewidth=0.8)
+    axes[1].set_ylabel("power P = u (x6 − x2) [W]")
+    axes[1].set_xlabel("time [s]")
+    axes[0].set_title("Figure 6: active absorber stroke and mechanical power")
+    save(fig, FIGURES[4])
+
+    # Figure 8
+    save(_frequency_panels(plt, r, ("conventional", "active_suspension", "active_absorber"),
+                           "Figure 8: active suspension vs active absorber, per unit h'"), FIGURES[5])
+
+    # Figure 9
+    fig, ax = plt.subplots(figsize=(6.4, 4.0))
+    f = r.omega / (2 * np.pi)
+    for name in ("active_suspension", "active_absorber"):
+        ax.loglog(f, np.abs(r.responses[name]["actuator_force"]), **STYLE[name])
+    ax.set_xlabel("frequency [Hz]")
+    ax.set_ylabel("control force u [N per m/s]")
+    ax.set_title("Figure 9: control force per unit road velocity h'")
+    ax.legend()
+    save(fig, FIGURES[6])
+    return paths
