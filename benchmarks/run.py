@@ -43,6 +43,13 @@ def row(section, routine, batch, ours, baseline=None, baseline_name="", extra=""
     print(f"{section:9s} {routine:38s} {batch:>8} {ours * 1e3:10.2f} ms {ratio} {base} {extra}", flush=True)
 
 
+def _command(*args: str) -> None:
+    """Run ``avabsorber ARGS`` in a fresh interpreter; stop the benchmark if it fails."""
+    res = subprocess.run([sys.executable, "-m", "avabsorber", *args], capture_output=True, text=True)
+    if res.returncode:
+        raise SystemExit(f"avabsorber {' '.join(args)} failed:\n{res.stdout[-2000:]}{res.stderr[-2000:]}")
+
+
 def absorber_parameters(size: int, rng: np.random.Generator) -> dict:
     """Random physically valid absorber designs around Table 1 of the paper."""
     ms = 454.5
@@ -59,14 +66,7 @@ def absorber_parameters(size: int, rng: np.random.Generator) -> dict:
 
 def section_codegen(args) -> None:
     # 1. `avabsorber derive --check` from a cold interpreter, SymPy import included.
-    cmd = [sys.executable, "-m", "avabsorber", "derive", "--check"]
-
-    def run_check():
-        res = subprocess.run(cmd, capture_output=True, text=True)
-        if res.returncode:
-            raise SystemExit(f"derive --check failed:\n{res.stdout[-2000:]}{res.stderr}")
-
-    t = best(run_check, repeat=3)
+    t = best(lambda: _command("derive", "--check"), repeat=3)
     row("codegen", "avabsorber derive --check (wall)", "catalogue", t, extra="target <= 3000 ms")
 
     # 2. generated state_space + cost vs a Python loop over sympy.lambdify.
@@ -181,14 +181,7 @@ def section_reproduce(args) -> None:
     import tempfile
 
     with tempfile.TemporaryDirectory() as tmp:
-        cmd = [sys.executable, "-m", "avabsorber", "reproduce", "--out", tmp, "--force"]
-
-        def run():
-            res = subprocess.run(cmd, capture_output=True, text=True)
-            if res.returncode:
-                raise SystemExit(f"reproduce failed:\n{res.stderr[-2000:]}")
-
-        t = best(run, repeat=2)
+        t = best(lambda: _command("reproduce", "--out", tmp, "--force"), repeat=2)
     row("reproduce", "avabsorber reproduce (wall)", "paper", t, extra="target <= 15000 ms")
 
 
