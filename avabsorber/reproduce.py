@@ -110,6 +110,21 @@ def _frequency_responses(designs: dict, omega: np.ndarray) -> dict:
     return out
 
 
+def _c7(peak: dict) -> tuple:
+    """Peak-gain ratios of the active absorber behind C7, and whether C7 holds."""
+    a, c, p = peak["active_absorber"], peak["conventional"], peak["passive_absorber"]
+    ratios = {
+        "acceleration_peak_ratio_to_conventional": a["sprung_acceleration"] / c["sprung_acceleration"],
+        "acceleration_peak_ratio_to_passive": a["sprung_acceleration"] / p["sprung_acceleration"],
+        "tyre_peak_ratio_to_conventional": a["tyre_deflection"] / c["tyre_deflection"],
+        "tyre_peak_ratio_to_passive": a["tyre_deflection"] / p["tyre_deflection"],
+        "stroke_peak_ratio_to_conventional": a["suspension_stroke"] / c["suspension_stroke"],
+    }
+    holds = all(v < 1 for k, v in ratios.items() if not k.startswith("stroke")) \
+        and ratios["stroke_peak_ratio_to_conventional"] > 1
+    return ratios, holds
+
+
 def _pareto(x: np.ndarray, y: np.ndarray) -> np.ndarray:
     """Mask of the points not dominated in (x, y), both to be minimised."""
     order = np.argsort(x)
@@ -200,20 +215,10 @@ def reproduce(progress=None) -> Reproduction:
     t1 = time.perf_counter()
     responses = _frequency_responses(designs, OMEGA)
     peak = {n: {o: float(np.abs(h).max()) for o, h in r.items()} for n, r in responses.items()}
-    rms_unit = {n: {o: float(v) for o, v in d.rms(W).items()} for n, d in designs.items()}
-    a, c_, pa = peak["active_absorber"], peak["conventional"], peak["passive_absorber"]
-    c7 = {
-        "acceleration_peak_ratio_to_conventional": a["sprung_acceleration"] / c_["sprung_acceleration"],
-        "acceleration_peak_ratio_to_passive": a["sprung_acceleration"] / pa["sprung_acceleration"],
-        "tyre_peak_ratio_to_conventional": a["tyre_deflection"] / c_["tyre_deflection"],
-        "tyre_peak_ratio_to_passive": a["tyre_deflection"] / pa["tyre_deflection"],
-        "stroke_peak_ratio_to_conventional": a["suspension_stroke"] / c_["suspension_stroke"],
-    }
-    holds = (c7["acceleration_peak_ratio_to_conventional"] < 1 and c7["acceleration_peak_ratio_to_passive"] < 1
-             and c7["tyre_peak_ratio_to_conventional"] < 1 and c7["tyre_peak_ratio_to_passive"] < 1
-             and c7["stroke_peak_ratio_to_conventional"] > 1)
+    rms_road = {n: {o: float(v) for o, v in d.rms(W).items()} for n, d in designs.items()}
+    c7, holds = _c7(peak)
     rms_note = ", ".join(
-        f"{o} r.m.s. {rms_unit['active_absorber'][o] / rms_unit['conventional'][o]:.3f}x conventional"
+        f"{o} r.m.s. {rms_road['active_absorber'][o] / rms_road['conventional'][o]:.3f}x conventional"
         for o in ("sprung_acceleration", "tyre_deflection", "suspension_stroke"))
     claims["C7"] = dict(paper=paper.CLAIMS[6].statement, computed=c7, status="holds" if holds else "fails",
                         note="peak gains over 0.1-100 Hz (ratios < 1: the active absorber is lower); "
@@ -245,7 +250,7 @@ def reproduce(progress=None) -> Reproduction:
     conv_sim, act_sim = simulation["conventional"], simulation["active_absorber"]
     std_red = {o: 100 * (1 - act_sim.outputs[o].std(axis=-1) / conv_sim.outputs[o].std(axis=-1))
                for o in ("sprung_acceleration", "tyre_deflection")}
-    stationary = {o: 100 * (1 - rms_unit["active_absorber"][o] / rms_unit["conventional"][o])
+    stationary = {o: 100 * (1 - rms_road["active_absorber"][o] / rms_road["conventional"][o])
                   for o in ("sprung_acceleration", "tyre_deflection")}
     claim9 = paper.CLAIMS[8]
     status9 = "reproduced" if all(abs(stationary[o] - claim9.paper[o]) <= claim9.tolerance[o]
@@ -266,7 +271,7 @@ def reproduce(progress=None) -> Reproduction:
         note=f"median over {REALISATIONS} realisations of the 250 m maxima (5-95 %: stroke "
              f"{np.percentile(stroke_max, 5):.3f}-{np.percentile(stroke_max, 95):.3f} m, power "
              f"{np.percentile(power_max, 5):.0f}-{np.percentile(power_max, 95):.0f} W); stationary r.m.s. "
-             f"stroke {rms_unit['active_absorber']['absorber_stroke'] * np.sqrt(W):.3f} m, mean power "
+             f"stroke {rms_road['active_absorber']['absorber_stroke']:.3f} m, mean power "
              f"{float(P.mean()):.2f} W")
     timings["figures 5-6"] = time.perf_counter() - t2
 
@@ -293,7 +298,7 @@ def reproduce(progress=None) -> Reproduction:
                          note="gain ratios active suspension / active absorber at the conventional car's body "
                               "resonance and wheel hop; 'much lower' read as < 0.7, 'no gain' as > 0.9")
     c12 = {"peak_force_ratio": s_["actuator_force"] / ab["actuator_force"],
-           "rms_force_ratio": rms_unit["active_suspension"]["actuator_force"] / rms_unit["active_absorber"]["actuator_force"]}
+           "rms_force_ratio": rms_road["active_suspension"]["actuator_force"] / rms_road["active_absorber"]["actuator_force"]}
     claims["C12"] = dict(paper=paper.CLAIMS[11].statement, computed=c12,
                          status="holds" if c12["peak_force_ratio"] > 2 else "fails",
                          note="'far above' read as a peak force gain more than twice the active absorber's")
@@ -312,7 +317,7 @@ def reproduce(progress=None) -> Reproduction:
         sweeps={"passive": sp, "active": sa}, xi_opt={"passive": xp, "active": xa},
         J={"conventional": Jc, "passive_absorber": Jp, "active_absorber": Ja},
         designs=designs, omega=OMEGA, responses=responses, simulation=simulation,
-        statistics={"rms_per_unit_W": rms_unit, "peak_gain": peak}, claims=claims,
+        statistics={"rms_on_the_road": rms_road, "peak_gain_per_unit_road_velocity": peak}, claims=claims,
         alternatives=alternatives, assumptions=assumptions, timings=timings,
     )
 
@@ -326,6 +331,9 @@ def _claims_under_weights(p: dict, rho1: float, rho2: float, W: float, steps: in
     conv = passive_design("conventional", **_quarter_car(p, p["copt"]), rho1=rho1, rho2=rho2)
     Jc = float(conv.cost())
     act = lqr_design("absorber", **_absorber(p, damping_from_ratio(xa, p["ms"], p["k"])), **wa)
+    pas = passive_design("absorber", **_absorber(p, damping_from_ratio(xp, p["ms"], p["k"])), **wp)
+    responses = _frequency_responses({"conventional": conv, "passive_absorber": pas, "active_absorber": act}, OMEGA)
+    c7, holds7 = _c7({n: {o: float(np.abs(h).max()) for o, h in r.items()} for n, r in responses.items()})
     ra, rc = act.rms(W), conv.rms(W)
     sim = simulate_road(act, W, DT, steps, realisations=REALISATIONS,
                         outputs=("absorber_stroke", "actuator_force", "actuator_velocity"), rng=SEED)
@@ -333,6 +341,7 @@ def _claims_under_weights(p: dict, rho1: float, rho2: float, W: float, steps: in
     return {
         "rho1": rho1, "rho2": rho2, "rho3": wa["rho3"],
         "C2": xp, "C3": xa, "C4": _improvement(Ja, Jc), "C5": _improvement(Ja, Jp), "C6": _improvement(Jp, Jc),
+        "C7": "holds" if holds7 else "fails", "C7_ratios": c7,
         "C9": {o: float(100 * (1 - ra[o] / rc[o])) for o in ("sprung_acceleration", "tyre_deflection")},
         "C10": {"absorber_stroke": float(np.median(np.abs(sim.outputs["absorber_stroke"]).max(axis=-1))),
                 "power": float(np.median(P.max(axis=-1)))},
