@@ -24,6 +24,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
     _add_reproduce(sub)
+    _add_compare(sub)
     seen = set()
     for ep in sorted(entry_points(group="avabsorber.commands"), key=lambda e: e.name):
         if ep.name not in seen:  # one install may be visible twice (e.g. editable + wheel)
@@ -51,13 +52,8 @@ def _run_reproduce(args: argparse.Namespace) -> int:
 
     start = time.perf_counter()
     out: Path = args.out
-    ours = [*FIGURES, "report.md", "report.json"]
-    existing = [name for name in ours if (out / name).exists()]
-    if existing and not args.force:
-        print(f"avabsorber reproduce: {out} already holds {', '.join(existing)}; "
-              "use --force to overwrite or --out for another folder", file=sys.stderr)
+    if not _may_write("reproduce", out, [*FIGURES, "report.md", "report.json"], args.force):
         return 1
-    out.mkdir(parents=True, exist_ok=True)
 
     def say(message: str) -> None:
         print(f"[{time.perf_counter() - start:5.1f} s] {message}", flush=True)
@@ -71,6 +67,72 @@ def _run_reproduce(args: argparse.Namespace) -> int:
     print()
     print(f"wrote {len(figures)} figures, report.md and report.json to {out} "
           f"in {time.perf_counter() - start:.1f} s")
+    return 0
+
+
+def _may_write(command: str, out: Path, names: list, force: bool) -> bool:
+    """Create ``out``; refuse (False) when it already holds one of ``names`` and not ``force``."""
+    existing = [name for name in names if (out / name).exists()]
+    if existing and not force:
+        print(f"avabsorber {command}: {out} already holds {', '.join(existing)}; "
+              "use --force to overwrite or --out for another folder", file=sys.stderr)
+        return False
+    out.mkdir(parents=True, exist_ok=True)
+    return True
+
+
+def _add_compare(sub) -> None:
+    p = sub.add_parser(
+        "compare",
+        help="compare the shipped layouts on equal terms: r.m.s. comfort against road holding",
+        description="Sweep every shipped layout's suspension damping with the paper's weights and road, "
+                    "and write compare_layouts.png, compare_layouts.md and compare_layouts.json.",
+    )
+    p.add_argument("--out", type=Path, default=Path("results"), help="output folder (default ./results)")
+    p.add_argument("--force", action="store_true", help="overwrite results already in the folder")
+    p.set_defaults(func=_run_compare)
+
+
+def _run_compare(args: argparse.Namespace) -> int:
+    import json
+
+    from .compare import compare_layouts, table
+    from .figures import COMPARISON_FIGURE, write_comparison_figure
+
+    start = time.perf_counter()
+    names = [COMPARISON_FIGURE, "compare_layouts.md", "compare_layouts.json"]
+    if not _may_write("compare", args.out, names, args.force):
+        return 1
+    results = compare_layouts()
+    rows = table(results)
+    write_comparison_figure(results, args.out)
+    cols = [("layout", "layout", "{}"), ("added_mass_kg", "added kg", "{:.1f}"), ("xi_opt", "xi_opt", "{:.3f}"),
+            ("J_per_unit_W", "J / W", "{:.4g}"), ("rms_acceleration", "acc m/s^2", "{:.3f}"),
+            ("rms_driver_acceleration", "driver m/s^2", "{:.3f}"),
+            ("rms_tyre_deflection", "tyre mm", "{:.2f}"), ("rms_suspension_stroke", "stroke mm", "{:.2f}"),
+            ("rms_force", "force N", "{:.1f}")]
+    scale = {"rms_tyre_deflection": 1e3, "rms_suspension_stroke": 1e3}
+
+    def cell(row, key, fmt):
+        value = row[key]
+        if isinstance(value, float):
+            if value != value:  # NaN: the layout has no such output
+                return "-"
+            value *= scale.get(key, 1.0)
+        return fmt.format(value)
+
+    md = ["# Layouts compared on equal terms", "",
+          "Class C road at 25 m/s (W = 2 pi Gr V), the paper's weights (rho1 = 5e4, rho2 = 5e3, "
+          "rho3 = 1e-5 for active designs), each layout at the damping ratio that minimises its J. "
+          "Absorbers add ms/20 and are tuned by Den Hartog's rule on the mode they target; the seat "
+          "model keeps the total sprung mass; the inerter's inertance minimises J.", "",
+          "| " + " | ".join(h for _, h, _ in cols) + " |", "|" + "---|" * len(cols)]
+    md += ["| " + " | ".join(cell(r, k, f) for k, _, f in cols) + " |" for r in rows]
+    md += ["", f"![comparison]({COMPARISON_FIGURE})", ""]
+    (args.out / "compare_layouts.md").write_text("\n".join(md), encoding="utf-8")
+    (args.out / "compare_layouts.json").write_text(json.dumps({"rows": rows}, indent=2) + "\n", encoding="utf-8")
+    print("\n".join(md[5:-2]))
+    print(f"\nwrote {', '.join(names)} to {args.out} in {time.perf_counter() - start:.1f} s")
     return 0
 
 

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["FIGURES", "write_figures"]
+__all__ = ["FIGURES", "COMPARISON_FIGURE", "write_figures", "write_comparison_figure"]
 
 FIGURES = (
     "fig2_J_vs_damping.png",
@@ -22,6 +22,8 @@ FIGURES = (
     "fig8_active_suspension.png",
     "fig9_control_force.png",
 )
+
+COMPARISON_FIGURE = "compare_layouts.png"
 
 STYLE = {
     "conventional": dict(color="black", linestyle="--", linewidth=1.4, label="conventional (c = copt)"),
@@ -156,3 +158,27 @@ def write_figures(r, out: Path) -> list:
     ax.legend()
     save(fig, FIGURES[6])
     return paths
+
+
+def write_comparison_figure(results: list, out: Path) -> Path:
+    """r.m.s. acceleration against r.m.s. tyre deflection over xi, one curve a layout."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(7.2, 5.2))
+    markers = "os^vDP*Xh<>"
+    for i, r in enumerate(results):
+        tyre = r.rms["tyre_deflection"] * 1e3
+        acc = r.rms["sprung_acceleration"]
+        line, = ax.plot(tyre, acc, linestyle="--" if r.model == "conventional" else "-",
+                        linewidth=1.3, label=f"{r.label} (ξ_opt {r.xi_opt:.2f})")
+        j = int(np.argmin(np.abs(r.xi - r.xi_opt)))
+        ax.plot([tyre[j]], [acc[j]], markers[i % len(markers)], color=line.get_color(), markersize=7)
+    ax.set_xlabel("r.m.s. tyre deflection [mm]")
+    ax.set_ylabel("r.m.s. sprung-mass acceleration [m/s²]")
+    ax.set_title("Layouts on equal terms, ξ from 0.05 to 1.5 (markers: least J)\nclass C road at 25 m/s, "
+                 "the paper's weights; absorbers add ms/20")
+    ax.set_xlim(left=max(0.0, ax.get_xlim()[0]))
+    ax.legend(fontsize=7, loc="upper right")
+    path = Path(out) / COMPARISON_FIGURE
+    fig.savefig(path)
+    plt.close(fig)
+    return path

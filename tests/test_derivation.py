@@ -90,7 +90,7 @@ def test_cost_is_weighted_outputs(name):
     quad = (x.T * model.Q * x)[0]
     if model.controls:
         quad += 2 * (x.T * model.N * u)[0] + (u.T * model.R * u)[0]
-    assert sp.expand(quad - integrand) == 0
+    assert sp.cancel(sp.together(quad - integrand)) == 0
 
 
 def test_active_suspension_actuator_acts_between_bodies():

@@ -6,4 +6,11 @@ Each module defines ``LAYOUT``; :data:`CATALOGUE` lists them in the order
 
 __all__ = ["CATALOGUE"]
 
-CATALOGUE = ("conventional", "absorber", "active_suspension")
+CATALOGUE = (
+    "conventional",
+    "absorber",
+    "active_suspension",
+    "wheel_absorber",
+    "seat_absorber",
+    "inerter_suspension",
+)

@@ -1,0 +1,105 @@
+"""The layouts beyond the paper: derived, usable by the runtime, cross-checked."""
+
+import numpy as np
+import pytest
+import scipy.linalg as sl
+
+import avabsorber as av
+from avabsorber.compare import compare_layouts, table
+from avabsorber.reproduce import reference_parameters
+from conftest import run_cli
+
+P = reference_parameters()
+W = av.road.paper_intensity("C", 25.0)
+BASE = {"ms": P["ms"], "mn": P["mn"], "k": P["k"], "kp": P["kp"], "c": P["copt"]}
+VALUES = {
+    "wheel_absorber": BASE | {"mw": 22.7, "kw": 2.0e4, "cw": 300.0},
+    "seat_absorber": BASE | {"ms": P["ms"] - 20.0, "md": P["md"], "kd": P["kd"], "cd": P["cd"],
+                             "mh": 20.0, "ks": 12633.0, "cs": 301.0},
+    "inerter_suspension": BASE | {"b": 40.0},
+}
+WEIGHTS = {"rho1": 5e4, "rho2": 5e3, "rho3": 1e-5}
+
+
+def weights_for(model):
+    return {w: WEIGHTS[w] for w in av.load_model(model).weights}
+
+
+@pytest.mark.parametrize("name", sorted(VALUES))
+def test_rms_matches_scipy_directly(name):
+    m = av.load_model(name)
+    values = VALUES[name]
+    design = av.passive_design(m, **values, **weights_for(name))
+    A, B1, _ = (np.asarray(x) for x in m.state_space(**values))
+    C, _ = (np.asarray(x) for x in m.output_matrices(**values))
+    X = sl.solve_continuous_lyapunov(A, -W * B1 @ B1.T)
+    expected = np.sqrt(np.diag(C @ X @ C.T))
+    got = design.rms(W)
+    for i, o in enumerate(m.outputs):
+        assert got[o] == pytest.approx(expected[i], rel=1e-9, abs=1e-15), o
+    H = av.frequency_response(design.A, design.B1, design.C, omega=[2 * np.pi * 1.3])
+    direct = C @ np.linalg.solve(2j * np.pi * 1.3 * np.eye(A.shape[0]) - A, B1)
+    np.testing.assert_allclose(H[0], direct, rtol=1e-10)
+
+
+@pytest.mark.parametrize("name", ["wheel_absorber", "seat_absorber"])
+def test_lqr_where_there_is_an_actuator(name):
+    m = av.load_model(name)
+    values = VALUES[name]
+    design = av.lqr_design(m, **values, **WEIGHTS)
+    A, B1, B2 = (np.asarray(x) for x in m.state_space(**values))
+    Q, N, R = (np.asarray(x) for x in m.cost(**values, **WEIGHTS))
+    P_ = sl.solve_continuous_are(A, B2, Q, R, s=N)
+    np.testing.assert_allclose(design.lqr.P, P_, rtol=1e-8, atol=1e-10 * np.abs(P_).max())
+    assert design.lqr.poles.real.max() < 0
+    assert design.cost() <= av.passive_design(m, **values, **WEIGHTS).cost()
+
+
+def test_zero_inertance_is_the_conventional_car():
+    inerter = av.load_model("inerter_suspension").state_space(**(BASE | {"b": 0.0}))
+    conventional = av.load_model("conventional").state_space(**BASE)
+    for a, b in zip(inerter, conventional):
+        np.testing.assert_allclose(a, b, rtol=1e-15)
+
+
+def test_inerter_force_is_b_times_relative_acceleration():
+    """Momentum check: (ms zs'' + mn zn'') is the tyre force alone, whatever b."""
+    m = av.load_model("inerter_suspension")
+    A, B1, _ = (np.asarray(x) for x in m.state_space(**(BASE | {"b": 60.0})))
+    x = np.random.default_rng(1).standard_normal(4)
+    acc_s, acc_n = (A @ x)[1], (A @ x)[3]
+    assert BASE["ms"] * acc_s + BASE["mn"] * acc_n == pytest.approx(-BASE["kp"] * x[2], rel=1e-12)
+    # and the inerter stiffens the relative motion: b (zs'' - zn'') balances the spring and damper
+    rel = acc_s - acc_n
+    f_inerter = -(BASE["ms"] * acc_s + BASE["k"] * x[0] + BASE["c"] * (x[1] - x[3]))
+    assert f_inerter == pytest.approx(60.0 * rel, rel=1e-12)
+
+
+def test_seat_output_is_driver_acceleration():
+    m = av.load_model("seat_absorber")
+    values = VALUES["seat_absorber"]
+    A, _, _ = (np.asarray(x) for x in m.state_space(**values))
+    C, D = (np.asarray(x) for x in m.output_matrices(**values))
+    i = m.output_index("driver_acceleration")
+    j = 2 * [b for b in ("s", "n", "d", "h")].index("h") + 1  # the driver's velocity state
+    np.testing.assert_allclose(C[i], A[j], rtol=1e-15)
+
+
+def test_compare_on_equal_terms():
+    results = compare_layouts()
+    rows = {r["model"] + ("/active" if res.active else ""): r for r, res in zip(table(results), results)}
+    assert rows["absorber"]["added_mass_kg"] == rows["wheel_absorber"]["added_mass_kg"] == pytest.approx(P["ms"] / 20)
+    # the J-optimal design of each layout is the minimum of its own sweep
+    for res in results:
+        assert res.J.min() == pytest.approx(res.J[np.argmin(np.abs(res.xi - res.xi_opt))])
+    # an LQR design is never worse in J than the same layout passive
+    assert rows["absorber/active"]["J_per_unit_W"] <= rows["absorber"]["J_per_unit_W"]
+    assert rows["wheel_absorber/active"]["J_per_unit_W"] <= rows["wheel_absorber"]["J_per_unit_W"]
+
+
+def test_compare_command(tmp_path):
+    res = run_cli("compare", "--out", tmp_path)
+    assert res.returncode == 0, res.stderr[-2000:]
+    for name in ("compare_layouts.png", "compare_layouts.md", "compare_layouts.json"):
+        assert (tmp_path / name).stat().st_size > 500
+    assert "wheel absorber, active" in res.stdout
