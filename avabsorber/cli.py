@@ -33,16 +33,22 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _add_results_command(sub, name: str, help: str, description: str, func) -> None:
+    """A sub-command that writes results into --out (refusing to overwrite without --force)."""
+    p = sub.add_parser(name, help=help, description=description)
+    p.add_argument("--out", type=Path, default=Path("results"), help="output folder (default ./results)")
+    p.add_argument("--force", action="store_true", help="overwrite results already in the folder")
+    p.set_defaults(func=func)
+
+
 def _add_reproduce(sub) -> None:
-    p = sub.add_parser(
-        "reproduce",
+    _add_results_command(
+        sub, "reproduce",
         help="reproduce Section 4 of Reina and Delle Rose (2016): figures and a claim-by-claim report",
         description="Run the paper's Section 4 with its stated parameters and write Figures 2-6, 8, 9, "
                     "report.md and report.json.",
+        func=_run_reproduce,
     )
-    p.add_argument("--out", type=Path, default=Path("results"), help="output folder (default ./results)")
-    p.add_argument("--force", action="store_true", help="overwrite results already in the folder")
-    p.set_defaults(func=_run_reproduce)
 
 
 def _run_reproduce(args: argparse.Namespace) -> int:
@@ -82,15 +88,13 @@ def _may_write(command: str, out: Path, names: list, force: bool) -> bool:
 
 
 def _add_compare(sub) -> None:
-    p = sub.add_parser(
-        "compare",
+    _add_results_command(
+        sub, "compare",
         help="compare the shipped layouts on equal terms: r.m.s. comfort against road holding",
         description="Sweep every shipped layout's suspension damping with the paper's weights and road, "
                     "and write compare_layouts.png, compare_layouts.md and compare_layouts.json.",
+        func=_run_compare,
     )
-    p.add_argument("--out", type=Path, default=Path("results"), help="output folder (default ./results)")
-    p.add_argument("--force", action="store_true", help="overwrite results already in the folder")
-    p.set_defaults(func=_run_compare)
 
 
 def _run_compare(args: argparse.Namespace) -> int:

@@ -58,9 +58,13 @@ class Report:
 def render_catalogue() -> list:
     """Render every shipped layout and the package index."""
     files, names, sources = [], [], []
+    layouts_dir = Path(importlib.util.find_spec(f"{__package__}.layouts").origin).parent
+    # Shared parts (private modules) and the layouts a layout builds on are inputs too.
+    shared = b"".join(p.read_bytes() for p in sorted(layouts_dir.glob("_*.py")))
     for name in CATALOGUE:
         module = importlib.import_module(f"{__package__}.layouts.{name}")
-        source = Path(module.__file__).read_bytes()
+        source = Path(module.__file__).read_bytes() + b"\0" + shared + b"\0" + b"\0".join(
+            (layouts_dir / f"{dep}.py").read_bytes() for dep in _catalogue_imports(module))
         layout = module.LAYOUT
         if layout.name != name:
             raise LayoutError(f"layouts/{name}.py: LAYOUT is named {layout.name!r}, expected {name!r}")
@@ -69,6 +73,12 @@ def render_catalogue() -> list:
         sources.append(source)
     files.append(render_package_index(names, sources))
     return files
+
+
+def _catalogue_imports(module) -> list:
+    """Names of catalogue layouts that ``module`` imports (its parts come from them)."""
+    return sorted(n for n in CATALOGUE if n != module.__name__.rsplit(".", 1)[-1]
+                  and getattr(module, n, None) is not None)
 
 
 def render_layout_files(paths: list) -> list:

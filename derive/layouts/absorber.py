@@ -6,40 +6,26 @@ the sprung mass; u = 0 is the passive absorber.
 """
 
 from avabsorber.derive.layout import (
-    Acceleration, Actuator, ActuatorForce, Body, Damper, Deflection, Layout,
-    RelativeVelocity, Road, Spring,
+    Actuator, ActuatorForce, Body, Damper, Deflection, Layout, RelativeVelocity, Spring,
 )
+
+from ._quarter_car import BODIES, COST_ACTIVE, ELEMENTS, OUTPUTS, ROADS
 
 LAYOUT = Layout(
     name="absorber",
     description="quarter car with an active or passive vibration absorber on the sprung mass",
     reference="Reina and Delle Rose (2016), Figure 1, eqs. (1)-(7), (12)-(14)",
-    bodies=(
-        Body("s", mass="ms", hangs_from="k", description="sprung mass"),
-        Body("n", mass="mn", hangs_from="kp", description="unsprung mass"),
-        Body("d", mass="md", hangs_from="kd", description="absorber mass"),
-    ),
-    roads=(Road("road"),),
-    elements=(
-        Spring("k", "s", "n", stiffness="k"),
-        Damper("c", "s", "n", damping="c"),
-        Spring("kp", "n", "road", stiffness="kp"),
+    bodies=BODIES + (Body("d", mass="md", hangs_from="kd", description="absorber mass"),),
+    roads=ROADS,
+    elements=ELEMENTS + (
         Spring("kd", "d", "s", stiffness="kd"),
         Damper("cd", "d", "s", damping="cd"),
         Actuator("u", "d", "s"),
     ),
-    outputs=(
-        Acceleration("sprung_acceleration", "s", "comfort: sprung-mass acceleration zs''"),
-        Deflection("suspension_stroke", "s", "n", "rattle space: zs - zn"),
-        Deflection("tyre_deflection", "n", "road", "road holding: zn - h"),
+    outputs=OUTPUTS + (
         Deflection("absorber_stroke", "d", "s", "absorber travel: zd - zs"),
         ActuatorForce("actuator_force", "u", "control force u"),
         RelativeVelocity("actuator_velocity", "d", "s", "actuator velocity zd' - zs' (power u*(x6 - x2))"),
     ),
-    cost=(
-        ("sprung_acceleration", 1),
-        ("suspension_stroke", "rho1"),
-        ("tyre_deflection", "rho2"),
-        ("actuator_force", "rho3"),
-    ),
+    cost=COST_ACTIVE,
 )
