@@ -20,8 +20,10 @@ and a shift gamma > 0:
 and H_k -> P quadratically.  E_k -> 0 certifies that the closed loop is stable
 (E_k is the 2^k-th power of the Cayley transform of A - B G).  Every solution's
 relative residual is checked; members above tolerance are refined by a Newton
-step and, if still above it, solved by SciPy.  Members without a stabilising
-solution are diagnosed (stabilisability by the PBH test) and reported by index.
+step and, if still above it, solved by SciPy.  Before solving, (A, B) is
+checked stabilisable: a Routh-Hurwitz certificate clears members whose A is
+stable, the PBH test decides the others.  Members left without a stabilising
+solution are reported by index.
 """
 
 from __future__ import annotations
@@ -62,7 +64,7 @@ def care_residual(A, B, Q, R, N, P) -> np.ndarray:
     """
     PA = P @ A
     K = P @ B + N
-    KRK = K @ np.linalg.solve(R, _transpose(K))
+    KRK = K @ _rsolve(R, _transpose(K))
     res = _transpose(PA) + PA - KRK + Q
     norm = lambda M: np.sqrt((M * M).sum(axis=(-1, -2)))
     scale = norm(Q) + 2 * norm(PA) + norm(KRK)
@@ -92,14 +94,22 @@ def _validate(A, B, Q, R, N) -> tuple:
     _symmetric("Q", Q)
     _symmetric("R", R)
     _positive_definite("R", R)
-    H = Q - N @ np.linalg.solve(R, _transpose(N))
+    H = Q - N @ _rsolve(R, _transpose(N))
     _positive_semidefinite("Q - N R^-1 N^T", (H + _transpose(H)) / 2, _fro(Q),
                            "the cost must be nonnegative")
+    _check_stabilisable(A, B, shape)
     return A, B, Q, R, N, shape
 
 
 # Blocks of the batch that stay in cache while they iterate (see lyapunov).
 _BLOCK = 1024
+
+
+def _rsolve(R: np.ndarray, X: np.ndarray) -> np.ndarray:
+    """R^-1 X for stacks of small R; one actuator (1 x 1) is a division, not a LAPACK call each."""
+    if R.shape[-1] == 1:
+        return X / R
+    return np.linalg.solve(R, X)
 
 
 def _fro(M: np.ndarray) -> np.ndarray:
@@ -108,6 +118,8 @@ def _fro(M: np.ndarray) -> np.ndarray:
 
 def _positive_definite(name: str, M: np.ndarray) -> None:
     """Raise naming the batch indices where symmetric M is not positive definite."""
+    if M.shape[-1] == 1 and (M > 0).all():
+        return
     try:
         np.linalg.cholesky(M)
         return
@@ -214,6 +226,58 @@ def _closed_loop_stable(A, B, G) -> np.ndarray:
     return np.linalg.eigvals(A - B @ G).real.max(axis=-1) < 0
 
 
+def _hurwitz_certificate(A: np.ndarray) -> np.ndarray:
+    """True where A is certainly Hurwitz: Routh-Hurwitz on its characteristic polynomial.
+
+    The coefficients come from the Faddeev-LeVerrier recursion (stacked products
+    only, cheap for a whole batch).  Rounding can only make the test say False
+    for a stable A, never True for an unstable one by more than rounding: members
+    it does not certify get the exact PBH test instead.
+    """
+    n = A.shape[-1]
+    eye = np.eye(n)
+    # Dividing by the geometric mean of |eigenvalues| keeps the signs of their real
+    # parts and brings the coefficients near 1.
+    sign, logdet = np.linalg.slogdet(A)
+    scale = np.where(sign != 0, np.exp(logdet / n), np.abs(A).max(axis=(-1, -2)))
+    scale = np.maximum(scale, np.finfo(float).tiny)[..., None, None]
+    As = A / scale
+    coeffs = [np.ones(A.shape[:-2])]
+    M = np.zeros_like(As)
+    for k in range(1, n + 1):
+        M = As @ M + coeffs[-1][..., None, None] * eye
+        coeffs.append(-np.einsum("...ij,...ji->...", As, M) / k)
+    c = np.stack(coeffs, axis=-1)  # s^n + c1 s^(n-1) + ... + cn
+    ok = (c > 0).all(axis=-1)
+    # Routh array, first column positive
+    rows = [c[..., 0::2], c[..., 1::2]]
+    width = rows[0].shape[-1]
+    rows = [np.concatenate([r, np.zeros(r.shape[:-1] + (width - r.shape[-1],))], axis=-1) for r in rows]
+    with np.errstate(all="ignore"):
+        for _ in range(n - 1):
+            a, b = rows[-2], rows[-1]
+            new = (b[..., :1] * a[..., 1:] - a[..., :1] * b[..., 1:]) / b[..., :1]
+            new = np.concatenate([new, np.zeros(new.shape[:-1] + (1,))], axis=-1)
+            rows.append(new)
+        first = np.stack([r[..., 0] for r in rows[: n + 1]], axis=-1)
+    return ok & np.isfinite(first).all(axis=-1) & (first > 0).all(axis=-1)
+
+
+def _check_stabilisable(A: np.ndarray, B: np.ndarray, shape: tuple) -> None:
+    """Raise naming the members where (A, B) is not stabilisable (before solving)."""
+    flat_A = A.reshape((-1,) + A.shape[-2:])
+    unsure = ~_hurwitz_certificate(flat_A)
+    if not unsure.any():
+        return
+    ok = np.ones(flat_A.shape[0], dtype=bool)
+    ok[unsure] = _stabilisable(flat_A[unsure], B.reshape((-1,) + B.shape[-2:])[unsure])
+    if not ok.all():
+        raise NotStabilisableError(
+            f"(A, B) must be stabilisable; it is not{_at((~ok).reshape(shape))}: "
+            "an unstable mode cannot be moved by the actuator"
+        )
+
+
 def _stabilisable(A, B) -> np.ndarray:
     """PBH test: rank [A - lambda I, B] = n at every eigenvalue with Re >= 0."""
     n = A.shape[-1]
@@ -234,11 +298,11 @@ def _stabilisable(A, B) -> np.ndarray:
 
 def _newton_step(A, B, Q, R, N, P) -> np.ndarray:
     """One Newton-Kleinman correction of P (for members left with a large residual)."""
-    G = np.linalg.solve(R, _transpose(P @ B + N))
+    G = _rsolve(R, _transpose(P @ B + N))
     Acl = A - B @ G
     PA = P @ A
     K = P @ B + N
-    res = _transpose(PA) + PA - K @ np.linalg.solve(R, _transpose(K)) + Q
+    res = _transpose(PA) + PA - K @ _rsolve(R, _transpose(K)) + Q
     # Acl^T dP + dP Acl + res = 0
     dP, ok = _smith(_transpose(Acl), Q=(res + _transpose(res)) / 2)
     return np.where(ok[..., None, None], P + dP, P)
@@ -291,8 +355,8 @@ def _care(A, B, Q, R, N, shape, rtol) -> tuple:
     n, m = B.shape[-2:]
     flat = lambda M: M.reshape((-1,) + M.shape[-2:])
     A, B, Q, R, N = map(flat, (A, B, Q, R, N))
-    Rinv_BT = np.linalg.solve(R, _transpose(B))
-    Rinv_NT = np.linalg.solve(R, _transpose(N))
+    Rinv_BT = _rsolve(R, _transpose(B))
+    Rinv_NT = _rsolve(R, _transpose(N))
     Ah = A - B @ Rinv_NT
     G = B @ Rinv_BT
     H = Q - N @ Rinv_NT
@@ -401,5 +465,5 @@ def lqr(A, B, Q, R, N=None, *, rtol: float = 1e-10) -> LQRResult:
     """
     A, B, Q, R, N, shape = _validate(A, B, Q, R, N)
     P, res = _care(A, B, Q, R, N, shape, rtol)
-    G = np.linalg.solve(R, _transpose(P @ B + N))
+    G = _rsolve(R, _transpose(P @ B + N))
     return LQRResult(G=G, P=P, A=A, B=B, residual=res)

@@ -181,3 +181,25 @@ def test_batch_errors_name_the_indices():
     A2[[1, 4]] = np.array([[1.0, 0.0], [0.0, -1.0]])
     with pytest.raises(av.NotStabilisableError, match=r"at batch indices 1, 4"):
         av.solve_care(A2, GOOD["B"], GOOD["Q"], GOOD["R"])
+
+
+def test_hurwitz_certificate_never_certifies_an_unstable_matrix():
+    rng = np.random.default_rng(12)
+    for shift in (0.0, 0.5, 2.0):
+        M = rng.standard_normal((3000, 5, 5)) - shift * np.eye(5)
+        stable = np.linalg.eigvals(M).real.max(axis=-1) < 0
+        certified = riccati._hurwitz_certificate(M)
+        assert not (certified & ~stable).any()
+        assert (certified == stable).mean() > 0.99
+    params = random_absorbers(200, seed=4)
+    A, *_ = plant("absorber", params, WEIGHTS_ACTIVE)
+    assert riccati._hurwitz_certificate(A).all()  # physical suspensions are certified cheaply
+
+
+def test_stabilisability_is_checked_before_solving(monkeypatch):
+    def must_not_run(*args, **kwargs):
+        raise AssertionError("the solver ran on a non-stabilisable system")
+
+    monkeypatch.setattr(riccati, "_sda", must_not_run)
+    with pytest.raises(av.NotStabilisableError, match=r"\(A, B\) must be stabilisable"):
+        av.solve_care(np.array([[1.0, 0.0], [0.0, -1.0]]), np.array([[0.0], [1.0]]), np.eye(2), np.eye(1))
