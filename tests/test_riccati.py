@@ -203,3 +203,16 @@ def test_stabilisability_is_checked_before_solving(monkeypatch):
     monkeypatch.setattr(riccati, "_sda", must_not_run)
     with pytest.raises(av.NotStabilisableError, match=r"\(A, B\) must be stabilisable"):
         av.solve_care(np.array([[1.0, 0.0], [0.0, -1.0]]), np.array([[0.0], [1.0]]), np.eye(2), np.eye(1))
+
+
+def test_threads_give_the_same_answer(monkeypatch):
+    params = random_absorbers(1500, seed=8)
+    A, B1, B2, Q, N, R = plant("absorber", params, WEIGHTS_ACTIVE)
+    one = av.solve_care(A, B2, Q, R, N)
+    X1 = av.covariance(A, B1)
+    monkeypatch.setenv("AVABSORBER_THREADS", "2")
+    np.testing.assert_array_equal(av.solve_care(A, B2, Q, R, N), one)
+    np.testing.assert_array_equal(av.covariance(A, B1), X1)
+    monkeypatch.setenv("AVABSORBER_THREADS", "two")
+    with pytest.raises(ValueError, match="AVABSORBER_THREADS must be a positive integer; got 'two'"):
+        av.solve_care(A, B2, Q, R, N)
