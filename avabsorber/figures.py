@@ -76,16 +76,18 @@ def write_figures(r, out: Path) -> list:
 
     # Figure 2
     fig, ax = plt.subplots(figsize=(6.4, 4.0))
-    for kind, style, offset in (("passive", STYLE["passive_absorber"], (-30, 12)),
-                                ("active", STYLE["active_absorber"], (6, -16))):
+    for kind, style, offset in (("passive", STYLE["passive_absorber"], (-95, -28)),
+                                ("active", STYLE["active_absorber"], (12, -28))):
         J = r.sweeps[kind].J
         ax.plot(r.xi, J, **style)
         x = r.xi_opt[kind]
         j = r.J[f"{kind}_absorber"]
         ax.plot([x], [j], "o", color=style["color"])
         ax.annotate(f"ξ_opt = {x:.3f}", (x, j), textcoords="offset points", xytext=offset,
-                    color=style["color"])
+                    color=style["color"], arrowprops=dict(arrowstyle="-", color=style["color"], lw=0.6))
     ax.axhline(r.J["conventional"], **STYLE["conventional"])
+    low = min(r.J.values())
+    ax.set_ylim(bottom=low * 0.6)
     ax.set_xlabel("damping ratio ξ = c / (2 √(ms k))")
     ax.set_ylabel("J per unit road-velocity intensity [s⁻³]")
     ax.set_title("Figure 2: J(ξ), stated weights (ρ1 = 5e4, ρ2 = 5e3)")
