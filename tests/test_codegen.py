@@ -79,6 +79,11 @@ def test_stale_file_is_reported(tmp_path):
     (out / "old_model.py").write_text((out / "absorber.py").read_text())
     report = check(files, out, complete=True)
     assert report.extra == ["old_model.py"] and not report.ok
+    with pytest.raises(RegenerationError, match=r"refusing to remove old_model\.py"):
+        regenerate(files, out, complete=True)
+    assert (out / "old_model.py").exists()
+    regenerate(files, out, complete=True, force=True)
+    assert not (out / "old_model.py").exists()
 
 
 def test_output_is_identical_under_different_hash_seeds(tmp_path):
