@@ -11,11 +11,9 @@ simulation.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Mapping
-
 import numpy as np
 
-from .h2 import h2_cost, output_covariance
+from .h2 import h2_cost, output_rms
 from .lyapunov import covariance
 from .model import Model, load_model
 from .riccati import LQRResult, lqr
@@ -70,38 +68,12 @@ class ClosedLoop:
 
     def rms(self, W=1.0, X=None) -> dict:
         """r.m.s. of every named output, {name: array of shape S}."""
-        Y = output_covariance(self.A, self.B1, self.C, W, X)
-        values = np.sqrt(np.maximum(np.diagonal(Y, axis1=-2, axis2=-1), 0.0))
+        values = output_rms(self.A, self.B1, self.C, W, X)
         return {name: values[..., i] for i, name in enumerate(self.outputs)}
 
     def cost(self, W=1.0, X=None) -> np.ndarray:
         """J of eq. (12) under white road velocity of intensity W, shape S."""
         return h2_cost(self.A, self.B1, self.C, self.output_weights, W, X)
-
-
-def _weights_vector(model: Model, weights: Mapping, shape: tuple) -> np.ndarray:
-    terms = dict(model.cost_terms)
-    cols = []
-    for name in model.outputs:
-        term = terms.get(name, 0.0)
-        cols.append(np.asarray(weights[term] if isinstance(term, str) else term, dtype=float))
-    w = np.stack(np.broadcast_arrays(*cols), axis=-1)
-    return np.broadcast_to(w, shape + (len(cols),))
-
-
-def _split(model: Model, values: Mapping) -> tuple:
-    unknown = sorted(set(values) - set(model.parameters) - set(model.weights))
-    if unknown:
-        raise TypeError(
-            f"{model.name}: unknown argument {', '.join(map(repr, unknown))}; parameters are "
-            f"{', '.join(model.parameters)}, weights {', '.join(model.weights)}"
-        )
-    missing = [p for p in model.parameters + model.weights if p not in values]
-    if missing:
-        raise TypeError(f"{model.name}: missing {', '.join(map(repr, missing))}")
-    params = {p: values[p] for p in model.parameters}
-    weights = {w: values[w] for w in model.weights}
-    return params, weights
 
 
 def passive_design(model, **values) -> ClosedLoop:
@@ -110,14 +82,16 @@ def passive_design(model, **values) -> ClosedLoop:
     Weights are needed for the cost J; parameters broadcast (numpy rules).
     """
     model = load_model(model)
-    params, weights = _split(model, values)
+    params, weights = model.split_values(values)
     A, B1, B2 = model.state_space(**params)
     C, D = model.output_matrices(**params)
-    Q, N, R = model.cost(**params, **weights)  # checks the weights
-    shape = A.shape[:-2]
+    model.cost(**params, **weights)  # checks the weights' values
+    w = model.output_weights(**weights)
+    # batched weights widen the batch too: J differs across them even though A does not
+    shape = np.broadcast_shapes(A.shape[:-2], w.shape[:-1])
+    A, B1, C = (np.ascontiguousarray(np.broadcast_to(M, shape + M.shape[-2:])) for M in (A, B1, C))
     G = np.zeros(shape + (model.m, model.n))
-    return ClosedLoop(model, np.ascontiguousarray(A), np.ascontiguousarray(B1),
-                      np.ascontiguousarray(C), G, _weights_vector(model, weights, shape))
+    return ClosedLoop(model, A, B1, C, G, np.broadcast_to(w, shape + w.shape[-1:]))
 
 
 def lqr_design(model, **values) -> ClosedLoop:
@@ -125,7 +99,7 @@ def lqr_design(model, **values) -> ClosedLoop:
     model = load_model(model)
     if model.m == 0:
         raise ValueError(f"{model.name}: the model has no actuator (CONTROLS is empty); use passive_design")
-    params, weights = _split(model, values)
+    params, weights = model.split_values(values)
     A, B1, B2 = model.state_space(**params)
     C, D = model.output_matrices(**params)
     Q, N, R = model.cost(**params, **weights)
@@ -134,5 +108,6 @@ def lqr_design(model, **values) -> ClosedLoop:
     A_cl = design.A - design.B @ design.G
     C_cl = np.broadcast_to(C, shape + C.shape[-2:]) - np.broadcast_to(D, shape + D.shape[-2:]) @ design.G
     B1 = np.broadcast_to(B1, shape + B1.shape[-2:])
+    w = model.output_weights(**weights)
     return ClosedLoop(model, A_cl, np.ascontiguousarray(B1), C_cl, design.G,
-                      _weights_vector(model, weights, shape), design)
+                      np.broadcast_to(w, shape + w.shape[-1:]), design)

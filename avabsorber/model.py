@@ -118,18 +118,24 @@ class Model:
         except ValueError:
             raise KeyError(f"{self.name}: no output {name!r}; outputs are {', '.join(self.outputs)}") from None
 
-    def weight_matrix(self, **weights) -> np.ndarray:
-        """Diagonal output weights W of the cost (eq. 12), shape (*S, p, p)."""
+    def split_values(self, values: Mapping) -> tuple:
+        """Check that ``values`` are exactly the parameters and weights; return them apart.
+
+        Returns ``(parameters, weights)`` as dicts; unknown or missing names
+        raise a ``TypeError`` that names them.
+        """
+        both = self._pick(self.parameters + self.weights, values, "parameter or weight")
+        return ({n: both[n] for n in self.parameters}, {n: both[n] for n in self.weights})
+
+    def output_weights(self, **weights) -> np.ndarray:
+        """Weight of each output in the cost J of eq. (12), shape (*S, p)."""
         w = self._pick(self.weights, weights, "weight")
-        diag = []
+        terms = dict(self.cost_terms)
+        cols = []
         for name in self.outputs:
-            term = dict(self.cost_terms).get(name, 0.0)
-            diag.append(np.asarray(w[term] if isinstance(term, str) else term, dtype=float))
-        shape = np.broadcast_shapes(*(d.shape for d in diag))
-        W = np.zeros(shape + (len(diag), len(diag)))
-        for i, d in enumerate(diag):
-            W[..., i, i] = d
-        return W
+            term = terms.get(name, 0.0)
+            cols.append(np.asarray(w[term] if isinstance(term, str) else term, dtype=float))
+        return np.stack(np.broadcast_arrays(*cols), axis=-1)
 
 
 def load_model(model: str | Path | ModuleType | Model) -> Model:

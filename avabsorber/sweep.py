@@ -88,15 +88,8 @@ def sweep(model, *, active: bool, W=1.0, chunk_size: int = 4096, progress=None,
     model = load_model(model)
     if not (isinstance(chunk_size, (int, np.integer)) and chunk_size > 0):
         raise ValueError(f"chunk_size must be a positive integer; got {chunk_size!r}")
+    model.split_values(values)  # names the unknown or missing ones
     names = tuple(model.parameters + model.weights)
-    missing = [n for n in names if n not in values]
-    unknown = sorted(set(values) - set(names))
-    if unknown or missing:
-        raise TypeError(
-            f"{model.name}: " + (f"unknown {', '.join(map(repr, unknown))}; " if unknown else "")
-            + (f"missing {', '.join(map(repr, missing))}; " if missing else "")
-            + f"expected {', '.join(names)}"
-        )
     model_ref = model.source  # picklable: workers load the model again
 
     if any(_is_dask(v) for v in values.values()):

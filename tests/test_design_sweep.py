@@ -60,7 +60,7 @@ def test_conventional_suspension_has_no_lqr():
 @pytest.mark.parametrize(
     "kwargs, error, match",
     [
-        (dict(stiffness=1.0), TypeError, r"unknown 'stiffness'"),
+        (dict(stiffness=1.0), TypeError, r"absorber: unknown parameter or weight 'stiffness'"),
         (dict(chunk_size=0), ValueError, r"chunk_size must be a positive integer"),
         (dict(c=np.ones(3), kd=np.ones(4)), ValueError, r"do not broadcast"),
     ],
@@ -73,7 +73,7 @@ def test_bad_sweeps(kwargs, error, match):
 
 
 def test_missing_weight_in_design():
-    with pytest.raises(TypeError, match=r"missing 'rho3'"):
+    with pytest.raises(TypeError, match=r"absorber: missing parameter or weight 'rho3'"):
         av.lqr_design("absorber", **paper_absorber(), rho1=1.0, rho2=1.0)
 
 
@@ -90,3 +90,13 @@ def test_sweep_on_a_local_dask_cluster():
         lazy = av.sweep("absorber", active=True, **paper_absorber(da.from_array(c, chunks=4)), **WEIGHTS_ACTIVE)
         np.testing.assert_allclose(lazy.J.compute(), expected.J, rtol=1e-12)
         np.testing.assert_allclose(lazy.rms["tyre_deflection"].compute(), expected.rms["tyre_deflection"], rtol=1e-12)
+
+
+def test_batched_weights_widen_a_passive_design():
+    """J depends on the weights even where A does not: the batch must carry them."""
+    rho1 = np.array([1e3, 5e4])
+    design = av.passive_design("absorber", **paper_absorber(), rho1=rho1, rho2=5e3, rho3=0.0)
+    assert design.shape == (2,)
+    for i in range(2):
+        J, _ = direct_J("absorber", paper_absorber(), dict(rho1=rho1[i], rho2=5e3, rho3=0.0), False)
+        assert design.cost()[i] == pytest.approx(J, rel=1e-9)
