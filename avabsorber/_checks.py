@@ -75,3 +75,22 @@ def _symmetric(name: str, a: np.ndarray, rtol: float = 1e-10) -> None:
 
 def _transpose(a: np.ndarray) -> np.ndarray:
     return np.swapaxes(a, -1, -2)
+
+
+def _fro(M: np.ndarray) -> np.ndarray:
+    """Frobenius norm of each matrix of a stack."""
+    return np.sqrt(np.einsum("...ij,...ij->...", M, M))
+
+
+def _eigen_scale(A: np.ndarray) -> np.ndarray:
+    """|det A|^(1/n), the geometric mean of |eigenvalues|, per matrix of a stack.
+
+    The natural frequency scale of A: the doubling solvers use it as their
+    Cayley shift.  Where A is singular (or nearly), the largest |entry| stands in.
+    """
+    n = A.shape[-1]
+    sign, logdet = np.linalg.slogdet(A)
+    scale = np.abs(A).max(axis=(-1, -2))
+    p = np.exp(logdet / n)
+    ok = (sign != 0) & np.isfinite(p) & (p > 1e-8 * scale)
+    return np.where(ok, p, np.maximum(scale, 1.0))

@@ -105,7 +105,7 @@ def lqr_design(model, **values) -> ClosedLoop:
     Q, N, R = model.cost(**params, **weights)
     design = lqr(A, B2, Q, R, N)
     shape = design.G.shape[:-2]
-    A_cl = design.A - design.B @ design.G
+    A_cl = design.A_cl
     C_cl = np.broadcast_to(C, shape + C.shape[-2:]) - np.broadcast_to(D, shape + D.shape[-2:]) @ design.G
     B1 = np.broadcast_to(B1, shape + B1.shape[-2:])
     w = model.output_weights(**weights)

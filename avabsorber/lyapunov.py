@@ -22,23 +22,13 @@ from __future__ import annotations
 import numpy as np
 
 from ._parallel import _blockwise
-from ._checks import _array, _at, _broadcast, _square, _symmetric, _transpose
+from ._checks import _array, _at, _broadcast, _eigen_scale, _fro, _square, _symmetric, _transpose
 
 __all__ = ["solve_lyapunov", "covariance", "lyapunov_residual", "NotStableError"]
 
 
 class NotStableError(ValueError):
     """A is not Hurwitz for some batch members, so no steady state exists."""
-
-
-def _shift(A: np.ndarray) -> np.ndarray:
-    """Cayley shift p: the geometric mean of |eigenvalues|, |det A|^(1/n)."""
-    n = A.shape[-1]
-    sign, logdet = np.linalg.slogdet(A)
-    scale = np.abs(A).max(axis=(-1, -2))
-    p = np.exp(logdet / n)
-    ok = (sign != 0) & np.isfinite(p) & (p > 1e-8 * scale)
-    return np.where(ok, p, np.maximum(scale, 1.0))
 
 
 # Members are processed in blocks that stay in cache (a 6x6 float64 block of
@@ -75,7 +65,7 @@ def _smith(A: np.ndarray, Q: np.ndarray | None = None, F: np.ndarray | None = No
 def _smith_block(A, Q, F, max_doublings):
     n = A.shape[-1]
     eye = np.eye(n)
-    p = _shift(A)[:, None, None]
+    p = _eigen_scale(A)[:, None, None]
     X_out = np.empty_like(A)
     converged = np.zeros(A.shape[0], dtype=bool)
     # ||Ak||^2 < eps makes the next increment Ak X Ak^T negligible against X.
@@ -113,8 +103,7 @@ def lyapunov_residual(A: np.ndarray, X: np.ndarray, Q: np.ndarray) -> np.ndarray
     """Relative residual ||A X + X A^T + Q|| / (2 ||A|| ||X|| + ||Q||), Frobenius norms."""
     AX = A @ X
     R = AX + _transpose(AX) + Q
-    norm = lambda M: np.sqrt((M * M).sum(axis=(-1, -2)))
-    return norm(R) / np.maximum(2 * norm(A) * norm(X) + norm(Q), np.finfo(float).tiny)
+    return _fro(R) / np.maximum(2 * _fro(A) * _fro(X) + _fro(Q), np.finfo(float).tiny)
 
 
 def _unstable(A: np.ndarray) -> np.ndarray:

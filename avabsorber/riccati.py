@@ -34,7 +34,7 @@ from functools import cached_property
 
 import numpy as np
 
-from ._checks import _array, _at, _broadcast, _square, _symmetric, _transpose
+from ._checks import _array, _at, _broadcast, _eigen_scale, _fro, _square, _symmetric, _transpose
 from ._parallel import _blockwise
 from .lyapunov import _smith
 
@@ -66,9 +66,8 @@ def care_residual(A, B, Q, R, N, P) -> np.ndarray:
     K = P @ B + N
     KRK = K @ _rsolve(R, _transpose(K))
     res = _transpose(PA) + PA - KRK + Q
-    norm = lambda M: np.sqrt((M * M).sum(axis=(-1, -2)))
-    scale = norm(Q) + 2 * norm(PA) + norm(KRK)
-    return norm(res) / np.maximum(scale, np.finfo(float).tiny)
+    scale = _fro(Q) + 2 * _fro(PA) + _fro(KRK)
+    return _fro(res) / np.maximum(scale, np.finfo(float).tiny)
 
 
 def _validate(A, B, Q, R, N) -> tuple:
@@ -110,10 +109,6 @@ def _rsolve(R: np.ndarray, X: np.ndarray) -> np.ndarray:
     if R.shape[-1] == 1:
         return X / R
     return np.linalg.solve(R, X)
-
-
-def _fro(M: np.ndarray) -> np.ndarray:
-    return np.sqrt(np.einsum("...ij,...ij->...", M, M))
 
 
 def _positive_definite(name: str, M: np.ndarray) -> None:
@@ -177,11 +172,7 @@ def _sda(A, G, H, max_iter: int = 60, tol: float = 1e-15) -> tuple:
 def _sda_block(A, G, H, max_iter, tol, factor: float = 1.0) -> tuple:
     b, n = A.shape[0], A.shape[-1]
     eye = np.eye(n)
-    sign, logdet = np.linalg.slogdet(A)
-    scale = np.abs(A).max(axis=(-1, -2))
-    gamma = np.exp(logdet / n)
-    gamma = factor * np.where((sign != 0) & np.isfinite(gamma) & (gamma > 1e-8 * scale), gamma,
-                              np.maximum(scale, 1.0))[:, None, None]
+    gamma = factor * _eigen_scale(A)[:, None, None]
     P = np.empty_like(A)
     converged = np.zeros(b, dtype=bool)
     with np.errstate(all="ignore"):
@@ -222,10 +213,6 @@ def _sda_block(A, G, H, max_iter, tol, factor: float = 1.0) -> tuple:
     return P, converged
 
 
-def _closed_loop_stable(A, B, G) -> np.ndarray:
-    return np.linalg.eigvals(A - B @ G).real.max(axis=-1) < 0
-
-
 def _hurwitz_certificate(A: np.ndarray) -> np.ndarray:
     """True where A is certainly Hurwitz: Routh-Hurwitz on its characteristic polynomial.
 
@@ -238,10 +225,7 @@ def _hurwitz_certificate(A: np.ndarray) -> np.ndarray:
     eye = np.eye(n)
     # Dividing by the geometric mean of |eigenvalues| keeps the signs of their real
     # parts and brings the coefficients near 1.
-    sign, logdet = np.linalg.slogdet(A)
-    scale = np.where(sign != 0, np.exp(logdet / n), np.abs(A).max(axis=(-1, -2)))
-    scale = np.maximum(scale, np.finfo(float).tiny)[..., None, None]
-    As = A / scale
+    As = A / _eigen_scale(A)[..., None, None]
     coeffs = [np.ones(A.shape[:-2])]
     M = np.zeros_like(As)
     for k in range(1, n + 1):
@@ -263,6 +247,12 @@ def _hurwitz_certificate(A: np.ndarray) -> np.ndarray:
     return ok & np.isfinite(first).all(axis=-1) & (first > 0).all(axis=-1)
 
 
+def _not_stabilisable(mask: np.ndarray) -> NotStabilisableError:
+    return NotStabilisableError(
+        f"(A, B) must be stabilisable; it is not{_at(mask)}: an unstable mode cannot be moved by the actuator"
+    )
+
+
 def _check_stabilisable(A: np.ndarray, B: np.ndarray, shape: tuple) -> None:
     """Raise naming the members where (A, B) is not stabilisable (before solving)."""
     flat_A = A.reshape((-1,) + A.shape[-2:])
@@ -272,10 +262,7 @@ def _check_stabilisable(A: np.ndarray, B: np.ndarray, shape: tuple) -> None:
     ok = np.ones(flat_A.shape[0], dtype=bool)
     ok[unsure] = _stabilisable(flat_A[unsure], B.reshape((-1,) + B.shape[-2:])[unsure])
     if not ok.all():
-        raise NotStabilisableError(
-            f"(A, B) must be stabilisable; it is not{_at((~ok).reshape(shape))}: "
-            "an unstable mode cannot be moved by the actuator"
-        )
+        raise _not_stabilisable((~ok).reshape(shape))
 
 
 def _stabilisable(A, B) -> np.ndarray:
@@ -298,11 +285,11 @@ def _stabilisable(A, B) -> np.ndarray:
 
 def _newton_step(A, B, Q, R, N, P) -> np.ndarray:
     """One Newton-Kleinman correction of P (for members left with a large residual)."""
-    G = _rsolve(R, _transpose(P @ B + N))
+    K = P @ B + N
+    G = _rsolve(R, _transpose(K))
     Acl = A - B @ G
     PA = P @ A
-    K = P @ B + N
-    res = _transpose(PA) + PA - K @ _rsolve(R, _transpose(K)) + Q
+    res = _transpose(PA) + PA - K @ G + Q
     # Acl^T dP + dP Acl + res = 0
     dP, ok = _smith(_transpose(Acl), Q=(res + _transpose(res)) / 2)
     return np.where(ok[..., None, None], P + dP, P)
@@ -408,10 +395,7 @@ def _fallback(idx, A, B, Q, R, N, P, res, shape) -> None:
         stab[mask] = _stabilisable(A[mask], B[mask])
         not_stab = mask & ~stab
         if not_stab.any():
-            raise NotStabilisableError(
-                f"(A, B) must be stabilisable; it is not{_at(not_stab.reshape(shape))}: "
-                "an unstable mode cannot be moved by the actuator"
-            )
+            raise _not_stabilisable(not_stab.reshape(shape))
         raise RiccatiError(
             "no stabilising solution of the Riccati equation"
             f"{_at(mask.reshape(shape))}: (Q - N R^-1 N^T, A) has an undetectable mode "
