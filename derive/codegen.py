@@ -125,7 +125,7 @@ def parse_header(text: str) -> dict | None:
     }
 
 
-def _assignments(name: str, matrix: sp.Matrix, printer: BatchPrinter) -> list:
+def _assignments(name: str, matrix: sp.Matrix) -> list:
     """(target, entry) pairs of the nonzero entries, row-major."""
     return [
         (f"{name}[{i}, {j}]", matrix[i, j])
@@ -139,7 +139,7 @@ def _function_body(matrices: list, printer: BatchPrinter) -> dict:
     """CSE over all entries of ``matrices`` [(name, Matrix)], printed."""
     targets = []
     for name, m in matrices:
-        targets += _assignments(name, m, printer)
+        targets += _assignments(name, m)
     exprs = [e for _, e in targets]
     replacements, reduced = sp.cse(
         exprs, symbols=sp.numbered_symbols("_x"), order="canonical", list=True

@@ -40,20 +40,6 @@ def _symbols(layout: Layout) -> dict:
     return table
 
 
-def _parents(layout: Layout) -> dict:
-    out = {}
-    for b in layout.bodies:
-        e = layout.element(b.hangs_from)
-        out[b.name] = e.b if e.a == b.name else e.a
-    return out
-
-
-def _root(parents: dict, node: str) -> str:
-    while node in parents:
-        node = parents[node]
-    return node
-
-
 def equations_of_motion(layout: Layout) -> tuple:
     """Equations of motion in absolute coordinates, eqs. (1)-(3).
 
@@ -132,7 +118,7 @@ def derive_model(layout: Layout) -> SymbolicModel:
     t = s["t"]
     bodies = layout.bodies
     nb = len(bodies)
-    parents = _parents(layout)
+    parents = layout.parents()
     roads = {r.name: r for r in layout.roads}
     names = [b.name for b in bodies]
 
@@ -151,9 +137,6 @@ def derive_model(layout: Layout) -> SymbolicModel:
             node = parents[node]
         return out
 
-    def root_of(node: str) -> str:
-        return node if node in roads else _root(parents, node)
-
     def coord(node: str) -> str:
         return roads[node].elevation if node in roads else "z" + node
 
@@ -171,14 +154,14 @@ def derive_model(layout: Layout) -> SymbolicModel:
     for r in layout.roads:
         subs[sp.diff(s[r.elevation], t)] = d_of[r.name]
     for i, b in enumerate(bodies):
-        subs[s["z" + b.name]] = rel(b.name) + h_sym[_root(parents, b.name)]
+        subs[s["z" + b.name]] = rel(b.name) + h_sym[layout.root(b.name)]
     for r in layout.roads:
         subs[s[r.elevation]] = h_sym[r.name]
 
     residuals = sp.Matrix([sp.expand(e.subs(subs)) for e in eoms])
     for r in layout.roads:
         if residuals.diff(h_sym[r.name]) != sp.zeros(nb, 1):
-            bad = _spanning_elements(layout, parents)
+            bad = _spanning_elements(layout)
             raise LayoutError(
                 f"elements {bad}: they connect nodes that hang from different road nodes; "
                 "the road elevation difference would have to be a state"
@@ -207,7 +190,7 @@ def derive_model(layout: Layout) -> SymbolicModel:
         elif isinstance(o, Deflection):
             expr = rel(o.a) - rel(o.b)
             definition = f"{coord(o.a)} - {coord(o.b)}"
-            if root_of(o.a) != root_of(o.b):
+            if layout.root(o.a) != layout.root(o.b):
                 raise LayoutError(
                     f"output {o.name!r}: nodes {o.a!r} and {o.b!r} hang from different "
                     "road nodes, so their relative displacement is not a function of the states"
@@ -269,10 +252,6 @@ def _clean(m: sp.Matrix) -> sp.Matrix:
     return m.applyfunc(lambda e: sp.factor_terms(sp.cancel(e)))
 
 
-def _spanning_elements(layout: Layout, parents: dict) -> list:
-    roads = {r.name for r in layout.roads}
-
-    def root(n: str) -> str:
-        return n if n in roads else _root(parents, n)
-
-    return [e.name for e in layout.elements if not isinstance(e, Actuator) and root(e.a) != root(e.b)]
+def _spanning_elements(layout: Layout) -> list:
+    return [e.name for e in layout.elements
+            if not isinstance(e, Actuator) and layout.root(e.a) != layout.root(e.b)]

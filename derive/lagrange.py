@@ -70,10 +70,7 @@ def state_space_lagrange(layout: Layout) -> tuple:
     qdd = method.mass_matrix.LUsolve(method.forcing)
 
     # The paper's states: tree deflections and absolute velocities.
-    parent = {}
-    for b in bodies:
-        e = layout.element(b.hangs_from)
-        parent[b.name] = e.b if e.a == b.name else e.a
+    parent = layout.parents()
     x = sp.symbols(f"x1:{2 * nb + 1}")
     dist = {r.name: sp.Symbol(r.velocity) for r in layout.roads}
     h0 = {r.name: sp.Symbol("h0_" + r.name) for r in layout.roads}

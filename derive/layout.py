@@ -253,6 +253,21 @@ class Layout:
                 return e
         raise KeyError(name)
 
+    def parents(self) -> dict:
+        """The tree: body name -> the node it hangs from."""
+        out = {}
+        for b in self.bodies:
+            e = self.element(b.hangs_from)
+            out[b.name] = e.b if e.a == b.name else e.a
+        return out
+
+    def root(self, node: str) -> str:
+        """The road node at the root of ``node``'s branch (a road is its own root)."""
+        parents = self.parents()
+        while node in parents:
+            node = parents[node]
+        return node
+
     def parameters(self) -> tuple:
         """Parameter symbols in order: masses by body, then element coefficients."""
         names = [b.mass for b in self.bodies]
@@ -394,7 +409,7 @@ def _validate(layout: Layout) -> None:
     if len(hung) != len(layout.bodies):
         dup = [b.name for b in layout.bodies if [c.hangs_from for c in layout.bodies].count(b.hangs_from) > 1]
         raise LayoutError(f"bodies {dup}: more than one body hangs from the same element")
-    used_roads = {_root(parent, b.name) for b in layout.bodies}
+    used_roads = {layout.root(b.name) for b in layout.bodies}
     for r in layout.roads:
         if r.name not in used_roads:
             raise LayoutError(f"road {r.name!r}: no body hangs from it")
@@ -438,9 +453,3 @@ def _validate(layout: Layout) -> None:
             symbols.setdefault(w, f"weight {w!r}")
         elif not (isinstance(w, (int, float)) and not isinstance(w, bool) and w > 0):
             raise LayoutError(f"cost term {out!r}: weight must be a symbol name or a positive number, got {w!r}")
-
-
-def _root(parent: dict, node: str) -> str:
-    while node in parent:
-        node = parent[node]
-    return node
