@@ -48,8 +48,11 @@ def test_steady_rms_agrees_with_covariance(active):
         per_realisation = (y[..., sim.t >= burn] ** 2).mean(axis=-1)  # (R,)
         se = per_realisation.std(ddof=1) / np.sqrt(R)
         assert abs(per_realisation.mean() - var_d) < 4 * se, name
-        # the sampled-noise recursion approaches the continuous covariance as dt -> 0
-        assert abs(var_d / (c @ Xc @ c) - 1) < 0.05, name
+        # the sampled-noise recursion approaches the continuous covariance as dt -> 0;
+        # its bias is about (w dt)^2 / 12 for the fastest mode w (90 rad/s: 0.27 % here),
+        # bounded with a factor 2 of margin
+        fastest = np.abs(np.linalg.eigvals(active.A)).max()
+        assert abs(var_d / (c @ Xc @ c) - 1) < (fastest * dt) ** 2 / 6, name
 
 
 def test_power_and_batched_designs():
