@@ -10,7 +10,7 @@ from .compare import compare_layouts
 from .design import ClosedLoop, lqr_design, passive_design
 from .frequency import frequency_response, road_displacement_response
 from .h2 import h2_cost, output_covariance, output_rms
-from .lyapunov import NotStableError, covariance, lyapunov_residual, solve_lyapunov
+from .lyapunov import NotStableError, covariance, lyapunov_residual, solve_discrete_lyapunov, solve_lyapunov
 from .model import Model, catalogue, load_model
 from .riccati import LQRResult, NotStabilisableError, RiccatiError, care_residual, lqr, solve_care
 from .simulate import Simulation, discrete_covariance, discretize, power, simulate, simulate_road
@@ -24,6 +24,6 @@ __all__ = [
     "damping_ratio", "den_hartog", "discrete_covariance", "discretize", "frequency_response",
     "h2_cost", "load_model", "lqr", "lqr_design", "lyapunov_residual", "output_covariance",
     "output_rms", "paper", "passive_design", "power", "road", "road_displacement_response", "simulate",
-    "simulate_road", "solve_care", "solve_lyapunov", "sweep", "tuning",
+    "simulate_road", "solve_care", "solve_discrete_lyapunov", "solve_lyapunov", "sweep", "tuning",
 ]
 __version__ = "0.1.0"

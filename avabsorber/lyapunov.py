@@ -24,7 +24,7 @@ import numpy as np
 from ._parallel import _blockwise
 from ._checks import _array, _at, _broadcast, _eigen_scale, _fro, _square, _symmetric, _transpose
 
-__all__ = ["solve_lyapunov", "covariance", "lyapunov_residual", "NotStableError"]
+__all__ = ["solve_lyapunov", "solve_discrete_lyapunov", "covariance", "lyapunov_residual", "NotStableError"]
 
 
 class NotStableError(ValueError):
@@ -66,10 +66,6 @@ def _smith_block(A, Q, F, max_doublings):
     n = A.shape[-1]
     eye = np.eye(n)
     p = _eigen_scale(A)[:, None, None]
-    X_out = np.empty_like(A)
-    converged = np.zeros(A.shape[0], dtype=bool)
-    # ||Ak||^2 < eps makes the next increment Ak X Ak^T negligible against X.
-    tol = np.finfo(float).eps
     with np.errstate(all="ignore"):
         M = np.linalg.inv(A - p * eye)
         Ak = eye + 2 * p * M
@@ -78,7 +74,23 @@ def _smith_block(A, Q, F, max_doublings):
             X = 2 * p * (G @ np.ascontiguousarray(_transpose(G)))
         else:
             X = 2 * p * (M @ Q @ np.ascontiguousarray(_transpose(M)))
-        active = np.arange(A.shape[0])
+    return _doubling(Ak, X, max_doublings)
+
+
+def _doubling(Ak: np.ndarray, X: np.ndarray, max_doublings: int) -> tuple:
+    """X = sum_k Ad^k X0 Ad^kT by squaring: X <- X + Ak X Ak^T, Ak <- Ak^2.
+
+    The discrete Lyapunov equation X = Ad X Ad^T + X0 for flat (b, n, n)
+    stacks; returns (X, converged).  Members leave the working set as they
+    converge, so a few slow ones do not make the whole batch pay.
+    """
+    X_out = np.empty_like(X)
+    converged = np.zeros(X.shape[0], dtype=bool)
+    # ||Ak||^2 < eps makes the next increment Ak X Ak^T negligible against X.
+    tol = np.finfo(float).eps
+    with np.errstate(all="ignore"):
+        X = X.copy()
+        active = np.arange(X.shape[0])
         for _ in range(max_doublings):
             # a contiguous copy of Ak^T: products with a transposed view are ~2x slower
             X += (Ak @ X) @ np.ascontiguousarray(_transpose(Ak))
@@ -97,6 +109,28 @@ def _smith_block(A, Q, F, max_doublings):
         X_out = (X_out + _transpose(X_out)) / 2
     converged &= np.isfinite(X_out).all(axis=(-1, -2))
     return X_out, converged
+
+
+def solve_discrete_lyapunov(Ad, Q) -> np.ndarray:
+    """Solve X = Ad X Ad^T + Q for a batch of Schur-stable Ad (|eigenvalues| < 1).
+
+    The same doubling as the continuous solver, without the Cayley step;
+    members that do not converge (Ad not Schur-stable) raise NotStableError.
+    """
+    Ad = _array("Ad", Ad, 2)
+    Q = _array("Q", Q, 2)
+    n = _square("Ad", Ad)
+    _square("Q", Q, n)
+    _symmetric("Q", Q)
+    named, shape = _broadcast({"Ad": Ad, "Q": Q}, {"Ad": 2, "Q": 2})
+    flat = lambda M: np.ascontiguousarray(M).reshape((-1, n, n))
+    X, ok = _doubling(flat(named["Ad"]), flat(named["Q"]), max_doublings=64)
+    if not ok.all():
+        raise NotStableError(
+            "Ad must be Schur-stable (every eigenvalue inside the unit circle) for a steady "
+            f"state; the doubling did not converge{_at(~ok.reshape(shape))}"
+        )
+    return X.reshape(shape + (n, n))
 
 
 def lyapunov_residual(A: np.ndarray, X: np.ndarray, Q: np.ndarray) -> np.ndarray:

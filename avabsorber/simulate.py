@@ -19,6 +19,7 @@ import numpy as np
 from scipy.linalg import expm
 
 from ._checks import _array, _broadcast, _square, _transpose
+from .lyapunov import solve_discrete_lyapunov
 from .road import white_noise
 
 __all__ = ["discretize", "discrete_covariance", "simulate", "Simulation", "simulate_road", "power"]
@@ -44,16 +45,9 @@ def discretize(A, B, dt: float) -> tuple:
 
 
 def discrete_covariance(Phi, Gamma, W, dt) -> np.ndarray:
-    """Steady covariance of x[k+1] = Phi x[k] + Gamma d[k], var d[k] = W/dt."""
-    from scipy.linalg import solve_discrete_lyapunov
-
-    Phi = np.asarray(Phi, float)
-    Gamma = np.asarray(Gamma, float)
-    shape = Phi.shape[:-2]
-    out = np.empty(Phi.shape)
-    for i in np.ndindex(shape):
-        out[i] = solve_discrete_lyapunov(Phi[i], Gamma[i] @ Gamma[i].T * (W / dt))
-    return out
+    """Steady covariance of x[k+1] = Phi x[k] + Gamma d[k], var d[k] = W/dt, batched."""
+    Gamma = _array("Gamma", Gamma, 2)
+    return solve_discrete_lyapunov(Phi, Gamma @ _transpose(Gamma) * (np.asarray(W, float) / dt)[..., None, None])
 
 
 def simulate(A, B, C, d, dt: float, x0=None) -> tuple:

@@ -85,3 +85,17 @@ def test_covariance_is_symmetric_psd(seed, n):
 def test_bad_inputs(call, error, match):
     with pytest.raises(error, match=match):
         call()
+
+
+def test_discrete_lyapunov_matches_scipy_over_a_batch():
+    rng = np.random.default_rng(31)
+    M = rng.standard_normal((20, 4, 4))
+    Ad = 0.95 * M / np.abs(np.linalg.eigvals(M)).max(axis=-1)[:, None, None]
+    F = rng.standard_normal((20, 4, 2))
+    Q = F @ np.transpose(F, (0, 2, 1))
+    X = av.solve_discrete_lyapunov(Ad, Q)
+    for i in range(0, 20, 3):
+        np.testing.assert_allclose(X[i], sl.solve_discrete_lyapunov(Ad[i], Q[i]), rtol=1e-9,
+                                   atol=1e-12 * np.abs(X[i]).max())
+    with pytest.raises(av.NotStableError, match=r"Ad must be Schur-stable.*at batch index 0"):
+        av.solve_discrete_lyapunov(np.stack([1.1 * np.eye(2), 0.5 * np.eye(2)]), np.eye(2))
