@@ -125,6 +125,17 @@ def _c7(peak: dict) -> tuple:
     return ratios, holds
 
 
+def _reductions(active: dict, conventional: dict) -> dict:
+    """C9's percent reductions of the r.m.s. acceleration and tyre deflection."""
+    return {o: float(100 * (1 - active[o] / conventional[o])) for o in ("sprung_acceleration", "tyre_deflection")}
+
+
+def _peaks(sim) -> tuple:
+    """C10: per realisation, the largest |absorber stroke| and power P = u (x6 - x2); and P(t)."""
+    P = sim.outputs["actuator_force"] * sim.outputs["actuator_velocity"]
+    return np.abs(sim.outputs["absorber_stroke"]).max(axis=-1), P.max(axis=-1), P
+
+
 def _pareto(x: np.ndarray, y: np.ndarray) -> np.ndarray:
     """Mask of the points not dominated in (x, y), both to be minimised."""
     order = np.argsort(x)
@@ -250,8 +261,7 @@ def reproduce(progress=None) -> Reproduction:
     conv_sim, act_sim = simulation["conventional"], simulation["active_absorber"]
     std_red = {o: 100 * (1 - act_sim.outputs[o].std(axis=-1) / conv_sim.outputs[o].std(axis=-1))
                for o in ("sprung_acceleration", "tyre_deflection")}
-    stationary = {o: 100 * (1 - rms_road["active_absorber"][o] / rms_road["conventional"][o])
-                  for o in ("sprung_acceleration", "tyre_deflection")}
+    stationary = _reductions(rms_road["active_absorber"], rms_road["conventional"])
     claim9 = paper.CLAIMS[8]
     status9 = "reproduced" if all(abs(stationary[o] - claim9.paper[o]) <= claim9.tolerance[o]
                                   for o in stationary) else "differs"
@@ -260,9 +270,7 @@ def reproduce(progress=None) -> Reproduction:
         note="stationary std (covariance) reduction; over the seeded 250 m realisations: "
              + ", ".join(f"{o} median {np.median(v):.1f} % (5-95 %: {np.percentile(v, 5):.1f} to "
                          f"{np.percentile(v, 95):.1f} %)" for o, v in std_red.items()))
-    stroke_max = np.abs(act_sim.outputs["absorber_stroke"]).max(axis=-1)
-    P = act_sim.outputs["actuator_force"] * act_sim.outputs["actuator_velocity"]
-    power_max = P.max(axis=-1)
+    stroke_max, power_max, P = _peaks(act_sim)
     c10 = {"absorber_stroke": float(np.median(stroke_max)), "power": float(np.median(power_max))}
     claim10 = paper.CLAIMS[9]
     status10 = "reproduced" if all(abs(c10[o] - claim10.paper[o]) <= claim10.tolerance[o] for o in c10) else "differs"
@@ -337,14 +345,13 @@ def _claims_under_weights(p: dict, rho1: float, rho2: float, W: float, steps: in
     ra, rc = act.rms(W), conv.rms(W)
     sim = simulate_road(act, W, DT, steps, realisations=REALISATIONS,
                         outputs=("absorber_stroke", "actuator_force", "actuator_velocity"), rng=SEED)
-    P = sim.outputs["actuator_force"] * sim.outputs["actuator_velocity"]
+    stroke_max, power_max, _ = _peaks(sim)
     return {
         "rho1": rho1, "rho2": rho2, "rho3": wa["rho3"],
         "C2": xp, "C3": xa, "C4": _improvement(Ja, Jc), "C5": _improvement(Ja, Jp), "C6": _improvement(Jp, Jc),
         "C7": "holds" if holds7 else "fails", "C7_ratios": c7,
-        "C9": {o: float(100 * (1 - ra[o] / rc[o])) for o in ("sprung_acceleration", "tyre_deflection")},
-        "C10": {"absorber_stroke": float(np.median(np.abs(sim.outputs["absorber_stroke"]).max(axis=-1))),
-                "power": float(np.median(P.max(axis=-1)))},
+        "C9": _reductions(ra, rc),
+        "C10": {"absorber_stroke": float(np.median(stroke_max)), "power": float(np.median(power_max))},
     }
 
 
