@@ -256,6 +256,73 @@ def _function_body(model: SymbolicModel, matrices: list, printer: BatchPrinter, 
     return body
 
 
+def _derivative_placeholders(model: SymbolicModel) -> dict:
+    """``{g: dg}``: a symbol ``_dg<i>_<j>`` for the derivative of each placeholder of G."""
+    return {g: sp.Symbol(f"_d{str(g)[1:]}", real=True) for g, _, _ in model.placeholders()}
+
+
+def _partial(e: sp.Expr, p: sp.Symbol, dg: dict) -> sp.Expr:
+    """d e / d p with the chain rule through the placeholders of G (``dg[g]`` = d g / d p)."""
+    out = sp.diff(e, p)
+    for g in e.free_symbols & dg.keys():
+        out += sp.diff(e, g) * dg[g]
+    return out
+
+
+def _derivative_body(model: SymbolicModel, matrices: list, printer: BatchPrinter, function: str,
+                     names: str, wrt: list, numeric_cost: bool = False) -> dict:
+    """The printed body of ``function``, the derivatives of ``matrices`` with respect to ``wrt``.
+
+    One block per symbol of ``wrt`` whose derivative is not identically zero,
+    each with its own common-subexpression elimination, so a call asking for
+    a few parameters computes only theirs.  Where the matrices refer to the
+    placeholders of G = M^-1 F, the block solves for their derivatives,
+    dG = M^-1 (dF - dM G) (the derivative of M G = F), numerically as the
+    base functions solve for G.  With ``numeric_cost`` the matrices are C, D
+    and the weight vector w, and the template forms dQ = dC' W C + C' W dC +
+    C' dW C (and N, R alike) from each block's local dC, dD, dw.
+    """
+    dg = _derivative_placeholders(model)
+    free = set().union(*(m.free_symbols for _, m in matrices))
+    uses_g = bool(free & dg.keys())
+    body = {"function": function, "names": names, "numeric_cost": numeric_cost, "solve": None,
+            "allocations": [] if numeric_cost else [(f"_d{name}", m.rows, m.cols) for name, m in matrices],
+            "locals": [(f"_d{name}", m.rows, m.cols) for name, m in matrices] if numeric_cost else [],
+            "blocks": []}
+    if uses_g:
+        used = [(g, i, j) for g, i, j in model.placeholders()]
+        body["solve"] = {
+            "prelude": _cse_block([("_M", model.mass_matrix), ("_F", model.forcing)], printer, "_y"),
+            "unpack": [(printer.doprint(g), i, j) for g, i, j in used],
+        }
+    if numeric_cost:
+        body["base"] = _cse_block([(f"_{name}", m) for name, m in matrices], printer, "_x")
+    for p in wrt:
+        block = {"parameter": str(p), "solve": None}
+        if uses_g:
+            dM, dF = model.mass_matrix.diff(p), model.forcing.diff(p)
+            if not (dM.is_zero_matrix and dF.is_zero_matrix):
+                block["solve"] = {
+                    "prelude": _cse_block([("_dM", dM), ("_dF", dF)], printer, "_z"),
+                    "unpack": [(printer.doprint(dg[g]), i, j) for g, i, j in model.placeholders()],
+                }
+        chain = dg if block["solve"] else {}
+        targets = []
+        for name, m in matrices:
+            d = m.applyfunc(lambda e: _partial(e, p, chain))
+            where = f"_d{name}" if numeric_cost else f"_d{name}[_i, "
+            targets += [(f"{where}[{i}, {j}]" if numeric_cost else f"{where}{i}, {j}]", d[i, j])
+                        for i in range(d.rows) for j in range(d.cols) if d[i, j] != 0]
+        if not targets:
+            continue
+        replacements, reduced = sp.cse([e for _, e in targets], symbols=sp.numbered_symbols("_x"),
+                                       order="canonical", list=True)
+        block["temporaries"] = [(printer.doprint(s), printer.doprint(e)) for s, e in replacements]
+        block["assignments"] = [(t, printer.doprint(e)) for (t, _), e in zip(targets, reduced)]
+        body["blocks"].append(block)
+    return body
+
+
 def _weight_unit(reference: str, unit: str) -> str:
     table = {
         ("m/s^2", "m"): "1/s^4",
@@ -354,6 +421,16 @@ def _context(model: SymbolicModel, inputs: str) -> dict:
             model, [("C", model.C), ("D", model.D), ("w", model.weight_vector)] if model.numeric_cost
             else [("Q", model.Q), ("N", model.N), ("R", model.R)], printer, "cost",
             "_PARAMETERS + _WEIGHTS"),
+        "state_space_derivatives_body": _derivative_body(
+            model, [("A", model.A), ("B1", model.B1), ("B2", model.B2)], printer,
+            "state_space_derivatives", "_PARAMETERS", model.parameters),
+        "outputs_derivatives_body": _derivative_body(
+            model, [("C", model.C), ("D", model.D)], printer, "outputs_derivatives", "_PARAMETERS",
+            model.parameters),
+        "cost_derivatives_body": _derivative_body(
+            model, [("C", model.C), ("D", model.D), ("w", model.weight_vector)] if model.numeric_cost
+            else [("Q", model.Q), ("N", model.N), ("R", model.R)], printer, "cost_derivatives",
+            "_PARAMETERS + _WEIGHTS", model.parameters + model.weights, model.numeric_cost),
     }
 
 

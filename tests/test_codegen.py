@@ -353,10 +353,12 @@ def test_template_names_are_private_in_every_generated_function():
 
     names = reserved_names()
     assert "_A" in names and "_numpy" in names and "_shape" in names
-    assert all(n.startswith("_") for n in names), sorted(n for n in names if not n.startswith("_"))
+    # wrt, the keyword-only argument of the *_derivatives functions, is the one public name.
+    public = sorted(n for n in names if not n.startswith("_"))
+    assert public == ["wrt"], public
     for f in catalogue_files():
         if f.name != "__init__.py":
-            assert all(n.startswith("_") for n in template_names(f.text)), f.name
+            assert sorted(n for n in template_names(f.text) if not n.startswith("_")) == ["wrt"], f.name
 
 
 def test_template_names_reports_public_names():

@@ -334,7 +334,9 @@ def template_names(source: str) -> frozenset:
     """Names a generated module binds or reads inside its public functions.
 
     A public function is one with an argument that does not start with ``_``
-    (the layout's parameters and weights); its arguments are excluded.  Only
+    (the layout's parameters and weights); its positional arguments are
+    excluded, its keyword-only ones (``wrt``) are the template's and are
+    reported.  Only
     those scopes can hold a layout name, so a template name there that equals
     a layout name would be shadowed; helper functions (all arguments
     ``_``-prefixed) never see layout names.  Attribute names (``_numpy.zeros``)
@@ -343,7 +345,7 @@ def template_names(source: str) -> frozenset:
     Returns
     -------
     frozenset of str
-        For the shipped templates every member starts with ``_``; any other
+        For the shipped templates every member but ``wrt`` starts with ``_``; any other
         member is a name a layout may not use.
     """
     tree = ast.parse(source)
@@ -352,7 +354,7 @@ def template_names(source: str) -> frozenset:
         if not isinstance(node, ast.FunctionDef):
             continue
         args = node.args
-        own = {a.arg for a in args.posonlyargs + args.args + args.kwonlyargs}
+        own = {a.arg for a in args.posonlyargs + args.args}
         own |= {a.arg for a in (args.vararg, args.kwarg) if a is not None}
         if all(a.startswith("_") for a in own):
             continue

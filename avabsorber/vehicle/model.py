@@ -120,6 +120,33 @@ class Model:
             raise AttributeError(f"{self.name}: generated before coordinates() existed; regenerate it")
         return self.module.coordinates(**self._split(params))
 
+    def _derivatives(self, function: str, wrt, values: Mapping) -> tuple:
+        if not hasattr(self.module, function):
+            raise AttributeError(f"{self.name}: generated before {function}() existed; regenerate it")
+        return getattr(self.module, function)(**values, wrt=wrt)
+
+    def state_space_derivatives(self, wrt=None, **params) -> tuple:
+        """``(dA, dB1, dB2)``: exact partial derivatives of eqs. (5)-(7), shape (*S, P, rows, cols).
+
+        ``dA[..., k, i, j] = d A[..., i, j] / d wrt[k]``; ``wrt`` is a sequence of
+        parameter names (default all of :attr:`parameters`), printed from the
+        symbolic derivatives by ``avabsorber derive``.
+        """
+        return self._derivatives("state_space_derivatives", wrt, self._split(params))
+
+    def output_derivatives(self, wrt=None, **params) -> tuple:
+        """``(dC, dD)``: exact partial derivatives of the output matrices (eq. 8), shape (*S, P, rows, cols)."""
+        return self._derivatives("outputs_derivatives", wrt, self._split(params))
+
+    def cost_derivatives(self, wrt=None, **values) -> tuple:
+        """``(dQ, dN, dR)``: exact partial derivatives of eq. (14) with respect to parameters and weights.
+
+        ``wrt`` names parameters or weights (default all of :attr:`parameters`
+        then :attr:`weights`); shapes (*S, P, rows, cols).
+        """
+        return self._derivatives(
+            "cost_derivatives", wrt, self._pick(self.parameters + self.weights, values, "parameter or weight"))
+
     def output_index(self, name: str) -> int:
         """Row of output ``name`` in ``C`` and ``D``."""
         try:
