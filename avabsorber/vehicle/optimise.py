@@ -1,0 +1,607 @@
+"""Gradient-based H2 design: the parameters of a model that minimise a variance measure.
+
+:func:`optimise` varies some parameters of a model (the others fixed) within
+bounds and minimises, under white noise of intensity W entering through a
+chosen input channel,
+
+    F(theta) = sum_i w_i (C X C^T)_ii,    A X + X A^T + B_n W B_n^T = 0,
+
+the H2 form of eq. (12): ``objective="J"`` is the model's J (the weights
+w_i of its cost, the control force included for an LQR design),
+``"var:<output>"`` the variance of one output, a mapping ``{output: w_i}``
+a weighted sum of variances.  The noise input B_n is the model's road
+columns B1 (the default, every road; or the name of one disturbance), an
+actuator's column of B2 used as a white-noise force with the loop open
+(u = 0: a passive design), or a fixed combination ``{channel: coefficient}``
+of such columns (one white noise through several channels: base
+acceleration a on an undamped primary is -M a on the primary and -m a on
+the absorber, relative to the base).  So the classical absorber problems
+are ordinary layout files (``examples/layouts/``).  ``design="lqr"`` closes
+the loop with the LQR gain of the model's cost at every step (eqs. 12-16).
+
+Method: one L-BFGS-B minimisation (:func:`scipy.optimize.minimize`) per
+start, all starts in lockstep: each start runs in its own thread and their
+requests for F and its gradient meet, so that every iteration evaluates all
+pending starts in one batched call of the model (the generated functions,
+Lyapunov and Riccati solvers are batched).  Positive parameters (bounds
+above zero) vary as log(theta), so that a stiffness and a damping are
+equally scaled; a parameter whose lower bound is 0 (a damping) varies as
+theta / upper bound.  F is divided by its value at the start, so the
+tolerances are relative and free of the units.
+
+The gradient is by central differences of the batched F in those
+coordinates (step 1e-5), a stand-in until the exact gradients of
+:mod:`.gradient` are wired in; its error (~1e-10 relative) is far below the
+1e-6 the tests ask of an optimum.
+"""
+
+from __future__ import annotations
+
+import math
+import numbers
+import threading
+import warnings
+from dataclasses import dataclass, field
+from typing import Mapping, Sequence
+
+import numpy as np
+from scipy.optimize import minimize
+
+from ..numerics.outcome import BatchMemberWarning
+from .design import lqr_design
+from .h2 import output_covariance
+from .model import Model, load_model
+
+__all__ = ["OptimisationResult", "optimise", "DESIGNS"]
+
+DESIGNS = ("passive", "lqr")
+_NONNEGATIVE_KINDS = ("damping", "inertance")  # the layout's parameter kinds that may be zero
+_STEP = 1e-5  # central-difference step in the optimiser's coordinates
+_DEFAULT_SPAN = 10.0  # default bounds: value / 10 to value * 10
+
+
+@dataclass(frozen=True)
+class OptimisationResult:
+    """The optimum per start and the best of them.
+
+    Attributes
+    ----------
+    model : Model
+    vary : tuple of str
+        The varied parameters, the columns of ``x`` and ``x0``.
+    design, objective, noise : str
+        What was minimised, as text (``objective`` e.g. ``"J"``, ``"var:tyre_deflection"``).
+    x0, x : ndarray, shape (N, V)
+        Each start and the optimum reached from it.
+    fun0, fun : ndarray, shape (N,)
+        The objective at each start and at its optimum.
+    converged : ndarray of bool, shape (N,)
+        scipy's success flag per start (its convergence test was met).
+    messages : tuple of str
+        scipy's message per start (or why the start failed).
+    iterations : ndarray of int, shape (N,)
+    evaluations : int
+        Batched evaluations of the model (each covers every pending start).
+    fixed : dict
+        The values of the parameters and weights that were not varied.
+    bounds : dict
+        name -> (low, high).
+    """
+
+    model: Model
+    vary: tuple
+    design: str
+    objective: str
+    noise: str
+    x0: np.ndarray
+    x: np.ndarray
+    fun0: np.ndarray
+    fun: np.ndarray
+    converged: np.ndarray
+    messages: tuple
+    iterations: np.ndarray
+    evaluations: int
+    fixed: dict
+    bounds: dict = field(default_factory=dict)
+
+    @property
+    def best(self) -> int:
+        """Index of the start whose optimum has the least objective (NaN ones last)."""
+        return int(np.argmin(np.where(np.isfinite(self.fun), self.fun, np.inf)))
+
+    @property
+    def optimum(self) -> dict:
+        """The best optimum, {varied name: value}."""
+        return dict(zip(self.vary, map(float, self.x[self.best])))
+
+    @property
+    def improvement(self) -> np.ndarray:
+        """Percent decrease of the objective from each start, 100 (1 - fun / fun0), shape (N,)."""
+        return 100 * (1 - self.fun / self.fun0)
+
+    def values(self, start: int | None = None) -> dict:
+        """Every parameter and weight at the optimum of ``start`` (the best by default)."""
+        i = self.best if start is None else int(start)
+        return dict(self.fixed) | dict(zip(self.vary, map(float, self.x[i])))
+
+    def to_dict(self) -> dict:
+        """A JSON-ready summary: the best optimum and every start."""
+        b = self.best
+        return {
+            "model": self.model.name, "design": self.design, "objective": self.objective, "noise": self.noise,
+            "vary": list(self.vary), "bounds": {k: list(v) for k, v in self.bounds.items()},
+            "best": {"start": b, "optimum": self.optimum, "objective": float(self.fun[b]),
+                     "objective_at_start": float(self.fun0[b]), "improvement_percent": float(self.improvement[b]),
+                     "converged": bool(self.converged[b]), "message": self.messages[b]},
+            "starts": [{"start": dict(zip(self.vary, map(float, self.x0[i]))),
+                        "optimum": dict(zip(self.vary, map(float, self.x[i]))),
+                        "objective_at_start": float(self.fun0[i]), "objective": float(self.fun[i]),
+                        "converged": bool(self.converged[i]), "message": self.messages[i],
+                        "iterations": int(self.iterations[i])} for i in range(len(self.fun))],
+            "evaluations": self.evaluations, "fixed": dict(self.fixed),
+        }
+
+
+# --------------------------------------------------------------------------- the problem
+
+
+@dataclass(frozen=True)
+class _Problem:
+    """Everything an evaluation needs; built and checked once by :func:`_problem`."""
+
+    model: Model
+    vary: tuple
+    low: np.ndarray  # (V,) bounds in parameter units
+    high: np.ndarray
+    log: np.ndarray  # (V,) bool: varied as log(theta)
+    fixed: dict  # name -> float, every parameter (and weight where needed) not varied
+    weights: np.ndarray  # (p,) weight of each output in F (J's from the cost, or the user's)
+    noise: np.ndarray  # (m_d + m_u,) or (m_d + m_u, q): the noise input as columns of [B1 B2]
+    design: str
+    W: float
+    texts: tuple  # (objective, noise) as text
+
+    def to_z(self, theta: np.ndarray) -> np.ndarray:
+        return np.where(self.log, np.log(np.where(self.log, theta, 1.0)), theta / self.high)
+
+    def to_theta(self, z: np.ndarray) -> np.ndarray:
+        return np.where(self.log, np.exp(np.where(self.log, z, 0.0)), z * self.high)
+
+    def z_bounds(self) -> list:
+        return list(zip(self.to_z(self.low), self.to_z(self.high)))
+
+
+def _names(model: Model, vary) -> tuple:
+    if isinstance(vary, str) or not isinstance(vary, Sequence) or not vary:
+        raise TypeError(f"vary must be a nonempty list of parameter names of {model.name} "
+                        f"({', '.join(model.parameters)}); got {vary!r}")
+    names = tuple(vary)
+    for name in names:
+        if not isinstance(name, str) or name not in model.parameters:
+            extra = " (a weight: the optimiser varies parameters)" if name in model.weights else ""
+            raise ValueError(f"vary: {name!r} is not a parameter of {model.name}{extra}; "
+                             f"its parameters are {', '.join(model.parameters)}")
+    if len(set(names)) != len(names):
+        raise ValueError(f"vary names a parameter twice: {list(names)}")
+    return names
+
+
+def _number(where: str, value) -> float:
+    if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(float(value)):
+        raise TypeError(f"{where} must be a finite real number; got {value!r}")
+    return float(value)
+
+
+def _kinds(model: Model) -> dict:
+    kinds = getattr(model.module, "PARAMETER_KINDS", ("",) * len(model.parameters))
+    return dict(zip(model.parameters, kinds))
+
+
+def _bounds(model: Model, vary: tuple, bounds, given: dict) -> tuple:
+    """(low, high, log) arrays of the varied names; default value / 10 .. value * 10."""
+    if bounds is None:
+        bounds = {}
+    if not isinstance(bounds, Mapping):
+        raise TypeError(f"bounds must be a mapping {{name: (low, high)}}; got {type(bounds).__name__}")
+    unknown = sorted(set(bounds) - set(vary))
+    if unknown:
+        raise ValueError(f"bounds: {', '.join(map(repr, unknown))} not varied (vary is {', '.join(vary)})")
+    kinds = _kinds(model)
+    low, high = [], []
+    for name in vary:
+        if name in bounds:
+            pair = bounds[name]
+            if isinstance(pair, (str, bytes)) or not isinstance(pair, Sequence) or len(pair) != 2:
+                raise TypeError(f"bounds[{name!r}] must be a pair (low, high); got {pair!r}")
+            lo, hi = (_number(f"bounds[{name!r}]", v) for v in pair)
+        elif name in given and given[name] > 0:
+            lo, hi = given[name] / _DEFAULT_SPAN, given[name] * _DEFAULT_SPAN
+        else:
+            raise ValueError(f"bounds: give bounds for {name!r} (or a positive value of it, the start, "
+                             f"for the default value/{_DEFAULT_SPAN:g} to value*{_DEFAULT_SPAN:g})")
+        positive = kinds.get(name) not in _NONNEGATIVE_KINDS
+        if lo < 0 or (positive and lo <= 0):
+            need = "positive" if positive else "nonnegative"
+            raise ValueError(f"bounds[{name!r}] must be {need} ({name} is a {kinds.get(name) or 'parameter'}); "
+                             f"got ({lo:g}, {hi:g})")
+        if not hi > lo:
+            raise ValueError(f"bounds[{name!r}] must have low < high; got ({lo:g}, {hi:g})")
+        low.append(lo)
+        high.append(hi)
+    low, high = np.array(low), np.array(high)
+    return low, high, low > 0
+
+
+def _objective(model: Model, objective, weights: dict) -> tuple:
+    """(weights per output (p,), text) of the objective."""
+    p = len(model.outputs)
+    if isinstance(objective, str) and objective == "J":
+        missing = [w for w in model.weights if w not in weights]
+        if missing:
+            raise TypeError(f"objective 'J' needs the weights of {model.name}'s cost: missing "
+                            f"{', '.join(map(repr, missing))}")
+        return np.asarray(model.output_weights(**{w: weights[w] for w in model.weights}), dtype=float), "J"
+    if isinstance(objective, str) and objective.startswith("var:"):
+        objective = {objective[4:]: 1.0}
+    if not isinstance(objective, Mapping) or not objective:
+        raise ValueError(f"objective must be 'J', 'var:<output>' or a mapping {{output: weight}} of "
+                         f"{model.name}'s outputs ({', '.join(model.outputs)}); got {objective!r}")
+    w = np.zeros(p)
+    for name, value in objective.items():
+        if name not in model.outputs:
+            raise ValueError(f"objective: {name!r} is not an output of {model.name}; its outputs are "
+                             f"{', '.join(model.outputs)}")
+        value = _number(f"objective[{name!r}]", value)
+        if value < 0:
+            raise ValueError(f"objective[{name!r}] must be a nonnegative weight; got {value:g}")
+        w[model.outputs.index(name)] = value
+    if not (w > 0).any():
+        raise ValueError("objective: at least one weight must be positive")
+    text = " + ".join(f"{v:g} var({k})" if v != 1 else f"var({k})" for k, v in objective.items() if v > 0)
+    return w, text
+
+
+def _noise(model: Model, noise, design: str) -> tuple:
+    """The noise input as coefficients of the columns of [B1 B2], shape (q_d + m, q), and its text."""
+    channels = model.disturbances + model.controls
+    if noise is None or (isinstance(noise, str) and noise == "road"):
+        if not model.disturbances:
+            raise ValueError(f"noise: {model.name} has no road channel; name an actuator ({', '.join(model.controls)})")
+        return np.eye(len(channels))[:, :len(model.disturbances)], "road (" + ", ".join(model.disturbances) + ")"
+    if isinstance(noise, str):
+        noise = {noise: 1.0}
+    if not isinstance(noise, Mapping) or not noise:
+        raise ValueError(f"noise must be 'road', a channel of {model.name} ({', '.join(channels)}) or a mapping "
+                         f"{{channel: coefficient}}; got {noise!r}")
+    column = np.zeros((len(channels), 1))
+    for name, value in noise.items():
+        if name not in channels:
+            raise ValueError(f"noise: {name!r} is not an input channel of {model.name}; its road channels are "
+                             f"{', '.join(model.disturbances) or 'none'}, its actuators "
+                             f"{', '.join(model.controls) or 'none'}")
+        column[channels.index(name), 0] = _number(f"noise[{name!r}]", value)
+    if not column.any():
+        raise ValueError("noise: at least one coefficient must be nonzero")
+    if design == "lqr" and column[len(model.disturbances):].any():
+        raise ValueError("noise through an actuator (a white force with the loop open) needs design='passive'; "
+                         "an LQR design drives its actuators")
+    text = " + ".join(f"{v:g} {k}" if v != 1 else k for k, v in noise.items() if v != 0)
+    return column, text
+
+
+def _check_feedthrough(problem_model: Model, weights: np.ndarray, noise: np.ndarray, fixed_params: dict) -> None:
+    """An objective output that the noise reaches directly (D) has infinite variance: refuse it."""
+    q = len(problem_model.disturbances)
+    forces = noise[q:]
+    if not forces.any():
+        return
+    _, D = problem_model.output_matrices(**fixed_params)
+    direct = np.abs(np.asarray(D) @ forces).sum(axis=-1) > 0
+    bad = [o for o, d, w in zip(problem_model.outputs, direct, weights) if d and w > 0]
+    if bad:
+        raise ValueError(f"objective: {', '.join(map(repr, bad))} depend(s) directly on the white-noise force "
+                         "(its variance is infinite); choose other outputs")
+
+
+def _problem(model, vary, bounds, objective, noise, design, W, values: dict) -> _Problem:
+    model = load_model(model)
+    if design not in DESIGNS:
+        raise ValueError(f"design must be one of {', '.join(DESIGNS)}; got {design!r}")
+    if design == "lqr" and model.m == 0:
+        raise ValueError(f"design='lqr': {model.name} has no actuator; use design='passive'")
+    W = _number("W", W)
+    if W <= 0:
+        raise ValueError(f"W (the noise intensity) must be positive; got {W:g}")
+    vary = _names(model, vary)
+    unknown = sorted(set(values) - set(model.parameters) - set(model.weights))
+    if unknown:
+        raise TypeError(f"{model.name}: unknown parameter or weight {', '.join(map(repr, unknown))}; expected "
+                        f"{', '.join(model.parameters + model.weights)}")
+    given = {k: _number(k, v) for k, v in values.items()}
+    missing = [p for p in model.parameters if p not in vary and p not in given]
+    if missing:
+        raise TypeError(f"{model.name}: missing parameter {', '.join(map(repr, missing))} (not varied: give its value)")
+    weights = {w: given[w] for w in model.weights if w in given}
+    if design == "lqr":
+        absent = [w for w in model.weights if w not in weights]
+        if absent:
+            raise TypeError(f"design='lqr' needs the weights of {model.name}'s cost: missing "
+                            f"{', '.join(map(repr, absent))}")
+    low, high, log = _bounds(model, vary, bounds, given)
+    w, objective_text = _objective(model, objective, weights)
+    column, noise_text = _noise(model, noise, design)
+    fixed = {k: v for k, v in given.items() if k not in vary}
+    sample = fixed | dict(zip(vary, np.sqrt(low * high) if log.all() else (low + high) / 2))
+    _check_feedthrough(model, w, column, {p: sample[p] for p in model.parameters})
+    return _Problem(model, vary, low, high, log, fixed, w, column, design, W, (objective_text, noise_text))
+
+
+# --------------------------------------------------------------------------- evaluation
+
+
+def _objective_values(problem: _Problem, theta: np.ndarray) -> np.ndarray:
+    """F at each row of ``theta`` (K, V), NaN where the design fails; one batched call."""
+    model = problem.model
+    values = dict(problem.fixed) | {name: theta[:, j] for j, name in enumerate(problem.vary)}
+    params = {p: values[p] for p in model.parameters}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", BatchMemberWarning)
+        if problem.design == "lqr":
+            loop = lqr_design(model, errors="nan", **params, **{w: values[w] for w in model.weights})
+            A, C, B1 = loop.A, loop.C, loop.B1
+            B = B1 @ problem.noise[:len(model.disturbances)]
+        else:
+            A, B1, B2 = model.state_space(**params)
+            C, _ = model.output_matrices(**params)
+            S = np.broadcast_shapes(B1.shape[:-2], B2.shape[:-2])
+            B = np.concatenate([np.broadcast_to(B1, S + B1.shape[-2:]), np.broadcast_to(B2, S + B2.shape[-2:])],
+                               axis=-1) @ problem.noise
+        rows = np.flatnonzero(problem.weights)
+        Y = output_covariance(A, B, C[..., rows, :], W=problem.W, errors="nan")
+    F = np.einsum("i,...ii->...", problem.weights[rows], Y)
+    return np.broadcast_to(F, theta.shape[:1])
+
+
+def _evaluate(problem: _Problem, Z: np.ndarray) -> tuple:
+    """F and its gradient in the optimiser's coordinates at each row of Z (K, V), in one call.
+
+    Central differences: F(z +- h e_j) evaluated in the same batch as F(z).
+    """
+    K, V = Z.shape
+    shifts = np.concatenate([np.zeros((1, V)), _STEP * np.eye(V), -_STEP * np.eye(V)])  # (1 + 2V, V)
+    points = (Z[:, None, :] + shifts[None]).reshape(-1, V)
+    points = np.clip(points, *np.array(problem.z_bounds()).T)  # never outside the valid range
+    F = _objective_values(problem, problem.to_theta(points)).reshape(K, 1 + 2 * V)
+    P = points.reshape(K, 1 + 2 * V, V)
+    dz = P[:, 1:V + 1, :] - P[:, V + 1:, :]  # the steps actually taken (clipped at a bound)
+    g = (F[:, 1:V + 1] - F[:, V + 1:]) / np.einsum("kjj->kj", dz)
+    return F[:, 0], g
+
+
+# --------------------------------------------------------------------------- lockstep L-BFGS-B
+
+
+class _Aborted(Exception):
+    """Another start's evaluation raised; every minimisation stops."""
+
+
+class _Lockstep:
+    """Meets the function calls of several minimisations (one per thread) into batched evaluations.
+
+    A thread asking for F(z) waits until every still-running minimisation
+    has asked too (or finished); the last one evaluates them all at once.
+    """
+
+    def __init__(self, evaluate, n: int) -> None:
+        self._evaluate = evaluate
+        self._cond = threading.Condition()
+        self._active = n
+        self._pending: dict = {}
+        self._results: dict = {}
+        self.error: BaseException | None = None
+        self.calls = 0
+
+    def ask(self, i: int, z: np.ndarray) -> tuple:
+        with self._cond:
+            if self.error is not None:
+                raise _Aborted
+            self._pending[i] = np.array(z, dtype=float)
+            self._run_if_ready()
+            while i not in self._results and self.error is None:
+                self._cond.wait()
+            if self.error is not None:
+                raise _Aborted
+            return self._results.pop(i)
+
+    def done(self) -> None:
+        with self._cond:
+            self._active -= 1
+            self._run_if_ready()
+
+    def abort(self, exc: BaseException) -> None:
+        with self._cond:
+            self.error = self.error or exc
+            self._cond.notify_all()
+
+    def _run_if_ready(self) -> None:
+        if not self._pending or len(self._pending) < self._active or self.error is not None:
+            return
+        order = sorted(self._pending)
+        Z = np.stack([self._pending.pop(i) for i in order])
+        try:
+            f, g = self._evaluate(np.array(order), Z)
+        except BaseException as exc:  # re-raised in the caller's thread
+            self.error = exc
+        else:
+            self.calls += 1
+            for k, i in enumerate(order):
+                self._results[i] = (float(f[k]), np.array(g[k]))
+        self._cond.notify_all()
+
+
+def _minimise_all(problem: _Problem, z0: np.ndarray, scale: np.ndarray, options: dict) -> tuple:
+    """One L-BFGS-B per start, in lockstep; returns (z, messages, success, iterations, calls)."""
+    N = z0.shape[0]
+
+    def evaluate(idx, Z):
+        F, g = _evaluate(problem, Z)
+        F, g = F / scale[idx], g / scale[idx, None]
+        bad = ~np.isfinite(F)
+        return np.where(bad, np.inf, F), np.where(bad[:, None], 0.0, g)
+
+    lock = _Lockstep(evaluate, N)
+    out: list = [None] * N
+    bounds = problem.z_bounds()
+
+    def run(i):
+        try:
+            out[i] = minimize(lambda z: lock.ask(i, z), z0[i], jac=True, method="L-BFGS-B", bounds=bounds,
+                              options=options)
+        except _Aborted:
+            pass
+        except BaseException as exc:
+            lock.abort(exc)
+        finally:
+            lock.done()
+
+    threads = [threading.Thread(target=run, args=(i,), daemon=True) for i in range(N)]
+    for t in threads:
+        t.start()
+    try:
+        for t in threads:
+            while t.is_alive():
+                t.join(0.05)
+    except BaseException as exc:  # Ctrl-C: stop the others, then let it through
+        lock.abort(exc)
+        raise
+    if lock.error is not None:
+        raise lock.error
+    z = np.stack([r.x for r in out])
+    return (z, tuple(str(r.message) for r in out), np.array([bool(r.success) for r in out]),
+            np.array([int(r.nit) for r in out]), lock.calls)
+
+
+# --------------------------------------------------------------------------- starts
+
+
+def _starts(problem: _Problem, starts, given: dict, seed) -> np.ndarray:
+    """The starting points (N, V) in parameter units, each inside the bounds."""
+    vary = problem.vary
+    first = np.array([[given[n] for n in vary]]) if all(n in given for n in vary) else np.empty((0, len(vary)))
+    if starts is None:
+        if not first.size:
+            absent = [n for n in vary if n not in given]
+            raise ValueError(f"starts: give the start of {', '.join(map(repr, absent))} as a value, or starts=N "
+                             "(N points spread within the bounds)")
+        X0 = first
+    elif isinstance(starts, numbers.Integral) and not isinstance(starts, bool):
+        if starts < 1:
+            raise ValueError(f"starts must be a positive number of starting points; got {starts}")
+        rng = np.random.default_rng(seed)
+        u = rng.random((int(starts) - first.shape[0], len(vary)))
+        zlo, zhi = np.array(problem.z_bounds()).T
+        X0 = np.concatenate([first, problem.to_theta(zlo + u * (zhi - zlo))])
+    else:
+        try:
+            X0 = np.array(starts, dtype=float)
+        except (TypeError, ValueError):
+            raise TypeError(f"starts must be None, a number of starts or an array (N, {len(vary)}); "
+                            f"got {type(starts).__name__}") from None
+        if X0.ndim == 1 and len(vary) == 1:
+            X0 = X0[:, None]
+        if X0.ndim != 2 or X0.shape[1] != len(vary) or X0.shape[0] == 0 or not np.isfinite(X0).all():
+            raise ValueError(f"starts must be finite, of shape (N, {len(vary)}) (one column per varied name "
+                             f"{', '.join(vary)}); got shape {X0.shape}")
+    outside = (X0 < problem.low) | (X0 > problem.high)
+    if outside.any():
+        i, j = np.argwhere(outside)[0]
+        raise ValueError(f"starts: {vary[j]} = {X0[i, j]:g} (start {i}) is outside its bounds "
+                         f"({problem.low[j]:g}, {problem.high[j]:g})")
+    return X0
+
+
+def optimise(model, vary: Sequence, bounds: Mapping | None = None, objective="J", *, noise=None,
+             design: str = "passive", starts=None, W: float = 1.0, seed: int = 0, gtol: float = 1e-10,
+             ftol: float = 1e-15, maxiter: int = 500, **fixed) -> OptimisationResult:
+    """Minimise an H2 objective over some parameters of a model, from one or many starts at once.
+
+    Parameters
+    ----------
+    model : str, path or Model
+        A shipped model or a generated user model.
+    vary : sequence of str
+        The parameters to vary.
+    bounds : mapping, optional
+        name -> (low, high) in the parameter's units; positive for masses and
+        stiffnesses, ``low`` may be 0 for a damping.  By default a varied
+        name given a positive value (its start) varies from value / 10 to
+        value * 10.
+    objective : "J", "var:<output>" or mapping
+        The model's J (eq. 12: its cost weights, which must then be given),
+        the variance of one output, or ``{output: weight}`` for sum_i w_i
+        var(y_i); see the module docstring.
+    noise : None, "road", str or mapping
+        The white-noise input: every road channel (default), one channel
+        (a disturbance or, with ``design="passive"``, an actuator used as a
+        white force), or ``{channel: coefficient}``.
+    design : {"passive", "lqr"}
+        u = 0, or the LQR design of the model's cost at every step.
+    starts : None, int or array_like (N, V)
+        None: the given values of the varied names; N: those (if given) and
+        points drawn (``seed``) log-uniformly (uniformly for bounds from 0)
+        within the bounds; an array: the starts themselves.  Every start must
+        lie within the bounds.
+    W : float
+        Intensity of the white noise (two-sided; m^2/s for road velocity,
+        N^2 s for a force); the optimum does not depend on it.
+    seed : int
+        Seed of the drawn starts.
+    gtol, ftol, maxiter : float, float, int
+        L-BFGS-B's tolerances (on F relative to its start value) and its
+        iteration limit.
+    **fixed
+        Every parameter not varied (and the weights for ``"J"`` or
+        ``design="lqr"``); a varied name's value is its start.
+
+    Returns
+    -------
+    OptimisationResult
+
+    Raises
+    ------
+    ValueError, TypeError
+        Unknown or missing names, bounds that are empty, not positive for a
+        positive parameter or do not contain a start, an unknown objective,
+        design or noise channel, an objective output the noise reaches
+        directly, a design that fails at every start.
+    """
+    problem = _problem(model, vary, bounds, objective, noise, design, W, fixed)
+    for name, value in (("gtol", gtol), ("ftol", ftol)):
+        if _number(name, value) <= 0:
+            raise ValueError(f"{name} must be positive; got {value!r}")
+    if isinstance(maxiter, bool) or not isinstance(maxiter, numbers.Integral) or maxiter < 1:
+        raise ValueError(f"maxiter must be a positive integer; got {maxiter!r}")
+    given = {k: float(v) for k, v in fixed.items()}
+    X0 = _starts(problem, starts, given, seed)
+    z0 = problem.to_z(X0)
+    F0 = _objective_values(problem, X0)
+    ok = np.isfinite(F0) & (F0 > 0)
+    if not ok.any():
+        raise ValueError(f"the objective is not finite and positive at any start (the {design} design fails: "
+                         "an undamped mode, or no output that the noise reaches)")
+    z = z0.copy()
+    messages = ["the design fails at this start (not finite)"] * len(F0)
+    success, nit = np.zeros(len(F0), dtype=bool), np.zeros(len(F0), dtype=int)
+    idx = np.flatnonzero(ok)
+    z[idx], msg, success[idx], nit[idx], calls = _minimise_all(
+        problem, z0[idx], F0[idx], {"gtol": float(gtol), "ftol": float(ftol), "maxiter": int(maxiter)})
+    for k, i in enumerate(idx):
+        messages[i] = msg[k]
+    X = problem.to_theta(z)
+    F = np.full(len(F0), np.nan)
+    F[idx] = _objective_values(problem, X[idx])
+    return OptimisationResult(
+        model=problem.model, vary=problem.vary, design=design, objective=problem.texts[0], noise=problem.texts[1],
+        x0=X0, x=X, fun0=F0, fun=F, converged=success, messages=tuple(messages), iterations=nit,
+        evaluations=calls, fixed=dict(problem.fixed), bounds={n: (float(lo), float(hi)) for n, lo, hi in
+                                                              zip(problem.vary, problem.low, problem.high)})
