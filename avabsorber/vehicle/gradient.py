@@ -1,0 +1,588 @@
+"""Exact gradients of the design measures with respect to parameters and weights.
+
+Batched, for P parameters (or weights) at once, from the partial derivatives
+the derivation generates (``Model.state_space_derivatives``,
+``Model.output_derivatives``): no finite differences anywhere.
+
+Notation.  A closed loop x' = A x + B d, y = C x, d white of intensity N
+(the road's W, and for LQG the sensors' V too), has the steady covariance
+
+    A S + S A^T + B N B^T = 0                                     (1)
+
+and the measures y_i's variance  v_i = c_i S c_i^T  and J = tr(diag(w) C S C^T)
+(eq. 12 under white road velocity; :meth:`ClosedLoop.J`).  ``d`` is the
+derivative by one parameter theta_k (the axis P of every result).
+
+Variances (forward and adjoint routes, the same numbers).  Differentiating (1),
+dS solves  A dS + dS A^T + M = 0  with  M = dA S + S dA^T + dB N B^T + B N dB^T,
+so  dv_i = 2 dc_i S c_i^T + c_i dS c_i^T.  With the adjoint L_i of output i,
+A^T L_i + L_i A + c_i^T c_i = 0, the second term is tr(L_i M): one Lyapunov
+solve per output instead of one per parameter (the cheaper of the two is used).
+
+J, one adjoint.  With Q_c = C^T diag(w) C and A^T L + L A + Q_c = 0,
+
+    dJ = 2 tr(diag(w) dC S C^T) + sum_i dw_i (C S C^T)_ii
+         + 2 tr(L dA S) + 2 tr(L dB N B^T)                          (2)
+
+(S, L, N symmetric).  For a passive design (u = 0) A, B, C are the model's.
+
+LQR (eqs. 12-16).  With Q, N, R = C^T W C, C^T W D, D^T W D (eq. 14),
+K = R^-1 (B2^T P + N^T) and P of eq. (15), J = tr(B1^T P B1 W) and P is the
+adjoint L of the closed loop A - B2 K, C - D K (its Lyapunov form
+(A - B2 K)^T P + P (A - B2 K) + (C - D K)^T W (C - D K) = 0).  J is
+stationary in the gain: for every stabilising K the closed-loop P_K >= P,
+with equality at the optimum, so dJ/dK = 0 at K for any road intensity.
+Hence only the explicit dependence enters: (2) with the gain held fixed,
+
+    dA -> dA - dB2 K,   dC -> dC - dD K,   L -> P
+
+(one Lyapunov solve, for S; none for the adjoint).  Written with the cost
+matrices it is dJ = tr(dQ_cl S) + 2 tr(P (dA - dB2 K) S) + 2 tr(P dB1 W B1^T)
+with dQ_cl = dQ - dN K - K^T dN^T + K^T dR K, which the C, D form above is.
+
+The variances of an LQR loop are not stationary in K: they need dK.
+Differentiating eq. (15) (the terms in dK cancel, eq. 16 being its
+stationarity), dP solves the closed-loop Lyapunov equation
+
+    A_cl^T dP + dP A_cl + dA_cl^T P + P dA_cl + dQ_cl = 0,   A_cl = A - B2 K,
+
+(one per parameter, the parameter axis a batch axis), dA_cl = dA - dB2 K,
+and  dK = R^-1 (dB2^T P + B2^T dP + dN^T - dR K), where
+dN^T - dR K = dD^T W C_cl + D^T W dC_cl + D^T dW C_cl (C_cl = C - D K,
+dC_cl = dC - dD K).  The loop's total derivatives are then
+dA - dB2 K - B2 dK and dC - dD K - D dK.
+
+ISO 2631-1 weighted variance a_w^2 (:func:`~.iso2631.weighted_rms`): the filter
+(Aw, Bw, Cw) does not depend on the parameters, so the augmented loop's
+derivatives are block-structured: dA_a = [[dA, 0], [Bw dc, 0]], dB_a = [dB; 0],
+dc_w = 0, with dA, dB, dc the loop's total derivatives (dK included).
+
+LQG (:func:`~.lqg.lqg_design`; z = (x, e), sensors C_m, noises W, V).  Its J
+(road and sensor noise, with the filter designed for the same W) is
+J = tr(P_c B1 W B1^T) + tr(P_f K^T R K) and is stationary in both gains:
+J = tr(P_c B1 W B1^T) + E |K e|_R^2 for any estimator gain L (the LQR square
+completion), and the error covariance is smallest at the Kalman gain; with L
+at the Kalman gain the estimate and the error are orthogonal, so the K-part is
+stationary too.  So (2) applies to the z-loop with both gains fixed:
+dA_z = [[dA - dB2 K, dB2 K], [0, dA - L dC_m]], dB_z = [[dB1, 0], [dB1, 0]],
+dC_z = [dC - dD K, dD K], L_z the z-loop's adjoint (one more solve).  Its
+variances need dK (above) and dL: differentiating the filter Riccati
+equation, A_e dP_f + dP_f A_e^T + (dA - L dC_m) P_f + P_f (dA - L dC_m)^T
++ dB1 W B1^T + B1 W dB1^T = 0 with A_e = A - L C_m, and
+dL = (dP_f C_m^T + P_f dC_m^T) V^-1.
+
+Names in ``wrt`` are parameters or weights of the model (default: all of
+``model.parameters`` then ``model.weights``); a weight moves J (through w) and,
+for LQR and LQG, the gain K.  Results are (value, gradient) pairs
+(:class:`Gradient`), the gradient's axis P in the order of ``wrt``.
+"""
+
+from __future__ import annotations
+
+import warnings
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+
+from ..numerics._checks import _at
+from ..numerics.lyapunov import solve_lyapunov
+from ..numerics.outcome import BatchMemberWarning, BatchOutcome, _check_errors, _warn
+from .design import lqr_design, passive_design
+from .h2 import _covariance, _widen
+from .model import Model, load_model
+from .road import IntensityMatrix, _intensity
+
+__all__ = ["DESIGNS", "Gradient", "J_gradient", "variance_gradient", "weighted_variance_gradient"]
+
+DESIGNS = ("passive", "lqr", "lqg")
+
+
+class Gradient(NamedTuple):
+    """A measure and its gradient: ``value, gradient = J_gradient(...)``.
+
+    Attributes
+    ----------
+    value : ndarray
+        The measure, shape S (J, a_w^2) or (*S, p) (variances).
+    gradient : ndarray
+        Its partial derivatives, shape (*S, P) or (*S, P, p): axis P in the order of ``wrt``.
+    """
+
+    value: np.ndarray
+    gradient: np.ndarray
+
+
+# ------------------------------------------------------------------------------------------- checks
+
+
+def _wrt(model: Model, wrt, where: str) -> tuple:
+    """The names to differentiate by, checked: known, each once, at least one."""
+    allowed = model.parameters + model.weights
+    if wrt is None:
+        return allowed
+    expected = (f"{where}: wrt must be a sequence of parameter or weight names of {model.name} "
+                f"({', '.join(allowed)})")
+    if isinstance(wrt, str):
+        wrt = (wrt,)
+    if isinstance(wrt, (bytes, Mapping, set, frozenset)) or not hasattr(wrt, "__iter__"):
+        raise TypeError(f"{expected}; got {type(wrt).__name__} {wrt!r:.60}")
+    names = tuple(wrt)
+    if not names:
+        raise ValueError(f"{expected}; got none")
+    for name in names:
+        if not isinstance(name, str):
+            raise TypeError(f"{expected}; got the item {name!r:.40} of type {type(name).__name__}")
+    unknown = [n for n in names if n not in allowed]
+    if unknown:
+        raise ValueError(f"{expected}; got {', '.join(map(repr, unknown))}, not among them")
+    twice = sorted({n for n in names if names.count(n) > 1})
+    if twice:
+        raise ValueError(f"{expected}, each once; got {', '.join(map(repr, twice))} more than once")
+    return names
+
+
+def _design(design, sensors, where: str) -> str:
+    if not (isinstance(design, str) and design in DESIGNS):
+        raise ValueError(f'{where}: design must be one of {", ".join(map(repr, DESIGNS))}; got {design!r}')
+    if design == "lqg" and not isinstance(sensors, Mapping):
+        raise TypeError(f"{where}: design='lqg' needs sensors, a mapping {{output or state name: noise "
+                        f"intensity}}; got {type(sensors).__name__}")
+    if design != "lqg" and sensors is not None:
+        raise TypeError(f"{where}: sensors are only used with design='lqg'; got design={design!r}")
+    return design
+
+
+def _outputs(model: Model, outputs, where: str) -> tuple:
+    """Row indices of the named outputs (all by default)."""
+    if outputs is None:
+        return tuple(range(len(model.outputs)))
+    expected = f"{where}: outputs must be a sequence of output names of {model.name} ({', '.join(model.outputs)})"
+    if isinstance(outputs, str):
+        outputs = (outputs,)
+    if isinstance(outputs, (bytes, Mapping, set, frozenset)) or not hasattr(outputs, "__iter__"):
+        raise TypeError(f"{expected}; got {type(outputs).__name__} {outputs!r:.60}")
+    names = tuple(outputs)
+    if not names:
+        raise ValueError(f"{expected}; got none")
+    bad = [n for n in names if not isinstance(n, str) or n not in model.outputs]
+    if bad:
+        raise ValueError(f"{expected}; got {', '.join(map(repr, bad))}, not among them")
+    twice = sorted({n for n in names if names.count(n) > 1})
+    if twice:
+        raise ValueError(f"{expected}, each once; got {', '.join(map(repr, twice))} more than once")
+    return tuple(model.output_index(n) for n in names)
+
+
+# ------------------------------------------------------------------------------------------- helpers
+
+
+def _T(M: np.ndarray) -> np.ndarray:
+    return np.swapaxes(M, -1, -2)
+
+
+def _pair(dM: np.ndarray, X: np.ndarray) -> np.ndarray:
+    """sum_ij dM[..., k, i, j] X[..., i, j], shape (*S, P): the trace tr(dM X^T) per parameter."""
+    S, (P, r, c) = dM.shape[:-3], dM.shape[-3:]
+    flat = np.ascontiguousarray(np.broadcast_to(X, S + (r, c))).reshape(S + (r * c, 1))
+    return (dM.reshape(S + (P, r * c)) @ flat)[..., 0]
+
+
+def _quiet(solve, *args, **kwargs):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", BatchMemberWarning)
+        return solve(*args, **kwargs)
+
+
+def _lyap(A: np.ndarray, Q: np.ndarray, errors: str) -> tuple:
+    """(X, failed mask over the leading batch axes of A) of A X + X A^T + Q = 0 (sensitivity equations).
+
+    Q is symmetrised first: it is symmetric in exact arithmetic, and the
+    solver's symmetry check is not the place to judge rounding of a product.
+    """
+    Q = (Q + _T(Q)) / 2
+    if errors == "raise":
+        return solve_lyapunov(A, Q, check=False), None
+    X, outcome = _quiet(solve_lyapunov, A, Q, check=False, errors="nan", return_outcome=True)
+    return X, np.asarray(outcome.failed)
+
+
+@dataclass
+class _Loop:
+    """A closed loop x' = A x + B d (intensity Nz), y = C x, with its derivatives by the P names.
+
+    dA, dB, dC have shapes (*S, P, ., .); ``fixed`` says whether they hold the
+    gains fixed (J's explicit derivative) or include the gains' derivatives.
+    ``adjoint`` is L of eq. (2) when known without a solve (P of an LQR loop).
+    """
+
+    A: np.ndarray
+    B: np.ndarray
+    Nz: np.ndarray
+    C: np.ndarray
+    w: np.ndarray
+    dA: np.ndarray
+    dB: np.ndarray
+    dC: np.ndarray
+    dw: np.ndarray
+    outcome: BatchOutcome
+    adjoint: np.ndarray | None = None
+
+
+# ------------------------------------------------------------------------------------------- derivatives
+
+
+def _model_derivatives(model: Model, names: tuple, params: dict, shape: tuple) -> tuple:
+    """(dA, dB1, dB2, dC, dD), shapes (*S, P, ., .), zero for the weights in ``names``."""
+    own = [i for i, n in enumerate(names) if n in model.parameters]
+    wanted = [names[i] for i in own]
+    P = len(names)
+    if wanted:
+        parts = model.state_space_derivatives(wrt=wanted, **params) + model.output_derivatives(wrt=wanted, **params)
+    else:  # weights only: the plant does not move
+        A, B1, B2 = model.state_space(**params)
+        C, D = model.output_matrices(**params)
+        parts = tuple(np.zeros(M.shape[:-2] + (0,) + M.shape[-2:]) for M in (A, B1, B2, C, D))
+    out = []
+    for d in parts:
+        if len(own) == P:
+            out.append(np.broadcast_to(d, shape + d.shape[-3:]))
+            continue
+        full = np.zeros(shape + (P,) + d.shape[-2:])
+        full[..., own, :, :] = d
+        out.append(full)
+    return tuple(out)
+
+
+def _weight_derivatives(model: Model, names: tuple) -> np.ndarray:
+    """dw[k, i] = d w_i / d names[k], shape (P, p): w_i is the weight named in COST (or a constant)."""
+    terms = dict(model.cost_terms)
+    return np.array([[1.0 if terms.get(out) == name else 0.0 for out in model.outputs] for name in names])
+
+
+def _batch(model: Model, names: tuple, values: dict, shape: tuple) -> tuple:
+    params, _ = model.split_values(values)
+    return _model_derivatives(model, names, params, shape) + (_weight_derivatives(model, names),)
+
+
+def _gain_derivative(A_cl, B2, D, C_cl, w, R, P, K, dA, dB2, dC, dD, dw, errors) -> tuple:
+    """(dK, failed) of the LQR gain: the derivative of eq. (15) (see the module docstring)."""
+    dA_cl = dA - dB2 @ K[..., None, :, :]
+    dC_cl = dC - dD @ K[..., None, :, :]
+    wC = w[..., :, None] * C_cl
+    Pe = P[..., None, :, :]
+    sym = _T(dA_cl) @ Pe
+    dQ_cl = _T(dC_cl) @ wC[..., None, :, :]
+    dQ_cl = dQ_cl + _T(dQ_cl) + _T(C_cl)[..., None, :, :] @ (dw[..., :, None] * C_cl[..., None, :, :])
+    dP, failed = _lyap(_T(A_cl)[..., None, :, :], sym + _T(sym) + dQ_cl, errors)
+    rhs = (_T(dB2) @ Pe + _T(B2)[..., None, :, :] @ dP + _T(dD) @ wC[..., None, :, :]
+           + _T(D)[..., None, :, :] @ (w[..., None, :, None] * dC_cl)
+           + _T(D)[..., None, :, :] @ (dw[..., :, None] * C_cl[..., None, :, :]))
+    dK = np.linalg.solve(R[..., None, :, :], rhs)
+    return dK, failed
+
+
+def _passive_loop(model, names, W, errors, values) -> _Loop:
+    cl = passive_design(model, errors=errors, **values)
+    dA, dB1, _, dC, _, dw = _batch(model, names, values, cl.shape)
+    Nz = _intensity(W, cl.B1.shape[-1], cl.shape)
+    return _Loop(cl.A, cl.B1, Nz, cl.C, cl.output_weights, dA, dB1, dC, np.broadcast_to(dw, cl.shape + dw.shape),
+                 cl.outcome)
+
+
+def _lqr_loop(model, names, W, errors, rtol, values, fixed: bool) -> _Loop:
+    cl = lqr_design(model, errors=errors, rtol=rtol, **values) if errors == "raise" else \
+        _quiet(lqr_design, model, errors=errors, rtol=rtol, **values)
+    S = cl.shape
+    dA, dB1, dB2, dC, dD, dw = _batch(model, names, values, S)
+    dw = np.broadcast_to(dw, S + dw.shape)
+    params, _ = model.split_values(values)
+    D = np.broadcast_to(model.output_matrices(**params)[1], S + (len(model.outputs), model.m))
+    K, B2, P = cl.G, np.broadcast_to(cl.lqr.B, S + cl.lqr.B.shape[-2:]), cl.lqr.P
+    Nz = _intensity(W, cl.B1.shape[-1], S)
+    Ke = K[..., None, :, :]
+    dA_cl, dC_cl = dA - dB2 @ Ke, dC - dD @ Ke
+    if fixed:
+        return _Loop(cl.A, cl.B1, Nz, cl.C, cl.output_weights, dA_cl, dB1, dC_cl, dw, cl.outcome, adjoint=P)
+    R = np.broadcast_to(cl.lqr.R, S + (model.m, model.m))
+    dK, failed = _gain_derivative(cl.A, B2, D, cl.C, cl.output_weights, R, P, K, dA, dB2, dC, dD, dw, errors)
+    outcome = _merge_failed(cl.outcome, failed, "the gain's sensitivity equation could not be solved")
+    return _Loop(cl.A, cl.B1, Nz, cl.C, cl.output_weights, dA_cl - B2[..., None, :, :] @ dK, dB1,
+                 dC_cl - D[..., None, :, :] @ dK, dw, outcome)
+
+
+def _merge_failed(outcome: BatchOutcome, failed, why: str) -> BatchOutcome:
+    if failed is None:
+        return outcome
+    mask = np.asarray(failed).reshape(outcome.failed.shape + (-1,)).any(axis=-1) & ~np.asarray(outcome.failed)
+    reasons = {tuple(int(i) for i in row): why for row in np.argwhere(mask)}
+    return outcome.merge(BatchOutcome(mask, reasons))
+
+
+def _lqg_loop(model, names, W, sensors, errors, rtol, values, fixed: bool) -> _Loop:
+    from .lqg import lqg_design
+
+    design = lqg_design(model, sensors, W, errors=errors, rtol=rtol, **values) if errors == "raise" else \
+        _quiet(lqg_design, model, sensors, W, errors=errors, rtol=rtol, **values)
+    loop, S, n = design.closed_loop, design.shape, model.n
+    dA, dB1, dB2, dC, dD, dw = _batch(model, names, values, S)
+    dw = np.broadcast_to(dw, S + dw.shape)
+    rows = [model.output_index(s) if s in model.outputs else None for s in design.sensors]
+    P = len(names)
+    dC_m = np.stack([dC[..., r, :] if r is not None else np.zeros(S + (P, n)) for r in rows], axis=-2)
+    wide = lambda M: np.broadcast_to(M, S + M.shape[-2:])
+    K, B2, L, C_m, V = design.K, wide(design.lqr.B), design.L, design.C_m, design.V
+    params, _ = model.split_values(values)
+    D = wide(model.output_matrices(**params)[1])
+    Ke, Le = K[..., None, :, :], L[..., None, :, :]
+    q, p = loop.B1.shape[-1], V.shape[-1]
+    Nz = np.zeros(S + (q + p, q + p))
+    Nz[..., :q, :q], Nz[..., q:, q:] = design.W, V
+    B = np.concatenate([loop.B1, design.B_noise], axis=-1)
+    dK = np.zeros(dB2.shape[:-2] + K.shape[-2:])
+    dL = np.zeros(dA.shape[:-2] + L.shape[-2:])
+    outcome = design.outcome
+    if not fixed:
+        A_cl = design.lqr.A - B2 @ K
+        C_cl = loop.C[..., :n]  # the plant part of the z-loop's outputs: C - D K
+        R = wide(design.lqr.R)
+        dK, failed = _gain_derivative(A_cl, B2, D, C_cl, loop.output_weights, R, design.lqr.P, K,
+                                      dA, dB2, dC, dD, dw, errors)
+        outcome = _merge_failed(outcome, failed, "the regulator gain's sensitivity equation could not be solved")
+        dL, failed = _filter_gain_derivative(design, dA, dB1, dC_m, errors)
+        outcome = _merge_failed(outcome, failed, "the filter gain's sensitivity equation could not be solved")
+    dAz = np.zeros(dA.shape[:-2] + (2 * n, 2 * n))
+    B2e = B2[..., None, :, :]
+    dAz[..., :n, :n] = dA - dB2 @ Ke - B2e @ dK
+    dAz[..., :n, n:] = dB2 @ Ke + B2e @ dK
+    dAz[..., n:, n:] = dA - Le @ dC_m - dL @ C_m[..., None, :, :]
+    dBz = np.zeros(dA.shape[:-2] + B.shape[-2:])
+    dBz[..., :n, :q], dBz[..., n:, :q], dBz[..., n:, q:] = dB1, dB1, -dL
+    De = D[..., None, :, :]
+    dCz = np.concatenate([dC - dD @ Ke - De @ dK, dD @ Ke + De @ dK], axis=-1)
+    return _Loop(loop.A, B, Nz, loop.C, loop.output_weights, dAz, dBz, dCz, dw, outcome)
+
+
+def _filter_gain_derivative(design, dA, dB1, dC_m, errors) -> tuple:
+    """(dL, failed) of the Kalman gain: the derivative of the filter Riccati equation (module docstring)."""
+    L, Pf, C_m = design.L, design.kalman.P, design.C_m
+    Ae = design.kalman.A_est
+    B1 = design.closed_loop.B1[..., : design.model.n, :]
+    F = (dA - L[..., None, :, :] @ dC_m) @ Pf[..., None, :, :]
+    G = dB1 @ (design.W @ _T(B1))[..., None, :, :]
+    dPf, failed = _lyap(Ae[..., None, :, :], F + _T(F) + G + _T(G), errors)
+    Vinv = np.linalg.inv(design.V)[..., None, :, :]
+    dL = (dPf @ _T(C_m)[..., None, :, :] + Pf[..., None, :, :] @ _T(dC_m)) @ Vinv
+    return dL, failed
+
+
+def _loop(model, names, W, design, sensors, errors, rtol, values, fixed: bool) -> _Loop:
+    if design == "passive":
+        return _passive_loop(model, names, W, errors, values)
+    if design == "lqr":
+        return _lqr_loop(model, names, W, errors, rtol, values, fixed)
+    return _lqg_loop(model, names, W, sensors, errors, rtol, values, fixed)
+
+
+# ------------------------------------------------------------------------------------------- measures
+
+
+def _covariance_of(loop: _Loop, errors: str) -> tuple:
+    """(S, outcome) of eq. (1), as the closed loops compute it (checked positive semidefinite)."""
+    S, outcome = _covariance(loop.A, loop.B, IntensityMatrix(loop.Nz), errors)
+    return S, loop.outcome.merge(_widen(outcome, loop.outcome.failed.shape))
+
+
+def _forcing(loop: _Loop, S: np.ndarray) -> np.ndarray:
+    """M_k = dA S + S dA^T + dB N B^T + B N dB^T, shape (*S, P, n, n)."""
+    T = loop.dA @ S[..., None, :, :] + loop.dB @ (loop.Nz @ _T(loop.B))[..., None, :, :]
+    return T + _T(T)
+
+
+def _variances(A, B, C, dA, dB, dC, Nz, S, errors) -> tuple:
+    """(v, dv, failed): v_i = c_i S c_i^T, shape (*S, p), and dv of shape (*S, P, p)."""
+    CS = C @ S
+    v = np.einsum("...ij,...ij->...i", CS, C)
+    loop = _Loop(A, B, Nz, C, None, dA, dB, dC, None, None)
+    M = _forcing(loop, S)
+    dv = 2 * np.einsum("...kij,...ij->...ki", dC, CS)
+    p, P = C.shape[-2], dA.shape[-3]
+    if p <= P:  # one adjoint per output: A^T L_i + L_i A + c_i^T c_i = 0
+        Lo, failed = _lyap(_T(A)[..., None, :, :], C[..., :, :, None] * C[..., :, None, :], errors)
+        dv = dv + np.einsum("...kab,...iab->...ki", M, Lo)
+    else:  # one forward solve per parameter: A dS + dS A^T + M = 0
+        dS, failed = _lyap(A[..., None, :, :], M, errors)
+        dv = dv + np.einsum("...ia,...kab,...ib->...ki", C, dS, C)
+    return v, dv, failed
+
+
+def _finish(where: str, value, gradient, outcome: BatchOutcome, errors: str) -> Gradient:
+    bad = np.asarray(outcome.failed)
+    if bad.any():
+        if errors == "raise":
+            first = outcome.indices[0]
+            raise ValueError(f"{where}: the design failed{_at(bad)} (first: {outcome.reasons.get(first, 'failed')})")
+        value = np.where(bad.reshape(bad.shape + (1,) * (value.ndim - bad.ndim)), np.nan, value)
+        gradient = np.where(bad.reshape(bad.shape + (1,) * (gradient.ndim - bad.ndim)), np.nan, gradient)
+        _warn(where, outcome, stacklevel=4)
+    return Gradient(value, gradient)
+
+
+def _start(model, wrt, design, sensors, errors, where: str) -> tuple:
+    errors = _check_errors(errors)
+    model = load_model(model)
+    return model, _wrt(model, wrt, where), _design(design, sensors, where), errors
+
+
+def _require_W(W, where: str) -> None:
+    if W is None:
+        raise TypeError(f"{where}: W (road-velocity intensity, m^2/s) is required: the measures scale with W; "
+                        "e.g. road.iso_intensity('C', V)")
+
+
+def J_gradient(model, wrt=None, *, W, design: str = "passive", sensors: Mapping | None = None,
+               errors: str = "raise", rtol: float = 1e-10, **values) -> Gradient:
+    """J of eq. (12) under white road velocity and its gradient by ``wrt``, batched.
+
+    J = tr(diag(w) C S C^T) with S of eq. (1) (:meth:`ClosedLoop.J`;
+    :meth:`LQGDesign.J` for ``design="lqg"``), and dJ by eq. (2) of the module
+    docstring: one adjoint Lyapunov solve for a passive design, none for LQR
+    (the gain is stationary, its P is the adjoint), one for LQG (both gains
+    stationary).
+
+    Parameters
+    ----------
+    model : str, path or Model
+    wrt : sequence of str, optional
+        Parameters and weights to differentiate by (default all parameters, then all weights).
+    W : float, array_like broadcasting to S, or IntensityMatrix
+        Two-sided road-velocity intensity [m^2/s] (required).
+    design : {"passive", "lqr", "lqg"}
+        :func:`~.design.passive_design`, :func:`~.design.lqr_design` or
+        :func:`~.lqg.lqg_design` (its filter designed for this W).
+    sensors : mapping, optional
+        For ``design="lqg"``: {output or state name: noise intensity}.
+    errors : {"raise", "nan"}
+        A member that fails (not stable, no LQR solution) raises naming its
+        index, or is NaN in both results with one warning.
+    rtol : float
+        Riccati residual accepted (LQR, LQG).
+    **values
+        Every parameter and weight of the model; they broadcast to S.
+
+    Returns
+    -------
+    Gradient
+        ``value`` J of shape S, ``gradient`` of shape (*S, P).
+    """
+    where = "J_gradient"
+    model, names, design, errors = _start(model, wrt, design, sensors, errors, where)
+    _require_W(W, where)
+    loop = _loop(model, names, W, design, sensors, errors, rtol, values, fixed=True)
+    S, outcome = _covariance_of(loop, errors)
+    C, w = loop.C, loop.w
+    CS = C @ S
+    y = np.einsum("...ij,...ij->...i", CS, C)
+    J = np.einsum("...i,...i->...", w, y)
+    L, failed = (loop.adjoint, None) if loop.adjoint is not None else \
+        _lyap(_T(loop.A), _T(C) @ (w[..., :, None] * C), errors)
+    outcome = _merge_failed(outcome, failed, "the adjoint Lyapunov equation could not be solved")
+    LS = L @ S
+    dJ = (2 * _pair(loop.dC, w[..., :, None] * CS) + np.einsum("...ki,...i->...k", loop.dw, y)
+          + 2 * _pair(loop.dA, LS) + 2 * _pair(loop.dB, L @ loop.B @ loop.Nz))
+    return _finish(where, J, dJ, outcome, errors)
+
+
+def variance_gradient(model, wrt=None, *, W, outputs=None, design: str = "passive",
+                      sensors: Mapping | None = None, errors: str = "raise", rtol: float = 1e-10,
+                      **values) -> Gradient:
+    """Variances of outputs (``ClosedLoop.rms(W=...)**2``) and their gradients by ``wrt``, batched.
+
+    v_i = c_i S c_i^T with S of eq. (1) and dv_i = 2 dc_i S c_i^T + tr(L_i M)
+    (module docstring): one Lyapunov solve per output or per parameter,
+    whichever is fewer.  For LQR and LQG the gains move with the parameters
+    (dK from the derivative of eq. 15, dL from that of the filter's): one more
+    Lyapunov solve per parameter for each gain.
+
+    Parameters
+    ----------
+    outputs : sequence of str, optional
+        Output names (a single name is one output); default all of the model's.
+
+    The others are those of :func:`J_gradient`.
+
+    Returns
+    -------
+    Gradient
+        ``value`` of shape (*S, p) (p outputs, in the order given),
+        ``gradient`` of shape (*S, P, p).
+    """
+    where = "variance_gradient"
+    model, names, design, errors = _start(model, wrt, design, sensors, errors, where)
+    rows = list(_outputs(model, outputs, where))
+    _require_W(W, where)
+    loop = _loop(model, names, W, design, sensors, errors, rtol, values, fixed=False)
+    S, outcome = _covariance_of(loop, errors)
+    v, dv, failed = _variances(loop.A, loop.B, loop.C[..., rows, :], loop.dA, loop.dB, loop.dC[..., rows, :],
+                               loop.Nz, S, errors)
+    outcome = _merge_failed(outcome, failed, "an output's sensitivity equation could not be solved")
+    return _finish(where, v, dv, outcome, errors)
+
+
+def weighted_variance_gradient(model, wrt=None, *, W, output: str = "sprung_acceleration", weighting="Wk",
+                               design: str = "passive", sensors: Mapping | None = None, errors: str = "raise",
+                               rtol: float = 1e-10, **values) -> Gradient:
+    """ISO 2631-1 weighted variance a_w^2 (``weighted_rms(...)**2``) and its gradient by ``wrt``.
+
+    The loop with the filter (Aw, Bw, Cw) in series with ``output``
+    (:func:`~.iso2631.weight_output`) has the block derivatives
+    dA_a = [[dA, 0], [Bw dc, 0]], dB_a = [dB; 0], dc_w = 0 (the filter does not
+    move), with the loop's total derivatives (gains' included); then as
+    :func:`variance_gradient`.  d a_w = d(a_w^2) / (2 a_w).
+
+    Parameters
+    ----------
+    output : str
+        An acceleration output (m/s^2; rad/s^2 with ``We``).
+    weighting : str or Weighting
+        ``"Wk"`` (default), ``"Wd"``, ``"Wf"``, ...
+
+    The others are those of :func:`J_gradient`.
+
+    Returns
+    -------
+    Gradient
+        ``value`` a_w^2 of shape S, ``gradient`` of shape (*S, P).
+    """
+    from .iso2631 import (
+        _acceleration_row,
+        append_weighting,
+        get_weighting,
+        weighting_filter,
+    )
+
+    where = "weighted_variance_gradient"
+    model, names, design, errors = _start(model, wrt, design, sensors, errors, where)
+    wt = get_weighting(weighting)
+    row = _acceleration_row(model, output, wt)
+    _require_W(W, where)
+    loop = _loop(model, names, W, design, sensors, errors, rtol, values, fixed=False)
+    n = loop.A.shape[-1]
+    with np.errstate(invalid="ignore"):
+        A, B, C, _ = append_weighting(np.nan_to_num(loop.A), loop.B, np.nan_to_num(loop.C), row, wt)
+    bad = ~np.isfinite(loop.A).all(axis=(-1, -2))  # failed designs (errors="nan") stay NaN
+    A = np.where(bad[..., None, None], np.nan, A)
+    Bw = weighting_filter(wt)[1]
+    nw = Bw.shape[0]
+    P = loop.dA.shape[-3]
+    shape = loop.dA.shape[:-3]
+    dA = np.zeros(shape + (P, n + nw, n + nw))
+    dA[..., :n, :n] = loop.dA
+    dA[..., n:, :n] = Bw @ loop.dC[..., row:row + 1, :]
+    dB = np.concatenate([loop.dB, np.zeros(shape + (P, nw, loop.B.shape[-1]))], axis=-2)
+    loop_a = _Loop(A, B, loop.Nz, C[..., -1:, :], None, dA, dB, np.zeros(shape + (P, 1, n + nw)), None, loop.outcome)
+    S, outcome = _covariance_of(loop_a, errors)
+    v, dv, failed = _variances(A, B, loop_a.C, dA, dB, loop_a.dC, loop.Nz, S, errors)
+    outcome = _merge_failed(outcome, failed, "the weighted output's sensitivity equation could not be solved")
+    return _finish(where, v[..., 0], dv[..., 0], outcome, errors)
