@@ -429,16 +429,68 @@ def _finish(where: str, value, gradient, outcome: BatchOutcome, errors: str) -> 
     return Gradient(value, gradient)
 
 
-def _start(model, wrt, design, sensors, errors, where: str) -> tuple:
+def _start(model, wrt, design, sensors, errors, W, where: str) -> tuple:
     errors = _check_errors(errors)
     model = load_model(model)
-    return model, _wrt(model, wrt, where), _design(design, sensors, where), errors
-
-
-def _require_W(W, where: str) -> None:
+    names = _wrt(model, wrt, where)
+    design = _design(design, sensors, where)
     if W is None:
         raise TypeError(f"{where}: W (road-velocity intensity, m^2/s) is required: the measures scale with W; "
                         "e.g. road.iso_intensity('C', V)")
+    return model, names, design, errors
+
+
+# One (block, P, n, n) array of a block stays below this; a few of them live at once.
+_BLOCK_BYTES = 64 * 2**20
+
+
+def _blocks(measure, model: Model, names: tuple, W, design: str, sensors, errors: str, values: dict) -> tuple:
+    """(value, gradient, outcome) of ``measure`` over the batch, in blocks of members when it is large.
+
+    The sensitivities hold P n x n matrices per member (1.5 GB for the full car
+    with absorbers, 28 names, 10^4 members): a large batch is split into blocks
+    of flat members, each computed with ``errors="nan"`` (its failures then
+    reported with their indices in the whole batch).  The values are checked
+    once before any block, so a bad value is refused by name as without blocks.
+    """
+    model.split_values(values)
+    shapes = [np.shape(v) for v in values.values()]
+    if design == "lqg":
+        shapes += [np.shape(v) for v in sensors.values()]
+    S = np.broadcast_shapes(*shapes)
+    size = int(np.prod(S, dtype=int))
+    factor = 4 if design == "lqg" else 1  # the z-loop has 2n states
+    block = max(1, _BLOCK_BYTES // (8 * factor * len(names) * max(model.n, 1) ** 2))
+    if size <= block:
+        return measure(W, sensors, errors, values)
+    model.cost(**values)  # refuses a bad value by name, before any block
+    q = len(model.disturbances)
+    try:
+        Wm = _intensity(W, q, S)
+    except ValueError:
+        if design != "lqg":
+            raise
+        S = np.broadcast_shapes(S, _intensity(W, q).shape[:-2])
+        Wm = _intensity(W, q, S)
+    size = int(np.prod(S, dtype=int))
+    flat = lambda v: np.broadcast_to(np.asarray(v, dtype=float), S).reshape(-1)
+    values = {k: flat(v) for k, v in values.items()}
+    sensors = None if sensors is None else {k: flat(v) for k, v in sensors.items()}
+    Wm = np.broadcast_to(Wm, S + (q, q)).reshape((-1, q, q))
+    parts = []
+    for start in range(0, size, block):
+        part = slice(start, min(start + block, size))
+        sub = {k: v[part] for k, v in values.items()}
+        sen = None if sensors is None else {k: v[part] for k, v in sensors.items()}
+        parts.append(_quiet(measure, IntensityMatrix(Wm[part]), sen, "nan", sub))
+    value = np.concatenate([p[0] for p in parts]).reshape(S + parts[0][0].shape[1:])
+    gradient = np.concatenate([p[1] for p in parts]).reshape(S + parts[0][1].shape[1:])
+    failed = np.concatenate([np.asarray(p[2].failed) for p in parts])
+    reasons = {}
+    for start, p in zip(range(0, size, block), parts):
+        for (i,), why in p[2].reasons.items():
+            reasons[tuple(int(j) for j in np.unravel_index(start + i, S))] = why
+    return value, gradient, BatchOutcome(failed.reshape(S), reasons)
 
 
 def J_gradient(model, wrt=None, *, W, design: str = "passive", sensors: Mapping | None = None,
@@ -455,7 +507,8 @@ def J_gradient(model, wrt=None, *, W, design: str = "passive", sensors: Mapping 
     ----------
     model : str, path or Model
     wrt : sequence of str, optional
-        Parameters and weights to differentiate by (default all parameters, then all weights).
+        Parameters and weights to differentiate by (default all parameters, then
+        all weights); a single name is one.
     W : float, array_like broadcasting to S, or IntensityMatrix
         Two-sided road-velocity intensity [m^2/s] (required).
     design : {"passive", "lqr", "lqg"}
@@ -477,21 +530,23 @@ def J_gradient(model, wrt=None, *, W, design: str = "passive", sensors: Mapping 
         ``value`` J of shape S, ``gradient`` of shape (*S, P).
     """
     where = "J_gradient"
-    model, names, design, errors = _start(model, wrt, design, sensors, errors, where)
-    _require_W(W, where)
-    loop = _loop(model, names, W, design, sensors, errors, rtol, values, fixed=True)
-    S, outcome = _covariance_of(loop, errors)
-    C, w = loop.C, loop.w
-    CS = C @ S
-    y = np.einsum("...ij,...ij->...i", CS, C)
-    J = np.einsum("...i,...i->...", w, y)
-    L, failed = (loop.adjoint, None) if loop.adjoint is not None else \
-        _lyap(_T(loop.A), _T(C) @ (w[..., :, None] * C), errors)
-    outcome = _merge_failed(outcome, failed, "the adjoint Lyapunov equation could not be solved")
-    LS = L @ S
-    dJ = (2 * _pair(loop.dC, w[..., :, None] * CS) + np.einsum("...ki,...i->...k", loop.dw, y)
-          + 2 * _pair(loop.dA, LS) + 2 * _pair(loop.dB, L @ loop.B @ loop.Nz))
-    return _finish(where, J, dJ, outcome, errors)
+    model, names, design, errors = _start(model, wrt, design, sensors, errors, W, where)
+
+    def measure(W, sensors, errors, values):
+        loop = _loop(model, names, W, design, sensors, errors, rtol, values, fixed=True)
+        S, outcome = _covariance_of(loop, errors)
+        C, w = loop.C, loop.w
+        CS = C @ S
+        y = np.einsum("...ij,...ij->...i", CS, C)
+        J = np.einsum("...i,...i->...", w, y)
+        L, failed = (loop.adjoint, None) if loop.adjoint is not None else \
+            _lyap(_T(loop.A), _T(C) @ (w[..., :, None] * C), errors)
+        outcome = _merge_failed(outcome, failed, "the adjoint Lyapunov equation could not be solved")
+        dJ = (2 * _pair(loop.dC, w[..., :, None] * CS) + np.einsum("...ki,...i->...k", loop.dw, y)
+              + 2 * _pair(loop.dA, L @ S) + 2 * _pair(loop.dB, L @ loop.B @ loop.Nz))
+        return J, dJ, outcome
+
+    return _finish(where, *_blocks(measure, model, names, W, design, sensors, errors, values), errors)
 
 
 def variance_gradient(model, wrt=None, *, W, outputs=None, design: str = "passive",
@@ -519,15 +574,17 @@ def variance_gradient(model, wrt=None, *, W, outputs=None, design: str = "passiv
         ``gradient`` of shape (*S, P, p).
     """
     where = "variance_gradient"
-    model, names, design, errors = _start(model, wrt, design, sensors, errors, where)
+    model, names, design, errors = _start(model, wrt, design, sensors, errors, W, where)
     rows = list(_outputs(model, outputs, where))
-    _require_W(W, where)
-    loop = _loop(model, names, W, design, sensors, errors, rtol, values, fixed=False)
-    S, outcome = _covariance_of(loop, errors)
-    v, dv, failed = _variances(loop.A, loop.B, loop.C[..., rows, :], loop.dA, loop.dB, loop.dC[..., rows, :],
-                               loop.Nz, S, errors)
-    outcome = _merge_failed(outcome, failed, "an output's sensitivity equation could not be solved")
-    return _finish(where, v, dv, outcome, errors)
+
+    def measure(W, sensors, errors, values):
+        loop = _loop(model, names, W, design, sensors, errors, rtol, values, fixed=False)
+        S, outcome = _covariance_of(loop, errors)
+        v, dv, failed = _variances(loop.A, loop.B, loop.C[..., rows, :], loop.dA, loop.dB,
+                                   loop.dC[..., rows, :], loop.Nz, S, errors)
+        return v, dv, _merge_failed(outcome, failed, "an output's sensitivity equation could not be solved")
+
+    return _finish(where, *_blocks(measure, model, names, W, design, sensors, errors, values), errors)
 
 
 def weighted_variance_gradient(model, wrt=None, *, W, output: str = "sprung_acceleration", weighting="Wk",
@@ -539,7 +596,8 @@ def weighted_variance_gradient(model, wrt=None, *, W, output: str = "sprung_acce
     (:func:`~.iso2631.weight_output`) has the block derivatives
     dA_a = [[dA, 0], [Bw dc, 0]], dB_a = [dB; 0], dc_w = 0 (the filter does not
     move), with the loop's total derivatives (gains' included); then as
-    :func:`variance_gradient`.  d a_w = d(a_w^2) / (2 a_w).
+    :func:`variance_gradient`.  d a_w = d(a_w^2) / (2 a_w).  For
+    ``design="lqg"`` a_w^2 is under the road and the sensor noise.
 
     Parameters
     ----------
@@ -555,34 +613,40 @@ def weighted_variance_gradient(model, wrt=None, *, W, output: str = "sprung_acce
     Gradient
         ``value`` a_w^2 of shape S, ``gradient`` of shape (*S, P).
     """
-    from .iso2631 import (
-        _acceleration_row,
-        append_weighting,
-        get_weighting,
-        weighting_filter,
-    )
+    from .iso2631 import _acceleration_row, get_weighting, weighting_filter
 
     where = "weighted_variance_gradient"
-    model, names, design, errors = _start(model, wrt, design, sensors, errors, where)
+    model, names, design, errors = _start(model, wrt, design, sensors, errors, W, where)
     wt = get_weighting(weighting)
     row = _acceleration_row(model, output, wt)
-    _require_W(W, where)
-    loop = _loop(model, names, W, design, sensors, errors, rtol, values, fixed=False)
-    n = loop.A.shape[-1]
-    with np.errstate(invalid="ignore"):
-        A, B, C, _ = append_weighting(np.nan_to_num(loop.A), loop.B, np.nan_to_num(loop.C), row, wt)
-    bad = ~np.isfinite(loop.A).all(axis=(-1, -2))  # failed designs (errors="nan") stay NaN
-    A = np.where(bad[..., None, None], np.nan, A)
-    Bw = weighting_filter(wt)[1]
-    nw = Bw.shape[0]
-    P = loop.dA.shape[-3]
-    shape = loop.dA.shape[:-3]
+    Aw, Bw, Cw, _ = weighting_filter(wt)
+
+    def measure(W, sensors, errors, values):
+        loop = _loop(model, names, W, design, sensors, errors, rtol, values, fixed=False)
+        A, B, C, dA, dB = _weighted(loop, row, Aw, Bw, Cw)
+        S, outcome = _covariance_of(_Loop(A, B, loop.Nz, C, None, None, None, None, None, loop.outcome), errors)
+        v, dv, failed = _variances(A, B, C, dA, dB, np.zeros(dA.shape[:-2] + C.shape[-2:]), loop.Nz, S, errors)
+        outcome = _merge_failed(outcome, failed, "the weighted output's sensitivity equation could not be solved")
+        return v[..., 0], dv[..., 0], outcome
+
+    return _finish(where, *_blocks(measure, model, names, W, design, sensors, errors, values), errors)
+
+
+def _weighted(loop: _Loop, row: int, Aw, Bw, Cw) -> tuple:
+    """(A_a, B_a, c_w, dA_a, dB_a): the loop with the filter in series with output ``row`` (Dw = 0).
+
+    A_a = [[A, 0], [Bw c, Aw]], B_a = [B; 0], c_w = [0, Cw] (:func:`~.iso2631.append_weighting`
+    for a loop without feedthrough); the filter does not move, so dA_a = [[dA, 0], [Bw dc, 0]],
+    dB_a = [dB; 0] and dc_w = 0.
+    """
+    n, nw = loop.A.shape[-1], Aw.shape[0]
+    shape, P, q = loop.A.shape[:-2], loop.dA.shape[-3], loop.B.shape[-1]
+    A = np.zeros(shape + (n + nw, n + nw))
+    A[..., :n, :n], A[..., n:, :n], A[..., n:, n:] = loop.A, Bw @ loop.C[..., row:row + 1, :], Aw
+    B = np.concatenate([loop.B, np.zeros(shape + (nw, q))], axis=-2)
+    C = np.zeros(shape + (1, n + nw))
+    C[..., 0, n:] = Cw[0]
     dA = np.zeros(shape + (P, n + nw, n + nw))
-    dA[..., :n, :n] = loop.dA
-    dA[..., n:, :n] = Bw @ loop.dC[..., row:row + 1, :]
-    dB = np.concatenate([loop.dB, np.zeros(shape + (P, nw, loop.B.shape[-1]))], axis=-2)
-    loop_a = _Loop(A, B, loop.Nz, C[..., -1:, :], None, dA, dB, np.zeros(shape + (P, 1, n + nw)), None, loop.outcome)
-    S, outcome = _covariance_of(loop_a, errors)
-    v, dv, failed = _variances(A, B, loop_a.C, dA, dB, loop_a.dC, loop.Nz, S, errors)
-    outcome = _merge_failed(outcome, failed, "the weighted output's sensitivity equation could not be solved")
-    return _finish(where, v[..., 0], dv[..., 0], outcome, errors)
+    dA[..., :n, :n], dA[..., n:, :n] = loop.dA, Bw @ loop.dC[..., row:row + 1, :]
+    dB = np.concatenate([loop.dB, np.zeros(shape + (P, nw, q))], axis=-2)
+    return A, B, C, dA, dB
