@@ -58,6 +58,10 @@ DESIGNS = ("passive", "lqr")
 _NONNEGATIVE_KINDS = ("damping", "inertance")  # the layout's parameter kinds that may be zero
 _STEP = 1e-5  # central-difference step in the optimiser's coordinates
 _DEFAULT_SPAN = 10.0  # default bounds: value / 10 to value * 10
+# A line search that can no longer decrease F where the projected gradient (of F / F(start), in the
+# optimiser's coordinates) is below this has converged to the gradient's rounding level (central
+# differences of F carry ~1e-10 of it), not failed.
+_ROUNDING_GRADIENT = 1e-7
 
 
 @dataclass(frozen=True)
@@ -477,8 +481,25 @@ def _minimise_all(problem: _Problem, z0: np.ndarray, scale: np.ndarray, options:
     if lock.error is not None:
         raise lock.error
     z = np.stack([r.x for r in out])
-    return (z, tuple(str(r.message) for r in out), np.array([bool(r.success) for r in out]),
+    verdicts = [_verdict(r, bounds) for r in out]
+    return (z, tuple(m for _, m in verdicts), np.array([s for s, _ in verdicts]),
             np.array([int(r.nit) for r in out]), lock.calls)
+
+
+def _verdict(res, bounds: list) -> tuple:
+    """(converged, message) of one L-BFGS-B result; a line search stalled at the gradient's rounding
+    level is convergence, said so."""
+    message = str(res.message)
+    if res.success:
+        return True, message
+    lo, hi = np.array(bounds).T
+    g = np.asarray(res.jac, dtype=float)
+    g = np.where(((res.x <= lo) & (g > 0)) | ((res.x >= hi) & (g < 0)), 0.0, g)  # pushing against a bound
+    norm = float(np.abs(g).max())
+    if message.startswith("ABNORMAL") and norm <= _ROUNDING_GRADIENT:
+        return True, (f"CONVERGENCE: the line search cannot decrease F further; the projected gradient "
+                      f"{norm:.1e} is at its rounding level")
+    return False, message
 
 
 # --------------------------------------------------------------------------- starts

@@ -1,0 +1,260 @@
+"""The optimiser against the classical H2 optima (Warburton 1982) and the paper's grid.
+
+Oracles, each independent of the optimiser:
+
+- the closed forms of Warburton (1982) for a damped absorber on an undamped
+  primary, checked here first as stationary points of the H2 norm that SymPy
+  derives from the Lyapunov equation (a second derivation, not the
+  generated model);
+- that symbolic H2 norm against the model's numeric objective at random points;
+- the paper's refined grid minimum of J over xi (C2, C3 of the reproduction).
+"""
+
+import functools
+import json
+
+import numpy as np
+import pytest
+
+import avabsorber as av
+from avabsorber.vehicle.optimise import optimise
+from conftest import ROOT, call_main
+
+MASS_RATIOS = (0.01, 0.05, 0.2, 0.5)
+
+
+@pytest.fixture(scope="session")
+def classical(tmp_path_factory):
+    """The two classical layouts of examples/layouts, derived by the user's command into tmp."""
+    out = tmp_path_factory.mktemp("classical")
+    for name in ("absorber_force", "absorber_base"):
+        code, _, err = call_main("derive", ROOT / "examples" / "layouts" / f"{name}.py", "--out", out)
+        assert code == 0, err
+    return {name: av.load_model(out / f"{name}.py") for name in ("absorber_force", "absorber_base")}
+
+
+# ----------------------------------------------------------------------- a second derivation (SymPy)
+
+
+@functools.lru_cache(maxsize=None)
+def symbolic_h2():
+    """H2 norms^2 of the undamped primary (M = K = 1) with an absorber (m = mu, kd = mu f^2,
+    cd = 2 zeta mu f), from the Lyapunov equation solved symbolically:
+    force on the primary -> its displacement; base acceleration -> relative displacement and velocity."""
+    import sympy as sp
+
+    mu, f, z = sp.symbols("mu f zeta", positive=True)
+    kd, cd = mu * f**2, 2 * z * mu * f
+    A = sp.Matrix([[0, 1, 0, 0], [-(1 + kd), -cd, kd, cd], [0, 0, 0, 1], [kd / mu, cd / mu, -kd / mu, -cd / mu]])
+
+    def h2(B, C):
+        X = sp.Matrix(4, 4, lambda i, j: sp.Symbol(f"x{min(i, j)}{max(i, j)}"))
+        eqs = A * X + X * A.T + B * B.T
+        sol = sp.solve([eqs[i, j] for i in range(4) for j in range(i, 4)], sorted(X.free_symbols, key=str))
+        return sp.simplify((C * X * C.T)[0, 0].subs(sol))
+
+    force, base = sp.Matrix([0, 1, 0, 0]), sp.Matrix([0, -1, 0, -1])
+    disp, vel = sp.Matrix([[1, 0, 0, 0]]), sp.Matrix([[0, 1, 0, 0]])
+    return (mu, f, z), {"force": h2(force, disp), "base": h2(base, disp), "base_velocity": h2(base, vel)}
+
+
+def warburton(case, mu):
+    """(f_opt, zeta_opt) of Warburton (1982), Table 1, white noise, undamped primary."""
+    if case == "force":  # force on the primary, its displacement
+        return np.sqrt(1 + mu / 2) / (1 + mu), np.sqrt(mu * (1 + 3 * mu / 4) / (4 * (1 + mu) * (1 + mu / 2)))
+    # base acceleration, displacement of the primary relative to the base
+    return np.sqrt(1 - mu / 2) / (1 + mu), np.sqrt(mu * (1 - mu / 4) / (4 * (1 + mu) * (1 - mu / 2)))
+
+
+@pytest.mark.parametrize("case", ["force", "base"])
+def test_warburton_formulas_are_the_stationary_points_of_the_symbolic_h2(case):
+    import sympy as sp
+
+    (mu, f, z), J = symbolic_h2()
+    for value in MASS_RATIOS:
+        fo, zo = warburton(case, value)
+        at = {mu: value, f: fo, z: zo}
+        grad = [float(sp.diff(J[case], s).subs(at)) for s in (f, z)]
+        hess = np.array([[float(sp.diff(J[case], a, b).subs(at)) for b in (f, z)] for a in (f, z)])
+        assert np.abs(grad).max() < 1e-9 * float(J[case].subs(at))
+        assert np.linalg.eigvalsh(hess).min() > 0  # a minimum, not a saddle
+
+
+def _kd_cd(mu, f, zeta):
+    return mu * f**2, 2 * zeta * mu * f
+
+
+def _tuning(result, mu):
+    kd, cd = result.x[:, 0], result.x[:, 1]
+    f = np.sqrt(kd / mu)
+    return f, cd / (2 * mu * f)
+
+
+NOISE = {"force": ("absorber_force", "f", "primary_displacement"),
+         "base": ("absorber_base", None, "relative_displacement"),
+         "base_velocity": ("absorber_base", "d", "relative_displacement")}
+
+
+def _noise(case, mu):
+    model, noise, output = NOISE[case]
+    return model, ({"fp": -1.0, "fa": -mu} if noise is None else noise), output
+
+
+@pytest.mark.parametrize("case", ["force", "base", "base_velocity"])
+def test_the_models_objective_is_the_symbolic_h2(classical, case):
+    (mu_s, f_s, z_s), J = symbolic_h2()
+    rng = np.random.default_rng(3)
+    for _ in range(4):
+        mu, f, zeta = rng.uniform(0.01, 0.5), rng.uniform(0.6, 1.2), rng.uniform(0.02, 0.5)
+        model, noise, output = _noise(case, mu)
+        kd, cd = _kd_cd(mu, f, zeta)
+        r = optimise(classical[model], ["kd", "cd"], {"kd": (kd / 2, 2 * kd), "cd": (cd / 2, 2 * cd)},
+                     f"var:{output}", noise=noise, maxiter=1, M=1.0, K=1.0, m=mu, kd=kd, cd=cd)
+        exact = float(J[case].subs({mu_s: mu, f_s: f, z_s: zeta}))
+        assert r.fun0[0] == pytest.approx(exact, rel=1e-11)
+
+
+@pytest.mark.parametrize("case", ["force", "base"])
+def test_the_optimiser_finds_warburtons_optimum(classical, case):
+    for mu in MASS_RATIOS:
+        model, noise, output = _noise(case, mu)
+        kd0, cd0 = _kd_cd(mu, 1.0, 0.1)
+        result = optimise(classical[model], ["kd", "cd"], {"kd": (kd0 / 10, 10 * kd0), "cd": (cd0 / 100, 100 * cd0)},
+                          f"var:{output}", noise=noise, starts=3, seed=1, M=1.0, K=1.0, m=mu, kd=kd0, cd=cd0)
+        assert result.converged.all(), result.messages
+        fo, zo = warburton(case, mu)
+        f, zeta = _tuning(result, mu)
+        np.testing.assert_allclose(f, fo, rtol=1e-6)
+        np.testing.assert_allclose(zeta, zo, rtol=1e-6)
+        assert (result.fun <= result.fun0 * (1 + 1e-12)).all()
+
+
+def test_base_velocity_optimum_is_the_symbolic_one(classical):
+    """White base velocity (the road channel) -> relative displacement: the optimum SymPy solves for."""
+    import sympy as sp
+
+    (mu_s, f_s, z_s), J = symbolic_h2()
+    numer = [sp.numer(sp.together(sp.diff(J["base_velocity"], s))) for s in (f_s, z_s)]
+    solution, = sp.solve(numer, [f_s, z_s], dict=True)
+    for mu in (0.05, 0.3):
+        kd0, cd0 = _kd_cd(mu, 1.0, 0.1)
+        result = optimise(classical["absorber_base"], ["kd", "cd"], {"kd": (kd0 / 10, 10 * kd0),
+                                                                     "cd": (cd0 / 100, 100 * cd0)},
+                          "var:relative_displacement", noise="d", M=1.0, K=1.0, m=mu, kd=kd0, cd=cd0)
+        f, zeta = _tuning(result, mu)
+        assert f[0] == pytest.approx(float(solution[f_s].subs(mu_s, mu)), rel=1e-6)
+        assert zeta[0] == pytest.approx(float(solution[z_s].subs(mu_s, mu)), rel=1e-6)
+
+
+def test_the_optimum_does_not_depend_on_the_units_or_the_intensity(classical):
+    """The same physical problem in other units (M = 500 kg, K = 2e5 N/m) and W = 1e3: same f, zeta."""
+    mu = 0.1
+    kd0, cd0 = _kd_cd(mu, 1.0, 0.1)
+    unit = optimise(classical["absorber_force"], ["kd", "cd"], None, "var:primary_displacement", noise="f",
+                    M=1.0, K=1.0, m=mu, kd=kd0, cd=cd0)
+    M, K = 500.0, 2e5
+    wn = np.sqrt(K / M)
+    big = optimise(classical["absorber_force"], ["kd", "cd"], None, "var:primary_displacement", noise="f",
+                   W=1e3, M=M, K=K, m=mu * M, kd=kd0 * K, cd=cd0 * M * wn)
+    f = np.sqrt(big.x[0, 0] / (mu * M)) / wn
+    zeta = big.x[0, 1] / (2 * mu * M * f * wn)
+    f1, z1 = _tuning(unit, mu)
+    assert f == pytest.approx(f1[0], rel=1e-7) and zeta == pytest.approx(z1[0], rel=1e-7)
+    # x = (F / K) x~(wn t): the variance under white F of intensity W is W wn / K^2 times the unit one
+    assert big.fun[0] == pytest.approx(1e3 * wn / K**2 * unit.fun[0], rel=1e-9)
+
+
+# ----------------------------------------------------------------------- the paper's car
+
+
+@pytest.fixture(scope="module")
+def paper_car():
+    from avabsorber.apps.paper import data as paper
+    from avabsorber.apps.paper.compute import c2_c6, figure_2
+
+    p = paper.reference_parameters()
+    wp, wa = dict(paper.WEIGHTS_PASSIVE), dict(paper.WEIGHTS_ACTIVE)
+    xi_opt, J, _, _ = figure_2(p, wp, wa)
+    return p, wp, wa, c2_c6(xi_opt, J), J
+
+
+@pytest.mark.parametrize(("design", "claim"), [("passive", "C2"), ("lqr", "C3")])
+def test_the_optimal_xi_is_the_reproductions_refined_grid_minimum(paper_car, design, claim):
+    from avabsorber.apps.paper import data as paper
+    from avabsorber.apps.paper.compute import absorber_values
+
+    p, wp, wa, claims, J = paper_car
+    grid = paper.XI_GRID
+    c_lo, c_hi = av.damping_from_ratio(np.array([grid[0], grid[-1]]), p["ms"], p["k"])
+    values = absorber_values(p, 0.0)
+    del values["c"]  # Den Hartog's kd, cd (eq. 17) stay; the suspension damping varies, as in Figure 2
+    result = optimise("absorber", ["c"], {"c": (float(c_lo), float(c_hi))}, "J", design=design, starts=3,
+                      **values, **(wp if design == "passive" else wa))
+    assert result.converged.all(), result.messages
+    xi = av.damping_ratio(result.x[:, 0], p["ms"], p["k"])
+    step = grid[1] - grid[0]
+    assert np.abs(xi - claims[claim]).max() < step / 100  # the grid's resolution, and far better
+    name = "passive_absorber" if design == "passive" else "active_absorber"
+    assert result.fun[result.best] <= J[name] * (1 + 1e-12)
+
+
+def test_the_objective_is_the_closed_loops_J(paper_car):
+    """F at the optimum is the design module's J of the same values (a second route), passive and LQR."""
+    p, wp, wa, _, _ = paper_car
+    values = {k: p[k] for k in ("ms", "mn", "md", "k", "kp", "kd", "cd")} | {"c": p["copt"]}
+    for design, weights, build in (("passive", wp, av.passive_design), ("lqr", wa, av.lqr_design)):
+        result = optimise("absorber", ["kd", "cd", "c"], None, "J", design=design, W=2.5, **values, **weights)
+        assert result.converged.all(), result.messages
+        assert result.fun[0] == pytest.approx(float(build("absorber", **result.values()).J(W=2.5)), rel=1e-12)
+        assert result.fun0[0] == pytest.approx(float(build("absorber", **values, **weights).J(W=2.5)), rel=1e-12)
+        assert result.improvement[0] == pytest.approx(100 * (1 - result.fun[0] / result.fun0[0]))
+
+
+def test_the_optimum_is_a_local_minimum_that_a_gradient_free_search_cannot_improve(paper_car):
+    from scipy.optimize import minimize
+
+    p, wp, _, _, _ = paper_car
+    values = {k: p[k] for k in ("ms", "mn", "md", "k", "kp", "kd", "cd")} | {"c": p["copt"]}
+    result = optimise("absorber", ["kd", "cd", "c"], None, "J", **values, **wp)
+    x = result.x[0]
+
+    def J(log_x):
+        theta = dict(zip(("kd", "cd", "c"), np.exp(log_x)))
+        return float(av.passive_design("absorber", **(values | theta), **wp).J(W=1.0))
+
+    nm = minimize(J, np.log(x), method="Nelder-Mead", options={"xatol": 1e-9, "fatol": 1e-12, "maxiter": 400})
+    assert nm.fun >= result.fun[0] * (1 - 1e-10)
+    assert np.allclose(np.exp(nm.x), x, rtol=1e-4)
+
+
+def test_batched_starts_reach_what_each_start_reaches_alone(classical):
+    """The lockstep batch changes nothing: each start's path is its own."""
+    mu = 0.2
+    kd0, cd0 = _kd_cd(mu, 1.0, 0.1)
+    bounds = {"kd": (kd0 / 10, 10 * kd0), "cd": (cd0 / 100, 100 * cd0)}
+    args = dict(objective="var:primary_displacement", noise="f", M=1.0, K=1.0, m=mu)
+    together = optimise(classical["absorber_force"], ["kd", "cd"], bounds, starts=4, seed=7, **args)
+    for i in range(4):
+        alone = optimise(classical["absorber_force"], ["kd", "cd"], bounds, starts=together.x0[i:i + 1], **args)
+        np.testing.assert_array_equal(alone.x[0], together.x[i])
+        assert alone.iterations[0] == together.iterations[i]
+    assert together.evaluations < sum(together.iterations) + 4  # evaluations were shared
+
+
+def test_result_summary_is_json_and_consistent(classical):
+    mu = 0.1
+    kd0, cd0 = _kd_cd(mu, 1.0, 0.1)
+    result = optimise(classical["absorber_force"], ["kd", "cd"], None, {"primary_displacement": 1.0,
+                                                                        "absorber_stroke": 0.5},
+                      noise="f", starts=3, M=1.0, K=1.0, m=mu, kd=kd0, cd=cd0)
+    data = json.loads(json.dumps(result.to_dict()))
+    assert data["best"]["optimum"] == result.optimum
+    assert data["objective"] == "var(primary_displacement) + 0.5 var(absorber_stroke)"
+    assert data["starts"][0]["start"] == {"kd": kd0, "cd": cd0}  # the given values are the first start
+    assert result.values()["m"] == mu and set(result.values()) == {"M", "K", "m", "kd", "cd"}
+    # the weighted sum is the weighted variances of the design at the optimum
+    loop = av.passive_design(classical["absorber_force"], **result.values())
+    A, B1, B2 = classical["absorber_force"].state_space(**result.values())
+    Y = av.output_covariance(loop.A, B2, loop.C, W=1.0)
+    i, j = (classical["absorber_force"].output_index(o) for o in ("primary_displacement", "absorber_stroke"))
+    assert result.fun[result.best] == pytest.approx(Y[i, i] + 0.5 * Y[j, j], rel=1e-12)
