@@ -263,8 +263,11 @@ def _derivative_placeholders(model: SymbolicModel) -> dict:
 
 def _partial(e: sp.Expr, p: sp.Symbol, dg: dict) -> sp.Expr:
     """d e / d p with the chain rule through the placeholders of G (``dg[g]`` = d g / d p)."""
+    free = e.free_symbols
+    if p not in free and not free & dg.keys():
+        return sp.S.Zero  # most entries: no diff machinery for them
     out = sp.diff(e, p)
-    for g in e.free_symbols & dg.keys():
+    for g in free & dg.keys():
         out += sp.diff(e, g) * dg[g]
     return out
 
