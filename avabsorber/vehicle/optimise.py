@@ -29,10 +29,11 @@ equally scaled; a parameter whose lower bound is 0 (a damping) varies as
 theta / upper bound.  F is divided by its value at the start, so the
 tolerances are relative and free of the units.
 
-The gradient is by central differences of the batched F in those
-coordinates (step 1e-5), a stand-in until the exact gradients of
-:mod:`.gradient` are wired in; its error (~1e-10 relative) is far below the
-1e-6 the tests ask of an optimum.
+The gradient is exact: :mod:`.gradient`'s (one adjoint Lyapunov solve
+for a passive J, none for an LQR J, the gain's derivative for variances of
+an LQR loop) for noise through the roads; for noise through actuators
+(a passive design, B1 replaced by B_n) the same adjoint formula here,
+from the model's generated derivatives of A, B1, B2 and C.
 """
 
 from __future__ import annotations
@@ -48,19 +49,18 @@ import numpy as np
 from scipy.optimize import minimize
 
 from ..numerics.outcome import BatchMemberWarning
-from .design import lqr_design
-from .h2 import output_covariance
+from ..numerics.lyapunov import state_covariance
+from .gradient import J_gradient, variance_gradient
 from .model import Model, load_model
+from .road import intensity_matrix
 
 __all__ = ["OptimisationResult", "optimise", "DESIGNS"]
 
 DESIGNS = ("passive", "lqr")
 _NONNEGATIVE_KINDS = ("damping", "inertance")  # the layout's parameter kinds that may be zero
-_STEP = 1e-5  # central-difference step in the optimiser's coordinates
 _DEFAULT_SPAN = 10.0  # default bounds: value / 10 to value * 10
 # A line search that can no longer decrease F where the projected gradient (of F / F(start), in the
-# optimiser's coordinates) is below this has converged to the gradient's rounding level (central
-# differences of F carry ~1e-10 of it), not failed.
+# optimiser's coordinates) is below this has converged to the rounding level of F, not failed.
 _ROUNDING_GRADIENT = 1e-7
 
 
@@ -164,6 +164,7 @@ class _Problem:
     design: str
     W: float
     texts: tuple  # (objective, noise) as text
+    is_J: bool  # the model's J (LQR: the cost's own, stationary in the gain)
 
     def to_z(self, theta: np.ndarray) -> np.ndarray:
         return np.where(self.log, np.log(np.where(self.log, theta, 1.0)), theta / self.high)
@@ -337,49 +338,96 @@ def _problem(model, vary, bounds, objective, noise, design, W, values: dict) -> 
     fixed = {k: v for k, v in given.items() if k not in vary}
     sample = fixed | dict(zip(vary, np.sqrt(low * high) if log.all() else (low + high) / 2))
     _check_feedthrough(model, w, column, {p: sample[p] for p in model.parameters})
-    return _Problem(model, vary, low, high, log, fixed, w, column, design, W, (objective_text, noise_text))
+    return _Problem(model, vary, low, high, log, fixed, w, column, design, W, (objective_text, noise_text),
+                    objective_text == "J")
 
 
 # --------------------------------------------------------------------------- evaluation
 
 
-def _objective_values(problem: _Problem, theta: np.ndarray) -> np.ndarray:
-    """F at each row of ``theta`` (K, V), NaN where the design fails; one batched call."""
+def _values(problem: _Problem, theta: np.ndarray) -> dict:
+    """Every parameter and weight at the rows of ``theta`` (K, V); weights not given are 0
+    (they enter neither a passive design nor a variance)."""
     model = problem.model
-    values = dict(problem.fixed) | {name: theta[:, j] for j, name in enumerate(problem.vary)}
+    values = {w: 0.0 for w in model.weights} | dict(problem.fixed)
+    return values | {name: theta[:, j] for j, name in enumerate(problem.vary)}
+
+
+def _road_intensity(problem: _Problem):
+    """The road intensity of the noise: W on every road, or W c c^T for the combination c of roads."""
+    c = problem.noise[:len(problem.model.disturbances)]
+    if c.shape[1] > 1:  # every road, the identity
+        return problem.W
+    return intensity_matrix(problem.W * (c @ c.T))
+
+
+def _through_actuators(problem: _Problem) -> bool:
+    return bool(problem.noise[len(problem.model.disturbances):].any())
+
+
+def _road_gradient(problem: _Problem, values: dict, K: int) -> tuple:
+    """F and dF/dtheta (K, V) for noise through the roads: :mod:`.gradient`'s exact gradients."""
+    W, rows = _road_intensity(problem), np.flatnonzero(problem.weights)
+    if problem.is_J:
+        g = J_gradient(problem.model, problem.vary, W=W, design=problem.design, errors="nan", **values)
+        return g.value, g.gradient
+    g = variance_gradient(problem.model, problem.vary, W=W, outputs=[problem.model.outputs[i] for i in rows],
+                          design=problem.design, errors="nan", **values)
+    w = problem.weights[rows]
+    return g.value @ w, g.gradient @ w
+
+
+def _force_gradient(problem: _Problem, values: dict, K: int) -> tuple:
+    """F and dF/dtheta for noise through actuators (a passive design), by one adjoint.
+
+    With B = [B1 B2] c, S and L of A S + S A^T + B W B^T = 0 and
+    A^T L + L A + C^T diag(w) C = 0:  F = tr(diag(w) C S C^T),
+    dF = 2 tr(diag(w) dC S C^T) + 2 tr(L dA S) + 2 tr(L dB W B^T)
+    (:mod:`.gradient`'s eq. 2 with the model's B1 replaced by B).
+    """
+    model, c, w = problem.model, problem.noise, problem.weights
     params = {p: values[p] for p in model.parameters}
+    A, B1, B2 = model.state_space(**params)
+    dA, dB1, dB2 = model.state_space_derivatives(problem.vary, **params)
+    C, _ = model.output_matrices(**params)
+    dC, _ = model.output_derivatives(problem.vary, **params)
+    A, C = (np.broadcast_to(M, (K,) + M.shape[-2:]) for M in (A, C))
+    B = np.concatenate([np.broadcast_to(M, (K,) + M.shape[-2:]) for M in (B1, B2)], axis=-1) @ c
+    dB = np.concatenate([np.broadcast_to(M, (K, len(problem.vary)) + M.shape[-2:]) for M in (dB1, dB2)],
+                        axis=-1) @ c
+    S = state_covariance(A, B, problem.W, errors="nan")
+    L = state_covariance(np.swapaxes(A, -1, -2), np.swapaxes(C, -1, -2), np.diag(w), errors="nan")
+    CS = C @ S
+    F = np.einsum("i,...ij,...ij->...", w, CS, C)
+    dF = 2 * (_pair(dC, w[:, None] * CS) + _pair(dA, L @ S) + _pair(dB, problem.W * L @ B))
+    return F, dF
+
+
+def _pair(dM: np.ndarray, M: np.ndarray) -> np.ndarray:
+    """tr(dM_k M^T) for each parameter k: (K, P, r, c) with (K, r, c) -> (K, P)."""
+    return np.einsum("...kij,...ij->...k", dM, M)
+
+
+def _objective_gradient(problem: _Problem, theta: np.ndarray) -> tuple:
+    """F and its gradient dF/dtheta at each row of ``theta`` (K, V), NaN where the design fails;
+    one batched call."""
+    values = _values(problem, theta)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", BatchMemberWarning)
-        if problem.design == "lqr":
-            loop = lqr_design(model, errors="nan", **params, **{w: values[w] for w in model.weights})
-            A, C, B1 = loop.A, loop.C, loop.B1
-            B = B1 @ problem.noise[:len(model.disturbances)]
-        else:
-            A, B1, B2 = model.state_space(**params)
-            C, _ = model.output_matrices(**params)
-            S = np.broadcast_shapes(B1.shape[:-2], B2.shape[:-2])
-            B = np.concatenate([np.broadcast_to(B1, S + B1.shape[-2:]), np.broadcast_to(B2, S + B2.shape[-2:])],
-                               axis=-1) @ problem.noise
-        rows = np.flatnonzero(problem.weights)
-        Y = output_covariance(A, B, C[..., rows, :], W=problem.W, errors="nan")
-    F = np.einsum("i,...ii->...", problem.weights[rows], Y)
-    return np.broadcast_to(F, theta.shape[:1])
+        F, dF = (_force_gradient if _through_actuators(problem) else _road_gradient)(problem, values, theta.shape[0])
+    return np.broadcast_to(F, theta.shape[:1]), np.broadcast_to(dF, theta.shape)
+
+
+def _objective_values(problem: _Problem, theta: np.ndarray) -> np.ndarray:
+    """F at each row of ``theta`` (K, V)."""
+    return _objective_gradient(problem, theta)[0]
 
 
 def _evaluate(problem: _Problem, Z: np.ndarray) -> tuple:
-    """F and its gradient in the optimiser's coordinates at each row of Z (K, V), in one call.
-
-    Central differences: F(z +- h e_j) evaluated in the same batch as F(z).
-    """
-    K, V = Z.shape
-    shifts = np.concatenate([np.zeros((1, V)), _STEP * np.eye(V), -_STEP * np.eye(V)])  # (1 + 2V, V)
-    points = (Z[:, None, :] + shifts[None]).reshape(-1, V)
-    points = np.clip(points, *np.array(problem.z_bounds()).T)  # never outside the valid range
-    F = _objective_values(problem, problem.to_theta(points)).reshape(K, 1 + 2 * V)
-    P = points.reshape(K, 1 + 2 * V, V)
-    dz = P[:, 1:V + 1, :] - P[:, V + 1:, :]  # the steps actually taken (clipped at a bound)
-    g = (F[:, 1:V + 1] - F[:, V + 1:]) / np.einsum("kjj->kj", dz)
-    return F[:, 0], g
+    """F and its gradient in the optimiser's coordinates z at each row of Z (K, V)."""
+    theta = problem.to_theta(Z)
+    F, dF = _objective_gradient(problem, theta)
+    return F, dF * np.where(problem.log, theta, problem.high)  # d theta / dz: theta (log), high (linear)
 
 
 # --------------------------------------------------------------------------- lockstep L-BFGS-B
