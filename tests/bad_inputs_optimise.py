@@ -1,0 +1,78 @@
+"""Bad inputs of the optimiser (avabsorber.vehicle.optimise) and its command: each refused by name."""
+
+import functools
+
+import pytest
+
+
+@functools.lru_cache(maxsize=None)
+def _values():
+    from avabsorber.apps.paper import data as paper
+
+    p = paper.reference_parameters()
+    return {k: p[k] for k in ("ms", "mn", "md", "k", "kp", "kd", "cd")} | {"c": p["copt"]} \
+        | dict(paper.WEIGHTS_ACTIVE)
+
+
+def _opt(vary=("kd", "cd"), bounds=None, objective="J", **kwargs):
+    from avabsorber.vehicle.optimise import optimise
+
+    values = _values() | kwargs.pop("values", {})
+    for name in kwargs.pop("drop", ()):
+        values.pop(name)
+    kwargs.setdefault("maxiter", 2)
+    return optimise("absorber", vary if isinstance(vary, str) else list(vary), bounds, objective, **kwargs,
+                    **values)
+
+
+def _cli(*args):
+    from avabsorber.apps.cli import main
+
+    code = main(["optimise", *args])
+    if code != 0:
+        raise SystemExit(code)
+
+
+CASES = [
+    pytest.param(lambda: _opt(vary=("kx",)), ValueError, "vary: 'kx' is not a parameter of absorber", id="opt-unknown-vary"),
+    pytest.param(lambda: _opt(vary=("rho1",)), ValueError, "a weight: the optimiser varies parameters", id="opt-vary-weight"),
+    pytest.param(lambda: _opt(vary="kd"), TypeError, "vary must be a nonempty list", id="opt-vary-str"),
+    pytest.param(lambda: _opt(vary=()), TypeError, "vary must be a nonempty list", id="opt-vary-empty"),
+    pytest.param(lambda: _opt(vary=("kd", "kd")), ValueError, "names a parameter twice", id="opt-vary-twice"),
+    pytest.param(lambda: _opt(bounds={"kd": (0.0, 1e4)}), ValueError, r"bounds\['kd'\] must be positive \(kd is a stiffness\)",
+                 id="opt-bounds-zero-stiffness"),
+    pytest.param(lambda: _opt(bounds={"cd": (-1.0, 10.0)}), ValueError, r"bounds\['cd'\] must be nonnegative", id="opt-bounds-negative-damping"),
+    pytest.param(lambda: _opt(bounds={"kd": (2e3, 1e3)}), ValueError, "must have low < high", id="opt-bounds-empty"),
+    pytest.param(lambda: _opt(bounds={"kd": (1.0, 10.0)}), ValueError, r"kd = .* \(start 0\) is outside its bounds", id="opt-start-outside"),
+    pytest.param(lambda: _opt(bounds={"c": (1.0, 10.0)}), ValueError, "'c' not varied", id="opt-bounds-not-varied"),
+    pytest.param(lambda: _opt(bounds={"kd": 5.0}), TypeError, r"bounds\['kd'\] must be a pair", id="opt-bounds-not-pair"),
+    pytest.param(lambda: _opt(bounds={"kd": (1.0, float("nan"))}), TypeError, "must be a finite real number", id="opt-bounds-nan"),
+    pytest.param(lambda: _opt(values={"cd": 0.0}), ValueError, "give bounds for 'cd'", id="opt-no-default-bounds"),
+    pytest.param(lambda: _opt(objective="comfort"), ValueError, "objective must be 'J', 'var:<output>'", id="opt-objective-unknown"),
+    pytest.param(lambda: _opt(objective="var:wheel_travel"), ValueError, "'wheel_travel' is not an output of absorber",
+                 id="opt-objective-output"),
+    pytest.param(lambda: _opt(objective={"tyre_deflection": -1.0}), ValueError, "must be a nonnegative weight", id="opt-objective-negative"),
+    pytest.param(lambda: _opt(objective={"tyre_deflection": 0.0}), ValueError, "at least one weight must be positive", id="opt-objective-zero"),
+    pytest.param(lambda: _opt(drop=("rho1",)), TypeError, "objective 'J' needs the weights.*'rho1'", id="opt-J-no-weights"),
+    pytest.param(lambda: _opt(design="lqr", objective="var:tyre_deflection", drop=("rho3",)), TypeError,
+                 "design='lqr' needs the weights", id="opt-lqr-no-weights"),
+    pytest.param(lambda: _opt(design="hinf"), ValueError, "design must be one of passive, lqr", id="opt-design"),
+    pytest.param(lambda: _opt(noise="wind"), ValueError, "'wind' is not an input channel of absorber", id="opt-noise-unknown"),
+    pytest.param(lambda: _opt(noise="u", design="lqr"), ValueError, "needs design='passive'", id="opt-noise-force-lqr"),
+    pytest.param(lambda: _opt(noise={"u": 0.0}), ValueError, "at least one coefficient must be nonzero", id="opt-noise-zero"),
+    pytest.param(lambda: _opt(noise="u", objective="var:actuator_force"), ValueError, "variance is infinite",
+                 id="opt-noise-feedthrough"),
+    pytest.param(lambda: _opt(W=0.0), ValueError, "W .* must be positive", id="opt-W-zero"),
+    pytest.param(lambda: _opt(starts=0), ValueError, "starts must be a positive number", id="opt-starts-zero"),
+    pytest.param(lambda: _opt(starts=[[1.0, 2.0, 3.0]]), ValueError, r"starts must be finite, of shape \(N, 2\)", id="opt-starts-shape"),
+    pytest.param(lambda: _opt(starts="many"), TypeError, "starts must be None, a number of starts or an array", id="opt-starts-type"),
+    pytest.param(lambda: _opt(drop=("kd",), bounds={"kd": (100.0, 1e4)}), ValueError, "give the start of 'kd'", id="opt-no-start"),
+    pytest.param(lambda: _opt(drop=("ms",)), TypeError, "missing parameter 'ms'", id="opt-missing-parameter"),
+    pytest.param(lambda: _opt(values={"mass": 1.0}), TypeError, "unknown parameter or weight 'mass'", id="opt-unknown-value"),
+    pytest.param(lambda: _opt(values={"ms": "heavy"}), TypeError, "ms must be a finite real number", id="opt-value-str"),
+    pytest.param(lambda: _opt(gtol=-1.0), ValueError, "gtol must be positive", id="opt-gtol"),
+    pytest.param(lambda: _opt(maxiter=0), ValueError, "maxiter must be a positive integer", id="opt-maxiter"),
+    pytest.param(lambda: _opt(vary=("c",), bounds={"c": (0.0, 10.0)}, values={"c": 0.0, "cd": 0.0},
+                              objective="var:tyre_deflection", starts=1),
+                 ValueError, "not finite and positive at any start", id="opt-undamped-start"),
+]
