@@ -417,6 +417,19 @@ def _variances(A, B, C, dA, dB, dC, Nz, S, errors) -> tuple:
     return v, dv, failed
 
 
+def _J(loop: _Loop, S: np.ndarray, errors: str) -> tuple:
+    """(J, dJ, failed) of eq. (2) for the loop's covariance S; the adjoint solved unless the loop has it."""
+    C, w = loop.C, loop.w
+    CS = C @ S
+    y = np.einsum("...ij,...ij->...i", CS, C)
+    J = np.einsum("...i,...i->...", w, y)
+    L, failed = (loop.adjoint, None) if loop.adjoint is not None else \
+        _lyap(_T(loop.A), _T(C) @ (w[..., :, None] * C), errors)
+    dJ = (2 * _pair(loop.dC, w[..., :, None] * CS) + np.einsum("...ki,...i->...k", loop.dw, y)
+          + 2 * _pair(loop.dA, L @ S) + 2 * _pair(loop.dB, L @ loop.B @ loop.Nz))
+    return J, dJ, failed
+
+
 def _finish(where: str, value, gradient, outcome: BatchOutcome, errors: str) -> Gradient:
     bad = np.asarray(outcome.failed)
     if bad.any():
@@ -535,16 +548,8 @@ def J_gradient(model, wrt=None, *, W, design: str = "passive", sensors: Mapping 
     def measure(W, sensors, errors, values):
         loop = _loop(model, names, W, design, sensors, errors, rtol, values, fixed=True)
         S, outcome = _covariance_of(loop, errors)
-        C, w = loop.C, loop.w
-        CS = C @ S
-        y = np.einsum("...ij,...ij->...i", CS, C)
-        J = np.einsum("...i,...i->...", w, y)
-        L, failed = (loop.adjoint, None) if loop.adjoint is not None else \
-            _lyap(_T(loop.A), _T(C) @ (w[..., :, None] * C), errors)
-        outcome = _merge_failed(outcome, failed, "the adjoint Lyapunov equation could not be solved")
-        dJ = (2 * _pair(loop.dC, w[..., :, None] * CS) + np.einsum("...ki,...i->...k", loop.dw, y)
-              + 2 * _pair(loop.dA, L @ S) + 2 * _pair(loop.dB, L @ loop.B @ loop.Nz))
-        return J, dJ, outcome
+        J, dJ, failed = _J(loop, S, errors)
+        return J, dJ, _merge_failed(outcome, failed, "the adjoint Lyapunov equation could not be solved")
 
     return _finish(where, *_blocks(measure, model, names, W, design, sensors, errors, values), errors)
 

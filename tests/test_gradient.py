@@ -1,0 +1,357 @@
+"""Exact gradients of J, output variances, a_w^2 and the LQG measures (avabsorber.vehicle.gradient).
+
+Every gradient is checked against central differences of the ordinary
+design functions (passive_design, lqr_design, lqg_design and their J, rms,
+weighted_rms), for every shipped model, passive and LQR, on random designs:
+along a random direction per member (two design calls check the whole
+gradient of each member), and entry by entry for the paper's absorber.  The
+two routes of the variances (one adjoint per output, one forward solve per
+parameter) are compared, and one member is checked against SciPy's own
+Lyapunov and Riccati solvers.
+"""
+
+import warnings
+from functools import cache
+
+import numpy as np
+import pytest
+import scipy.linalg as sl
+from test_review_vehicle import base_values
+
+import avabsorber as av
+from avabsorber.vehicle import gradient as gr
+from avabsorber.vehicle.lqg import lqg_design
+
+SEED = 1212
+H = 1e-4  # step in log-parameter space of the central differences
+MEMBERS = 3
+KINDS = [(name, design) for name in av.catalogue() for design in ("passive", "lqr")
+         if design == "passive" or av.load_model(name).m > 0]
+SENSORS = {"sprung_acceleration": 1e-3, "suspension_stroke": 1e-6}
+
+
+def positive_weights(name):
+    w = {"rho0": 1.0, "rho1": 5e4, "rho2": 5e3, "rho3": 1e-5}
+    return {k: w[k] for k in av.load_model(name).weights}
+
+
+@cache
+def case(name, seed=SEED):
+    """Random values (parameters and weights, all positive) of MEMBERS designs, and a random direction each."""
+    rng = np.random.default_rng(seed)
+    model = av.load_model(name)
+    base = dict(base_values(name), **positive_weights(name))
+    values = {k: v * rng.uniform(0.8, 1.25, MEMBERS) for k, v in base.items()}
+    direction = rng.standard_normal((MEMBERS, len(model.parameters) + len(model.weights)))
+    return values, direction
+
+
+def moved(values, names, direction, t):
+    """theta_k exp(t u_k) for every name."""
+    return {k: v * np.exp(t * direction[:, names.index(k)]) if k in names else v for k, v in values.items()}
+
+
+def directional(f, values, names, direction):
+    """Central difference of f along log-parameter directions, per member."""
+    return (f(moved(values, names, direction, H)) - f(moved(values, names, direction, -H))) / (2 * H)
+
+
+def along(gradient, values, names, direction):
+    """sum_k dF/dtheta_k theta_k u_k: the exact directional derivative (gradient of shape (S, P, ...))."""
+    scale = np.stack([values[k] for k in names], axis=-1) * direction
+    return np.einsum("sk...,sk->s...", gradient, scale)
+
+
+def make(design):
+    return av.lqr_design if design == "lqr" else av.passive_design
+
+
+def J_of(name, design):
+    return lambda v: make(design)(name, **v).J(W=1.0)
+
+
+def variances_of(name, design):
+    return lambda v: np.stack(list(make(design)(name, **v).rms(W=1.0).values()), axis=-1) ** 2
+
+
+def names_of(name):
+    model = av.load_model(name)
+    return model.parameters + model.weights
+
+
+def relative(exact, numeric, value):
+    return np.abs(exact - numeric) / np.abs(value)
+
+
+@pytest.mark.parametrize("name, design", KINDS)
+def test_J_gradient_matches_central_differences_of_the_designs_J_for_every_shipped_model(name, design):
+    values, u = case(name)
+    names = names_of(name)
+    J, dJ = gr.J_gradient(name, W=1.0, design=design, **values)
+    assert dJ.shape == (MEMBERS, len(names))
+    np.testing.assert_allclose(J, J_of(name, design)(values), rtol=1e-12)
+    err = relative(along(dJ, values, names, u), directional(J_of(name, design), values, names, u), J)
+    assert err.max() < 1e-6, err
+
+
+@pytest.mark.parametrize("name, design", KINDS)
+def test_variance_gradients_match_central_differences_of_the_designs_rms_for_every_shipped_model(name, design):
+    values, u = case(name)
+    names = names_of(name)
+    v, dv = gr.variance_gradient(name, W=1.0, design=design, **values)
+    p = len(av.load_model(name).outputs)
+    assert v.shape == (MEMBERS, p) and dv.shape == (MEMBERS, len(names), p)
+    np.testing.assert_allclose(v, variances_of(name, design)(values), rtol=1e-11, atol=0)
+    numeric = directional(variances_of(name, design), values, names, u)
+    floor = 1e-12 * v.max(axis=-1, keepdims=True)  # an output identically zero (a passive loop's force)
+    err = np.abs(along(dv, values, names, u) - numeric) / np.maximum(v, floor)
+    assert err.max() < 1e-5, err
+
+
+ACCELERATION = {name: next(o for o, u in zip(av.load_model(name).outputs, av.load_model(name).output_units)
+                           if u == "m/s^2") for name in av.catalogue()}
+
+
+@pytest.mark.parametrize("name, design", KINDS)
+def test_weighted_variance_gradient_matches_central_differences_of_weighted_rms_for_every_shipped_model(name, design):
+    values, u = case(name)
+    names = names_of(name)
+    output = ACCELERATION[name]
+    a2, da2 = gr.weighted_variance_gradient(name, W=1.0, design=design, output=output, **values)
+    f = lambda v: make(design)(name, **v).weighted_rms(W=1.0, output=output) ** 2
+    np.testing.assert_allclose(a2, f(values), rtol=1e-11)
+    err = relative(along(da2, values, names, u), directional(f, values, names, u), a2)
+    assert err.max() < 1e-6, err
+
+
+@pytest.mark.parametrize("design", ["passive", "lqr"])
+def test_every_entry_of_the_absorbers_gradients_matches_its_own_central_difference(design):
+    """The directional checks cannot tell which entry is wrong; here each parameter and weight alone."""
+    values, _ = case("absorber")
+    names = names_of("absorber")
+    J, dJ = gr.J_gradient("absorber", W=1.0, design=design, **values)
+    v, dv = gr.variance_gradient("absorber", W=1.0, design=design, **values)
+    for k, name in enumerate(names):
+        e = np.zeros((MEMBERS, len(names)))
+        e[:, k] = 1.0
+        num = directional(J_of("absorber", design), values, names, e) / values[name]
+        assert (relative(dJ[:, k], num, J / values[name]) < 1e-6).all(), name
+        numv = directional(variances_of("absorber", design), values, names, e) / values[name][:, None]
+        floor = 1e-12 * v.max(axis=-1, keepdims=True)
+        assert (np.abs(dv[:, k] - numv) * values[name][:, None] / np.maximum(v, floor) < 1e-5).all(), name
+
+
+def test_the_derivative_of_J_by_a_weight_is_the_variance_it_weighs():
+    """J = sum_i w_i var_i with the passive loop independent of w: dJ/drho = var of rho's output (closed form)."""
+    values, _ = case("absorber")
+    model = av.load_model("absorber")
+    _, dJ = gr.J_gradient("absorber", model.weights, W=1.0, **values)
+    v, _ = gr.variance_gradient("absorber", ["k"], W=1.0, **values)
+    terms = dict(model.cost_terms)
+    for k, weight in enumerate(model.weights):
+        (output,) = [o for o in model.outputs if terms.get(o) == weight]
+        np.testing.assert_allclose(dJ[:, k], v[:, model.output_index(output)], rtol=1e-12)
+
+
+@pytest.mark.parametrize("design", ["passive", "lqr"])
+def test_the_adjoint_and_the_forward_routes_of_the_variances_agree(design):
+    """One Lyapunov solve per output (p <= P) against one per parameter (P < p): two derivations."""
+    values, _ = case("seat_absorber")
+    names = names_of("seat_absorber")
+    _, adjoint = gr.variance_gradient("seat_absorber", W=1.0, design=design, **values)  # 8 outputs < 14 names
+    for k in (0, 5, len(names) - 1):
+        _, forward = gr.variance_gradient("seat_absorber", [names[k]], W=1.0, design=design, **values)
+        np.testing.assert_allclose(forward[:, 0], adjoint[:, k], rtol=1e-9, atol=1e-12 * np.abs(adjoint).max())
+
+
+def _scipy_J(name, design, values):
+    """J of one member by SciPy alone: Lyapunov (passive) or the CARE's P (J = W tr(B1^T P B1))."""
+    model = av.load_model(name)
+    params, weights = model.split_values(values)
+    A, B1, B2 = model.state_space(**params)
+    C, _ = model.output_matrices(**params)
+    w = model.output_weights(**weights)
+    if design == "passive":
+        X = sl.solve_continuous_lyapunov(A, -B1 @ B1.T)
+        return float(np.einsum("i,ij,jk,ik->", w, C, X, C))
+    Q, N, R = model.cost(**params, **weights)
+    P = sl.solve_continuous_are(A, B2, Q, R, s=N)
+    return float(np.trace(B1.T @ P @ B1))
+
+
+@pytest.mark.parametrize("design", ["passive", "lqr"])
+def test_J_gradient_of_one_member_agrees_with_central_differences_of_scipys_solvers(design):
+    values, _ = case("wheel_absorber")
+    one = {k: float(v[0]) for k, v in values.items()}
+    names = names_of("wheel_absorber")
+    J, dJ = gr.J_gradient("wheel_absorber", W=1.0, design=design, **one)
+    assert np.shape(J) == () and dJ.shape == (len(names),)
+    np.testing.assert_allclose(J, _scipy_J("wheel_absorber", design, one), rtol=1e-9)
+    for k, name in enumerate(names):
+        h = H * one[name]
+        num = (_scipy_J("wheel_absorber", design, {**one, name: one[name] + h})
+               - _scipy_J("wheel_absorber", design, {**one, name: one[name] - h})) / (2 * h)
+        assert abs(dJ[k] - num) * one[name] < 1e-6 * J, name
+
+
+@cache
+def lqg_case():
+    values, u = case("absorber")
+    return values, u, names_of("absorber")
+
+
+def test_lqg_J_gradient_matches_central_differences_of_the_lqg_designs_J():
+    """Stationary in both gains: the explicit derivative of the z-loop is the whole of it."""
+    values, u, names = lqg_case()
+    J, dJ = gr.J_gradient("absorber", W=1.0, design="lqg", sensors=SENSORS, **values)
+    f = lambda v: lqg_design("absorber", SENSORS, 1.0, **v).J()
+    np.testing.assert_allclose(J, f(values), rtol=1e-11)
+    assert (relative(along(dJ, values, names, u), directional(f, values, names, u), J) < 1e-6).all()
+
+
+def test_lqg_variance_gradients_match_central_differences_of_the_lqg_designs_rms():
+    """Not stationary: both gains' derivatives (regulator and filter) enter."""
+    values, u, names = lqg_case()
+    v, dv = gr.variance_gradient("absorber", W=1.0, design="lqg", sensors=SENSORS, **values)
+    f = lambda x: np.stack(list(lqg_design("absorber", SENSORS, 1.0, **x).rms().values()), axis=-1) ** 2
+    np.testing.assert_allclose(v, f(values), rtol=1e-11)
+    err = np.abs(along(dv, values, names, u) - directional(f, values, names, u)) / v
+    assert err.max() < 1e-5, err
+
+
+def _lqg_weighted(values):
+    """a_w^2 of the LQG loop under road and sensor noise, built by hand with append_weighting."""
+    from avabsorber.numerics.lyapunov import state_covariance
+    from avabsorber.vehicle.iso2631 import append_weighting
+
+    d = lqg_design("absorber", SENSORS, 1.0, **values)
+    loop = d.closed_loop
+    B = np.concatenate([loop.B1, d.B_noise], axis=-1)
+    A, Ba, Ca, _ = append_weighting(loop.A, B, loop.C, 0, "Wk")
+    noise = np.zeros(B.shape[:-2] + (B.shape[-1],) * 2)
+    noise[..., :1, :1], noise[..., 1:, 1:] = 1.0, d.V
+    X = state_covariance(A, Ba, noise)
+    return np.einsum("...i,...ij,...j->...", Ca[..., -1, :], X, Ca[..., -1, :])
+
+
+def test_lqg_weighted_variance_gradient_matches_a_loop_built_by_hand():
+    values, u, names = lqg_case()
+    a2, da2 = gr.weighted_variance_gradient("absorber", W=1.0, design="lqg", sensors=SENSORS, **values)
+    np.testing.assert_allclose(a2, _lqg_weighted(values), rtol=1e-11)
+    assert (relative(along(da2, values, names, u), directional(_lqg_weighted, values, names, u), a2) < 1e-6).all()
+
+
+def test_a_batch_is_its_members_one_by_one_with_weights_and_W_batched_too():
+    values, _ = case("absorber")
+    grid = {k: v[:, None] for k, v in values.items()}
+    grid["rho1"] = np.array([1e3, 5e4])  # the weights widen the batch to (3, 2)
+    W = np.array([[0.5], [1.0], [2.0]])
+    J, dJ = gr.J_gradient("absorber", ["k", "rho1", "c"], W=W, design="lqr", **grid)
+    v, dv = gr.variance_gradient("absorber", ["rho1", "kd"], W=W, design="lqr", outputs=["tyre_deflection"], **grid)
+    assert J.shape == (3, 2) and dJ.shape == (3, 2, 3) and v.shape == (3, 2, 1) and dv.shape == (3, 2, 2, 1)
+    for i, j in np.ndindex(3, 2):
+        one = {k: float(np.broadcast_to(x, (3, 2))[i, j]) for k, x in grid.items()}
+        Ji, dJi = gr.J_gradient("absorber", ["k", "rho1", "c"], W=float(W[i, 0]), design="lqr", **one)
+        vi, dvi = gr.variance_gradient("absorber", ["rho1", "kd"], W=float(W[i, 0]), design="lqr",
+                                       outputs=["tyre_deflection"], **one)
+        np.testing.assert_allclose([J[i, j], *dJ[i, j]], [Ji, *dJi], rtol=1e-10)
+        np.testing.assert_allclose(v[i, j], vi, rtol=1e-12)
+        np.testing.assert_allclose(dv[i, j], dvi, rtol=1e-9, atol=1e-12 * np.abs(dvi).max())
+    # a matrix intensity of one disturbance is the scalar one
+    Jm, dJm = gr.J_gradient("absorber", ["k"], W=av.vehicle.road.intensity_matrix(np.full((1, 1), 2.0)),
+                            design="lqr", **{k: float(x[0]) for k, x in values.items()})
+    J2, dJ2 = gr.J_gradient("absorber", ["k"], W=2.0, design="lqr", **{k: float(x[0]) for k, x in values.items()})
+    np.testing.assert_allclose([Jm, *dJm], [J2, *dJ2], rtol=1e-12)
+
+
+def _with_an_undamped_member():
+    values, _ = case("absorber")
+    values = {k: v.copy() for k, v in values.items()}
+    values["c"][1], values["cd"][1] = 0.0, 0.0  # no damper at all: undamped modes, no steady state
+    return values
+
+
+def test_errors_nan_gives_nan_for_the_unstable_member_and_the_others_unchanged():
+    values = _with_an_undamped_member()
+    with pytest.warns(av.BatchMemberWarning, match="J_gradient: 1 of 3 members failed"):
+        J, dJ = gr.J_gradient("absorber", W=1.0, errors="nan", **values)
+    assert np.isnan(J[1]) and np.isnan(dJ[1]).all()
+    keep = [0, 2]
+    J0, dJ0 = gr.J_gradient("absorber", W=1.0, **{k: v[keep] for k, v in values.items()})
+    np.testing.assert_allclose(J[keep], J0, rtol=1e-13)
+    np.testing.assert_allclose(dJ[keep], dJ0, rtol=1e-12)
+    with pytest.raises(ValueError, match="Hurwitz.*batch index 1"):
+        gr.variance_gradient("absorber", W=1.0, **values)
+
+
+def test_large_batches_run_in_blocks_with_the_same_numbers_and_whole_batch_indices(monkeypatch):
+    values = _with_an_undamped_member()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", av.BatchMemberWarning)
+        whole = gr.variance_gradient("absorber", W=1.0, design="passive", errors="nan", **values)
+        monkeypatch.setattr(gr, "_BLOCK_BYTES", 1)  # one member per block
+        blocks = gr.variance_gradient("absorber", W=1.0, design="passive", errors="nan", **values)
+    np.testing.assert_array_equal(whole.value, blocks.value)
+    np.testing.assert_allclose(blocks.gradient, whole.gradient, rtol=1e-12, equal_nan=True)
+    with pytest.raises(ValueError, match="batch index 1"):
+        gr.J_gradient("absorber", W=1.0, **values)
+    lqr = gr.J_gradient("absorber", ["k", "rho3"], W=1.0, design="lqr", **case("absorber")[0])
+    monkeypatch.setattr(gr, "_BLOCK_BYTES", 10**9)
+    np.testing.assert_allclose(gr.J_gradient("absorber", ["k", "rho3"], W=1.0, design="lqr",
+                                             **case("absorber")[0]).gradient, lqr.gradient, rtol=1e-12)
+
+
+@pytest.mark.parametrize("name, design", [("absorber", "lqr"), ("half_car_absorbers", "lqr"), ("absorber", "lqg")])
+def test_J_is_stationary_in_the_gains_the_total_derivative_equals_the_explicit_one(name, design):
+    """J = sum_i w_i v_i: from the variances' gradients (the gains moving, dK and dL included) it must be
+    the J gradient with the gains held fixed, which is the claim that J is stationary in them."""
+    values, _ = case(name)
+    model = av.load_model(name)
+    sensors = SENSORS if design == "lqg" else None
+    J, dJ = gr.J_gradient(name, W=1.0, design=design, sensors=sensors, **values)
+    v, dv = gr.variance_gradient(name, W=1.0, design=design, sensors=sensors, **values)
+    w = model.output_weights(**model.split_values(values)[1])
+    dw = np.array([[1.0 if dict(model.cost_terms).get(o) == k else 0.0 for o in model.outputs]
+                   for k in model.parameters + model.weights])
+    total = np.einsum("skp,sp->sk", dv, w) + v @ dw.T
+    np.testing.assert_allclose(np.einsum("sp,sp->s", w, v), J, rtol=1e-10)
+    np.testing.assert_allclose(total, dJ, rtol=1e-7, atol=1e-9 * np.abs(dJ).max())
+
+
+def _synthetic(theta):
+    """A stable loop whose A, B, C and weights all depend on two parameters (no shipped model's B1 moves)."""
+    a, b = theta
+    A = np.array([[-a, 1.0, 0.0], [-2.0 * b, -0.3, a], [0.0, -1.0, -b - a]])
+    B = np.array([[1.0, a], [b * b, 0.0], [0.5, a * b]])
+    C = np.array([[a, 0.0, 1.0], [0.0, b, -a]])
+    w = np.array([2.0 + a, 1.0])
+    dA = np.array([[[-1.0, 0, 0], [0, 0, 1.0], [0, 0, -1.0]], [[0, 0, 0], [-2.0, 0, 0], [0, 0, -1.0]]])
+    dB = np.array([[[0, 1.0], [0, 0], [0, b]], [[0, 0], [2 * b, 0], [0, a]]])
+    dC = np.array([[[1.0, 0, 0], [0, 0, -1.0]], [[0, 0, 0], [0, 1.0, 0]]])
+    dw = np.array([[1.0, 0.0], [0.0, 0.0]])
+    return A, B, C, w, dA, dB, dC, dw
+
+
+def test_the_J_formula_and_the_variances_with_a_moving_input_matrix_match_scipy_central_differences():
+    """eq. (2)'s tr(L dB N B^T) term and the variances' dB term, which no shipped model exercises (B1 constant)."""
+    theta = np.array([0.7, 1.3])
+    N = np.array([[1.5, 0.2], [0.2, 0.4]])
+    A, B, C, w, dA, dB, dC, dw = _synthetic(theta)
+    loop = gr._Loop(A, B, N, C, w, dA, dB, dC, dw, av.BatchOutcome.none(()))
+    S = sl.solve_continuous_lyapunov(A, -B @ N @ B.T)
+    J, dJ, _ = gr._J(loop, S, "raise")
+    _, dv, _ = gr._variances(A, B, C, dA, dB, dC, N, S, "raise")
+    _, dv_forward, _ = gr._variances(A, B, C[:1], dA, dB, dC[:, :1], N, S, "raise")  # p = 1 < P = 2
+
+    def scipy_measures(t):
+        A, B, C, w, *_ = _synthetic(t)
+        X = sl.solve_continuous_lyapunov(A, -B @ N @ B.T)
+        var = np.diag(C @ X @ C.T)
+        return np.concatenate([[w @ var], var])
+
+    h = 1e-6
+    num = np.stack([(scipy_measures(theta + h * e) - scipy_measures(theta - h * e)) / (2 * h) for e in np.eye(2)])
+    np.testing.assert_allclose(J, scipy_measures(theta)[0], rtol=1e-12)
+    np.testing.assert_allclose(dJ, num[:, 0], rtol=1e-7)
+    np.testing.assert_allclose(dv, num[:, 1:], rtol=1e-7)
+    np.testing.assert_allclose(dv_forward[:, 0], num[:, 1], rtol=1e-7)
