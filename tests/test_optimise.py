@@ -293,3 +293,44 @@ def test_the_gradient_the_optimiser_follows_is_the_finite_difference_one(classic
         Fp, _ = module._evaluate(problem, Z + e)
         Fm, _ = module._evaluate(problem, Z - e)
         np.testing.assert_allclose(g[:, j], (Fp - Fm) / (2 * h), rtol=2e-6, atol=1e-9 * np.abs(F).max())
+
+
+# ----------------------------------------------------------------------- the command
+
+
+def test_the_command_optimises_a_user_model_and_reports_json(classical):
+    mu = 0.1
+    path = classical["absorber_force"].source
+    code, out, err = call_main("optimise", path, "--vary", "kd", "cd", "--noise", "f", "--objective",
+                               "var:primary_displacement", "--set", "M=1", "K=1", f"m={mu}", "kd=0.1", "cd=0.02",
+                               "--starts", "3", "--json")
+    assert code == 0, err
+    data = json.loads(out)
+    f = np.sqrt(data["best"]["optimum"]["kd"] / mu)
+    fo, zo = warburton("force", mu)
+    assert f == pytest.approx(fo, rel=1e-6)
+    assert data["best"]["optimum"]["cd"] / (2 * mu * f) == pytest.approx(zo, rel=1e-6)
+    assert len(data["starts"]) == 3 and data["starts"][0]["start"] == {"kd": 0.1, "cd": 0.02}
+
+
+def test_the_command_on_a_shipped_model_starts_from_its_comparison_design():
+    from avabsorber.apps.compare import design_values
+
+    code, out, err = call_main("optimise", "absorber", "--vary", "c", "--bounds", "c=500:20000")
+    assert code == 0, err
+    start = design_values("absorber", False)["c"]
+    assert f"{start:14.6g}" in out and "% lower" in out and "1 converged" in out
+
+
+@pytest.mark.parametrize(("args", "fragment"), [
+    (["--vary", "kx"], "--vary: 'kx' not a parameter of absorber"),
+    (["--vary", "kd", "--objective", "var:foo"], "--objective: 'foo' not an output"),
+    (["--vary", "kd", "--noise", "wind"], "--noise: 'wind' not an input channel"),
+    (["--vary", "kd", "--set", "kd=abc"], "argument --set: must be NAME=NUMBER"),
+    (["--vary", "kd", "--bounds", "kd=1"], "argument --bounds: must be NAME=LOW:HIGH"),
+    (["--vary", "kd", "--starts", "0"], "argument --starts: must be a positive integer"),
+])
+def test_the_command_refuses_bad_usage_with_status_2(args, fragment, capsys):
+    code, out, err = call_main("optimise", "absorber", *args)
+    err = err + capsys.readouterr().err  # argparse writes to the real stderr
+    assert code == 2 and fragment in err

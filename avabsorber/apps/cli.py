@@ -49,6 +49,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_reproduce(sub)
     _add_compare(sub)
     _add_plot(sub)
+    _add_optimise(sub)
     seen = set()
     for ep in sorted(entry_points(group="avabsorber.commands"), key=lambda e: e.name):
         if ep.name not in seen:  # one install may be visible twice (e.g. editable + wheel)
@@ -245,6 +246,193 @@ def _run_plot(args: argparse.Namespace) -> int:
         print(f"{output:24s} r.m.s. {response.rms[output]:.4g} {unit}")
     print(f"\nwrote {name} to {args.out} in {time.perf_counter() - start:.1f} s")
     return EXIT_OK
+
+
+def _assignment(text: str) -> tuple:
+    """--set name=value: a parameter or weight and a finite number."""
+    import math
+
+    name, sep, value = text.partition("=")
+    try:
+        number = float(value)
+    except ValueError:
+        number = math.nan
+    if not sep or not name.strip() or not math.isfinite(number):
+        raise argparse.ArgumentTypeError(f"must be NAME=NUMBER (a finite number); got {text!r}")
+    return name.strip(), number
+
+
+def _bound(text: str) -> tuple:
+    """--bounds name=low:high."""
+    import math
+
+    name, sep, pair = text.partition("=")
+    low, colon, high = pair.partition(":")
+    try:
+        lo, hi = float(low), float(high)
+    except ValueError:
+        lo = hi = math.nan
+    if not sep or not colon or not name.strip() or not (math.isfinite(lo) and math.isfinite(hi)):
+        raise argparse.ArgumentTypeError(f"must be NAME=LOW:HIGH (finite numbers); got {text!r}")
+    return name.strip(), (lo, hi)
+
+
+def _weighted_names(text: str, what: str) -> dict:
+    """a=1,b=0.5 -> {"a": 1.0, "b": 0.5}."""
+    out = {}
+    for item in text.split(","):
+        name, value = _assignment(item)
+        if name in out:
+            raise argparse.ArgumentTypeError(f"names {name!r} twice; got {text!r}")
+        out[name] = value
+    return out
+
+
+def _objective_arg(text: str):
+    """--objective: J, var:<output> or output=weight,...."""
+    if text == "J" or text.startswith("var:"):
+        return text
+    try:
+        return _weighted_names(text, "output")
+    except argparse.ArgumentTypeError:
+        raise argparse.ArgumentTypeError(f"must be J, var:OUTPUT or OUTPUT=WEIGHT,...; got {text!r}") from None
+
+
+def _noise_arg(text: str):
+    """--noise: road, a channel name, or channel=coefficient,...."""
+    if "=" not in text:
+        if not text.strip():
+            raise argparse.ArgumentTypeError("must name a channel; got ''")
+        return text.strip()
+    return _weighted_names(text, "channel")
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be a positive integer; got {text!r}")
+    return value
+
+
+def _add_optimise(sub) -> None:
+    p = sub.add_parser(
+        "optimise", help="H2-optimal parameters of any model (gradient-based, many starts at once)",
+        description=_wrapped(
+            "Vary the parameters named by --vary within bounds and minimise J (eq. 12), the variance of an "
+            "output or a weighted sum of variances under white noise through the road or an actuator "
+            "(used as a white force, loop open), for the passive design or the LQR design at every step. "
+            "L-BFGS-B from each start with exact gradients, all starts evaluated in one batch.\n\n"
+            "Values: a shipped model of the equal-terms comparison starts from its design there "
+            "(avabsorber compare); any model takes --values FILE.json (see avabsorber compare --help) "
+            "and --set NAME=VALUE (which wins).  A varied name's value is the first start; its bounds "
+            "default to value/10 .. value*10.\n\n"
+            "  avabsorber optimise absorber --vary kd cd c\n"
+            "  avabsorber optimise absorber --vary c --design lqr --objective var:sprung_acceleration\n"
+            "  avabsorber optimise my_models/absorber_force.py --vary kd cd --noise f \\\n"
+            "      --objective var:primary_displacement --set M=1 K=1 m=0.1 kd=0.1 cd=0.02 --starts 4"),
+        epilog=_EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("model", metavar="MODEL", help="shipped model name or generated .py file")
+    p.add_argument("--vary", nargs="+", required=True, metavar="NAME", help="the parameters to vary")
+    p.add_argument("--objective", type=_objective_arg, default="J", metavar="J|var:OUTPUT|OUT=W,...",
+                   help="what to minimise (default J, the model's cost)")
+    p.add_argument("--design", choices=("passive", "lqr"), default="passive", help="u = 0 (default) or LQR")
+    p.add_argument("--noise", type=_noise_arg, default=None, metavar="road|CHANNEL|CH=C,...",
+                   help="white-noise input: every road (default), one road or actuator channel, or a combination")
+    p.add_argument("--set", type=_assignment, nargs="+", action="extend", default=[], metavar="NAME=VALUE",
+                   dest="assignments", help="parameter and weight values (override --values)")
+    p.add_argument("--values", type=Path, metavar="FILE.json", help="parameter values and weights")
+    p.add_argument("--bounds", type=_bound, nargs="+", action="extend", default=[], metavar="NAME=LOW:HIGH",
+                   help="bounds of varied names (default value/10 .. value*10)")
+    p.add_argument("--starts", type=_positive_int, default=None, metavar="N",
+                   help="number of starts (the given values and N-1 seeded points within the bounds)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the drawn starts (default 0)")
+    p.add_argument("--intensity", type=_speed, default=1.0, metavar="W",
+                   help="noise intensity W (default 1; the optimum does not depend on it)")
+    p.add_argument("--json", action="store_true", help="print the result as JSON")
+    p.set_defaults(func=_run_optimise)
+
+
+def _optimise_values(args: argparse.Namespace) -> dict:
+    """The model's values: its comparison design or --values entry, then --set."""
+    from .compare import compared_models, design_values
+    from .values import ValuesError, resolve_models
+
+    if args.values is not None:
+        spec, = resolve_models([args.model], args.values, every_entry_used=False)
+        base = spec.values
+    else:
+        base = None
+    if base is None:
+        base = design_values(args.model, args.design == "lqr") if args.model in compared_models() else {}
+    sets = dict(args.assignments)
+    if len(sets) != len(args.assignments):
+        raise ValuesError("--set names a value twice")
+    return dict(base) | sets
+
+
+def _run_optimise(args: argparse.Namespace) -> int:
+    from ..vehicle.optimise import optimise
+    from .strict_json import dumps
+    from .values import ValuesError, _load
+
+    model = _load(args.model)
+    _check_optimise_names(args, model)
+    bounds = dict(args.bounds)
+    if len(bounds) != len(args.bounds):
+        raise ValuesError("--bounds names a parameter twice")
+    result = optimise(model, args.vary, bounds or None, args.objective, noise=args.noise, design=args.design,
+                      starts=args.starts, W=args.intensity, seed=args.seed, **_optimise_values(args))
+    if args.json:
+        print(dumps(result.to_dict()))
+    else:
+        _print_optimum(result)
+    b = result.best
+    if not result.converged[b]:
+        print(f"avabsorber optimise: the best start did not converge: {result.messages[b]}", file=sys.stderr)
+        return EXIT_FAILURE
+    return EXIT_OK
+
+
+def _check_optimise_names(args: argparse.Namespace, model) -> None:
+    """Names the model does not have are usage errors (exit 2), each naming its option."""
+    from .values import ValuesError
+
+    def refuse(option: str, names, known: tuple, what: str) -> None:
+        unknown = [n for n in names if n not in known]
+        if unknown:
+            raise ValuesError(f"{option}: {', '.join(map(repr, unknown))} not {what} of {model.name} "
+                              f"({', '.join(known) or 'none'})")
+
+    refuse("--vary", args.vary, model.parameters, "a parameter")
+    refuse("--bounds", [n for n, _ in args.bounds], tuple(args.vary), "varied (--vary)")
+    refuse("--set", [n for n, _ in args.assignments], model.parameters + model.weights, "a parameter or weight")
+    objective = args.objective
+    if isinstance(objective, str) and objective.startswith("var:"):
+        objective = {objective[4:]: 1.0}
+    if isinstance(objective, dict):
+        refuse("--objective", objective, model.outputs, "an output")
+    noise = args.noise
+    if noise is not None and noise != "road":
+        refuse("--noise", [noise] if isinstance(noise, str) else noise, model.disturbances + model.controls,
+               "an input channel")
+
+
+def _print_optimum(result) -> None:
+    b = result.best
+    print(f"{result.model.name}, {result.design} design, minimising {result.objective} under white noise "
+          f"through {result.noise}")
+    print(f"{'name':12s} {'start':>14s} {'optimum':>14s}   bounds")
+    for j, name in enumerate(result.vary):
+        lo, hi = result.bounds[name]
+        print(f"{name:12s} {result.x0[b, j]:14.6g} {result.x[b, j]:14.6g}   [{lo:.4g}, {hi:.4g}]")
+    print(f"{'objective':12s} {result.fun0[b]:14.6g} {result.fun[b]:14.6g}   "
+          f"{result.improvement[b]:.3f} % lower")
+    converged = int(result.converged.sum())
+    print(f"best of {len(result.fun)} start(s) (start {b}); {converged} converged; "
+          f"{result.evaluations} batched evaluations; {result.messages[b]}")
 
 
 def _os_message(exc: OSError) -> str:
