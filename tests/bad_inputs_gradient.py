@@ -1,0 +1,76 @@
+"""Bad inputs of the exact gradients (avabsorber.vehicle.gradient).
+
+Collected by tests/test_bad_inputs.py.  Nothing expensive at import time: the
+values are built on first use.
+"""
+
+from functools import cache
+
+import numpy as np
+import pytest
+from helpers import WEIGHTS_ACTIVE, paper_absorber
+
+from avabsorber.vehicle import gradient as gr
+
+
+@cache
+def values():
+    return dict(paper_absorber(), **WEIGHTS_ACTIVE)
+
+
+def J(*args, **kwargs):
+    return gr.J_gradient("absorber", *args, **{"W": 1.0, **values(), **kwargs})
+
+
+def var(*args, **kwargs):
+    return gr.variance_gradient("absorber", *args, **{"W": 1.0, **values(), **kwargs})
+
+
+def weighted(**kwargs):
+    return gr.weighted_variance_gradient("absorber", **{"W": 1.0, **values(), **kwargs})
+
+
+CASES = [
+    pytest.param(lambda: J(["k", "kq"]), ValueError, r"wrt must be .*names of absorber.*'kq', not among them",
+                 id="gradient-wrt-unknown"),
+    pytest.param(lambda: J(["k", "c", "k"]), ValueError, r"each once; got 'k' more than once",
+                 id="gradient-wrt-duplicate"),
+    pytest.param(lambda: J([]), ValueError, r"wrt must be a sequence .*; got none", id="gradient-wrt-empty"),
+    pytest.param(lambda: J(3), TypeError, r"wrt must be a sequence .*; got int 3", id="gradient-wrt-number"),
+    pytest.param(lambda: J({"k": 1}), TypeError, r"wrt must be a sequence .*; got dict", id="gradient-wrt-dict"),
+    pytest.param(lambda: J(["k", 2]), TypeError, r"got the item 2 of type int", id="gradient-wrt-item-type"),
+    pytest.param(lambda: J(design="hinf"), ValueError, r"design must be one of 'passive', 'lqr', 'lqg'; got 'hinf'",
+                 id="gradient-design-unknown"),
+    pytest.param(lambda: J(design="lqg"), TypeError, r"design='lqg' needs sensors", id="gradient-lqg-no-sensors"),
+    pytest.param(lambda: J(sensors={"sprung_acceleration": 1e-3}), TypeError,
+                 r"sensors are only used with design='lqg'", id="gradient-sensors-without-lqg"),
+    pytest.param(lambda: J(W=None), TypeError, r"J_gradient: W \(road-velocity intensity, m\^2/s\) is required",
+                 id="gradient-W-missing"),
+    pytest.param(lambda: J(W=-1.0), ValueError, r"W \(noise intensity\) must be finite and nonnegative",
+                 id="gradient-W-negative"),
+    pytest.param(lambda: J(W=np.ones(3)), ValueError, r"W must be a scalar intensity .* broadcasts to the batch",
+                 id="gradient-W-wrong-batch"),
+    pytest.param(lambda: J(errors="ignore"), ValueError, r'errors must be "raise" or "nan"; got .ignore.',
+                 id="gradient-errors-unknown"),
+    pytest.param(lambda: J(k=-1.0), ValueError, r"\bk must be", id="gradient-negative-stiffness"),
+    pytest.param(lambda: gr.J_gradient("absorber", W=1.0, **paper_absorber()), TypeError,
+                 r"missing parameter or weight 'rho1', 'rho2', 'rho3'", id="gradient-weights-missing"),
+    pytest.param(lambda: J(c=0.0, cd=0.0), ValueError, r"Hurwitz", id="gradient-undamped-passive"),
+    pytest.param(lambda: J(c=np.array([2801.0, 0.0]), cd=np.array([90.0, 0.0])), ValueError,
+                 r"Hurwitz.* at batch index 1", id="gradient-undamped-member-named"),
+    pytest.param(lambda: gr.J_gradient("conventional", W=1.0, design="lqr", ms=454.5, mn=45.45, k=27625.0,
+                                       c=2801.0, kp=221000.0, rho1=5e4, rho2=5e3), ValueError,
+                 r"no actuator", id="gradient-lqr-without-actuator"),
+    pytest.param(lambda: var(outputs=["sprung_acceleration", "ride"]), ValueError,
+                 r"outputs must be a sequence of output names of absorber .*'ride', not among them",
+                 id="gradient-outputs-unknown"),
+    pytest.param(lambda: var(outputs=["tyre_deflection", "tyre_deflection"]), ValueError,
+                 r"outputs .* each once; got 'tyre_deflection' more than once", id="gradient-outputs-duplicate"),
+    pytest.param(lambda: var(outputs=[]), ValueError, r"outputs must be .*; got none", id="gradient-outputs-empty"),
+    pytest.param(lambda: weighted(output="tyre_deflection"), ValueError,
+                 r"output 'tyre_deflection' is in m, not an acceleration", id="gradient-weighted-not-acceleration"),
+    pytest.param(lambda: weighted(weighting="Wz"), ValueError, r"weighting must be one of Wk, .*got 'Wz'",
+                 id="gradient-weighting-unknown"),
+    pytest.param(lambda: J(design="lqg", sensors={"sprung_acceleration": 0.0}), ValueError,
+                 r"sensors\['sprung_acceleration'\] .* must be positive", id="gradient-lqg-noise-free-sensor"),
+]
