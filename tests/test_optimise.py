@@ -334,3 +334,25 @@ def test_the_command_refuses_bad_usage_with_status_2(args, fragment, capsys):
     code, out, err = call_main("optimise", "absorber", *args)
     err = err + capsys.readouterr().err  # argparse writes to the real stderr
     assert code == 2 and fragment in err
+
+
+# ----------------------------------------------------------------------- Den Hartog against H2-optimal
+
+
+def test_den_hartog_against_the_h2_optimal_absorber_in_the_report(paper_car):
+    from avabsorber.apps.paper.beyond import h2_optimal_absorber
+    from avabsorber.apps.paper.report import _h2_markdown
+
+    p, wp, _, claims, J = paper_car
+    h2 = h2_optimal_absorber(p, wp, claims["C2"])
+    dh, opt = h2["den_hartog"], h2["h2_optimal"]
+    assert dh["J"] == pytest.approx(J["passive_absorber"], rel=1e-12)  # the reproduction's Den Hartog J at C2
+    for d in (dh, opt):  # each J is the design module's J of its values (a second route)
+        values = {k: p[k] for k in ("ms", "mn", "md", "k", "kp")} | {k: d[k] for k in ("kd", "cd", "c")}
+        assert d["J"] == pytest.approx(float(av.passive_design("absorber", **values, **wp).J(W=1.0)), rel=1e-12)
+    assert h2["converged"] and opt["J"] < dh["J"]
+    assert h2["improvement_percent"] == pytest.approx(100 * (1 - opt["J"] / dh["J"]))
+    # Den Hartog's tuning ratio is 1 / (1 + mu) (eq. 17)
+    assert dh["tuning_ratio"] == pytest.approx(1 / (1 + p["md"] / p["ms"]), rel=1e-12)
+    text = "\n".join(_h2_markdown(h2))
+    assert "beyond the paper" in text and "BEYOND THE PAPER" in text and f"{h2['improvement_percent']:.3f} %" in text

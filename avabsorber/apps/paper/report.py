@@ -132,7 +132,24 @@ def _beyond_markdown(beyond: dict) -> list:
     for name, m in beyond["designs"].items():
         cells = ["-" if m[k] is None else f.format(m[k]) for k, _, f in _BEYOND_COLUMNS]
         out.append(f"| {name.replace('_', ' ')} | " + " | ".join(cells) + " |")
-    return out + [""]
+    return out + [""] + _h2_markdown(beyond.get("h2_optimal_absorber"))
+
+
+def _h2_markdown(h2: dict | None) -> list:
+    """Den Hartog's passive absorber against the H2-optimal one (empty if not computed)."""
+    if not h2:
+        return []
+    rows = [("Den Hartog (eq. 17) at the least-J xi", h2["den_hartog"]), ("H2-optimal (kd, cd, c)", h2["h2_optimal"])]
+    out = ["### Den Hartog against H2-optimal (beyond the paper)", "", h2["label"] +
+           f"; J per unit road intensity; the optimum is the best of {h2['starts']} L-BFGS-B starts "
+           f"({'converged' if h2['converged'] else 'NOT converged'}).", "",
+           "| absorber | kd [N/m] | cd [N s/m] | c [N s/m] | xi | tuning ratio | absorber damping ratio | J |",
+           "|---|---|---|---|---|---|---|---|"]
+    for name, d in rows:
+        out.append(f"| {name} | {d['kd']:.5g} | {d['cd']:.5g} | {d['c']:.5g} | {d['xi']:.4f} | "
+                   f"{d['tuning_ratio']:.4f} | {d['absorber_damping_ratio']:.4f} | {d['J']:.6g} |")
+    return out + ["", f"J improvement of the H2-optimal absorber over Den Hartog's: {h2['improvement_percent']:.3f} %.",
+                  ""]
 
 
 def write_report(r, out: Path, figures: list) -> dict:

@@ -99,8 +99,9 @@ def reproduce(progress=None, realisations: int = REALISATIONS, alternatives: boo
         t3 = time.perf_counter()
         readings = _alternatives(r, claims)
         timings["alternatives"] = time.perf_counter() - t3
-    say("beyond the paper: ISO 2631-1 a_w, tyre load")
-    beyond = beyond_the_paper(r.designs, r.W)
+    say("beyond the paper: ISO 2631-1 a_w, tyre load, the H2-optimal passive absorber")
+    beyond = beyond_the_paper(r.designs, r.W, parameters=r.parameters, weights=r.weights["passive"],
+                              xi_opt=r.xi_opt["passive"])
     timings["total"] = time.perf_counter() - t0
     return Reproduction(
         parameters=r.parameters, weights=r.weights, W=r.W, xi=r.xi, sweeps=r.sweeps, xi_opt=r.xi_opt, J=r.J,
