@@ -38,6 +38,10 @@ def _residual_matrix(A, B, Q, R, N, P) -> tuple:
     return _transpose(PA) + PA - KRK + Q, KRK, PA
 
 
+# Units-free Lyapunov residual above which a Newton correction is solved again by SciPy.
+_STEP_RTOL = 1e-8
+
+
 def _newton_step(A, B, Q, R, N, P) -> np.ndarray:
     """One Newton-Kleinman correction of P (members whose Lyapunov solve fails are kept)."""
     G = _rsolve(R, _transpose(P @ B + N))
@@ -45,7 +49,9 @@ def _newton_step(A, B, Q, R, N, P) -> np.ndarray:
     res, _, _ = _residual_matrix(A, B, Q, R, N, P)
     rhs = (res + _transpose(res)) / 2
     with np.errstate(all="ignore"):
-        dP, ok = _solve_stable(_transpose(Acl), rhs)
+        # a correction needs fewer digits than P (its error enters P times its own size): SciPy re-solves
+        # only members the doubling left far off (residual above 1e-8, strongly non-normal closed loops)
+        dP, ok = _solve_stable(_transpose(Acl), rhs, polish=_STEP_RTOL)
     return np.where(ok[..., None, None], P + dP, P)
 
 
@@ -121,17 +127,21 @@ def _hurwitz(M: np.ndarray, squarings: int = 24) -> tuple:
 def _error_estimate(A, B, Q, R, N, P) -> np.ndarray:
     from .care import _care_error_estimate  # care builds on this module
 
-    return _care_error_estimate(A, B, Q, R, N, P)
+    return _care_error_estimate(A, B, Q, R, N, P, polish=1e-3)
 
 
 def _refine(A, B, Q, R, N, P, res, target: float, residual, steps: int = 3) -> None:
     """Newton steps in place on members with res > target.
 
     A step is kept only where it lowers the residual and leaves the closed
-    loop stable (Newton need not stay stabilising when Q is indefinite).
+    loop stable (Newton need not stay stabilising when Q is indefinite).  A
+    member whose step did not halve its residual takes no further step: it
+    has reached the rounding level, where Newton converges no more (at
+    n = 24 a fifth of the members stop there, between 1e-13 and 1e-12).
     """
+    live = np.isfinite(P).all(axis=(-1, -2))
     for _ in range(steps):
-        idx = np.flatnonzero(~(res <= target) & np.isfinite(P).all(axis=(-1, -2)))
+        idx = np.flatnonzero(live & ~(res <= target))
         if idx.size == 0:
             return
         with np.errstate(all="ignore"):
@@ -140,22 +150,17 @@ def _refine(A, B, Q, R, N, P, res, target: float, residual, steps: int = 3) -> N
         better = rn < res[idx]
         sel = idx[better]
         better[better] = _stabilising(A[sel], B[sel], Q[sel], R[sel], N[sel], Pn[better])
-        if not better.any():
-            return
+        live[idx] = better & (rn <= 0.5 * res[idx])
         P[idx[better]], res[idx[better]] = Pn[better], rn[better]
 
 
-def _scipy(A, B, Q, R, N) -> np.ndarray | None:
-    """SciPy's stabilising solution of one member, or None where it finds none."""
+def _scipy(A, B, Q, R, N) -> np.ndarray:
+    """SciPy's solution of one member, NaN where it finds none (the caller checks that it stabilises)."""
     from scipy.linalg import solve_continuous_are
 
     try:
         with np.errstate(all="ignore"):
             P = solve_continuous_are(A, B, Q, R, s=N)
     except (np.linalg.LinAlgError, ValueError):
-        return None
-    if not np.isfinite(P).all():
-        return None
-    if not _stabilising(A[None], B[None], Q[None], R[None], N[None], P[None])[0]:
-        return None
+        return np.full(A.shape, np.nan)
     return P

@@ -132,7 +132,7 @@ def care_error_estimate(A, B, Q, R, N, P) -> np.ndarray:
     return _care_error_estimate(*_measured(A, B, Q, R, N, P))
 
 
-def _care_error_estimate(A, B, Q, R, N, P) -> np.ndarray:
+def _care_error_estimate(A, B, Q, R, N, P, polish: float = 1e-12) -> np.ndarray:
     """First-order estimate of the relative error of P, per batch member.
 
     A small residual does not imply an accurate P when the Riccati operator is
@@ -141,12 +141,14 @@ def _care_error_estimate(A, B, Q, R, N, P) -> np.ndarray:
     the Newton equation Acl^T E + E Acl + Res(P) = 0 (Acl = A - B R^-1 K^T),
     so this returns ||D E D|| / ||D P D|| (Frobenius, D of :func:`care_residual`):
     the residual amplified by the condition of the closed loop's Lyapunov
-    operator.  inf where the closed loop is not stable.
+    operator.  inf where the closed loop is not stable.  ``polish``: the
+    Lyapunov residual above which SciPy solves a member again (the solver's
+    own test, "estimate below one", needs only the order of magnitude).
     """
     with np.errstate(all="ignore"):
         res, KRK, _ = _residual_matrix(A, B, Q, R, N, P)
         Acl = A - B @ _rsolve(R, _transpose(P @ B + N))
-        E, ok = _solve_stable(_transpose(Acl), (res + _transpose(res)) / 2)
+        E, ok = _solve_stable(_transpose(Acl), (res + _transpose(res)) / 2, polish=polish)
         d = _natural_scale(A, Q, P, KRK)
         est = _fro(_dscaled(E, d)) / np.maximum(_fro(_dscaled(P, d)), np.finfo(float).tiny)
     return np.where(ok | ~np.isfinite(P).all(axis=(-1, -2)), est, np.inf)
@@ -481,14 +483,7 @@ def _solve_balanced(A, B, Q, R, N, P0, res0, rtol) -> tuple:
         earlier = res0 < res
         P[earlier], res[earlier] = (P0 * d[:, :, None] * d[:, None, :])[earlier], res0[earlier]
     _refine(A, B, Q, R, N, P, res, _TARGET, _care_residual)
-    for i in np.flatnonzero(~(res <= min(rtol, _GOOD))):
-        one = slice(i, i + 1)
-        Pi = _scipy(A[i], B[i], Q[i], R[i], N[i])
-        if Pi is not None:
-            ri = _care_residual(A[i], B[i], Q[i], R[i], N[i], Pi)
-            if not ri >= res[i]:
-                P[i], res[i] = Pi, ri
-            _refine(A[one], B[one], Q[one], R[one], N[one], P[one], res[one], _TARGET, _care_residual)
+    _try_scipy(A, B, Q, R, N, P, res, np.flatnonzero(~(res <= min(rtol, _GOOD))))
     bad = ~(res <= rtol)
     # a candidate counts as "found but inaccurate" only with a stable closed loop
     candidate = np.where(bad & np.isfinite(res), res, np.inf)
@@ -496,6 +491,30 @@ def _solve_balanced(A, B, Q, R, N, P0, res0, rtol) -> tuple:
     candidate[idx[~_stabilising(A[idx], B[idx], Q[idx], R[idx], N[idx], P[idx])]] = np.inf
     code, detail = _failures(bad, A, B, R, Ah, G, H, candidate)
     return _unscale_P(P, d), res, code, detail
+
+
+def _try_scipy(A, B, Q, R, N, P, res, idx) -> None:
+    """SciPy's solution for members ``idx`` where it is better, then Newton steps; in place.
+
+    SciPy solves one member at a time; its candidates are measured,
+    certified and refined together (per member, that bookkeeping cost more
+    than SciPy's own solve).
+    """
+    if idx.size == 0:
+        return
+    Ps = np.full((idx.size,) + P.shape[1:], np.nan)
+    for k, i in enumerate(idx):
+        Ps[k] = _scipy(A[i], B[i], Q[i], R[i], N[i])
+    sub = tuple(M[idx] for M in (A, B, Q, R, N))
+    with np.errstate(all="ignore"):
+        rs = _care_residual(*sub, Ps)
+    better = rs < res[idx]  # NaN (SciPy found nothing) is never better
+    sel = np.flatnonzero(better)
+    better[sel] = _stabilising(*(M[sel] for M in sub), Ps[sel])
+    P[idx[better]], res[idx[better]] = Ps[better], rs[better]
+    Pi, ri = P[idx], res[idx]
+    _refine(*sub, Pi, ri, _TARGET, _care_residual)
+    P[idx], res[idx] = Pi, ri
 
 
 def _failures(bad, A, B, R, Ah, G, H, res) -> tuple:

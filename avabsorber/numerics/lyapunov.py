@@ -49,7 +49,7 @@ _LYAP_RTOL = 1e-12
 
 
 def _smith(A: np.ndarray, Q: np.ndarray | None = None, F: np.ndarray | None = None,
-           max_doublings: int = 64, balance: bool = True) -> tuple:
+           max_doublings: int = 64, balance: bool = True, polish: float = 1e-12) -> tuple:
     """Doubling on the Cayley transform in balanced coordinates; returns (X, converged mask).
 
     The constant term is ``Q`` or, cheaper, its factor ``F`` with Q = F F^T.
@@ -60,6 +60,11 @@ def _smith(A: np.ndarray, Q: np.ndarray | None = None, F: np.ndarray | None = No
     costs the doubling (and SciPy's Bartels-Stewart) most of their digits.
     ``balance=False`` is for callers that have balanced the problem already
     (the Newton steps of the CARE, in the coordinates of :mod:`._balance`).
+    Members left above the units-free residual ``polish`` are solved again by
+    SciPy (:func:`_polish`).  A Newton correction of the CARE needs fewer
+    digits (it is measured and kept only where it lowers the Riccati
+    residual): re-solving every non-normal closed loop above 1e-12 one by one
+    was most of the time of a batch of CAREs at n = 20.
     """
     shape, n = A.shape[:-2], A.shape[-1]
     A = A.reshape((-1, n, n))
@@ -74,7 +79,7 @@ def _smith(A: np.ndarray, Q: np.ndarray | None = None, F: np.ndarray | None = No
         Qs = None if Q is None else Q[part] / (d[:, :, None] * d[:, None, :])
         Fs = None if F is None else F[part] / d[:, :, None]
         Xs, oks = _smith_block(As, Qs, Fs, max_doublings)
-        _polish(As, Qs, Fs, Xs, oks)
+        _polish(As, Qs, Fs, Xs, oks, polish)
         X[part], ok[part] = Xs * d[:, :, None] * d[:, None, :], oks
 
     _run_blocks(kernel, A.shape[0])
@@ -104,7 +109,7 @@ def _units_free_residual(A: np.ndarray, X: np.ndarray, Q: np.ndarray | None = No
     return _fro(res) / np.maximum(2 * _fro(Y) + _fro(DQD), np.finfo(float).tiny)
 
 
-def _polish(A, Q, F, X, ok) -> None:
+def _polish(A, Q, F, X, ok, rtol: float = _LYAP_RTOL) -> None:
     """Re-solve by Bartels-Stewart (SciPy) the converged members the doubling left inaccurate; in place.
 
     The Cayley-Smith doubling is accurate for near-normal A, but for strongly
@@ -112,9 +117,9 @@ def _polish(A, Q, F, X, ok) -> None:
     magnitude before they decay, as in single-input LQR closed loops) it can
     stop at a residual of 1e-5 and return a covariance that is not even
     positive semidefinite.  On well-behaved members the residual of
-    :func:`_units_free_residual` is 1e-16 to 1e-14; members above
-    ``_LYAP_RTOL`` are solved again, one at a time, and the solution with the
-    smaller residual is kept.
+    :func:`_units_free_residual` is 1e-16 to 1e-14; members above ``rtol``
+    (by default ``_LYAP_RTOL``) are solved again, one at a time, and the
+    solution with the smaller residual is kept.
     """
     idx = np.flatnonzero(ok)
     if idx.size == 0:
@@ -122,7 +127,7 @@ def _polish(A, Q, F, X, ok) -> None:
     sub = lambda M: None if M is None else M[idx]
     with np.errstate(all="ignore"):
         res = _units_free_residual(A[idx], X[idx], sub(Q), sub(F))
-    hard = idx[~(res <= _LYAP_RTOL)]
+    hard = idx[~(res <= rtol)]
     if hard.size == 0:
         return
     for i in hard:
@@ -155,16 +160,17 @@ def _bartels_stewart(A: np.ndarray, Q: np.ndarray) -> tuple:
     return (X + X.T) / 2, bool(np.isfinite(X).all())
 
 
-def _solve_stable(A: np.ndarray, Q: np.ndarray) -> tuple:
+def _solve_stable(A: np.ndarray, Q: np.ndarray, polish: float = _LYAP_RTOL) -> tuple:
     """(X, solved) for stacks: the doubling, then Bartels-Stewart where it gave up on a Hurwitz A.
 
     The doubling gives up on some strongly non-normal Hurwitz matrices (n ~ 30,
     eigenvector condition ~1e10, as in single-input LQR closed loops); those
-    few members, found by their eigenvalues, are solved by SciPy.
+    few members, found by their eigenvalues, are solved by SciPy.  ``polish``
+    as in :func:`_smith`.
     """
     shape, n = A.shape[:-2], A.shape[-1]
     A, Q = A.reshape((-1, n, n)), np.broadcast_to(Q, A.shape).reshape((-1, n, n))
-    X, ok = _smith(A, Q=Q, balance=False)
+    X, ok = _smith(A, Q=Q, balance=False, polish=polish)
     idx = np.flatnonzero(~ok & np.isfinite(A).all(axis=(-1, -2)) & np.isfinite(Q).all(axis=(-1, -2)))
     if idx.size:
         idx = idx[np.linalg.eigvals(A[idx]).real.max(axis=-1) < 0]
