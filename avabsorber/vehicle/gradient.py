@@ -212,8 +212,10 @@ def _lyap(A: np.ndarray, Q: np.ndarray, errors: str) -> tuple:
 class _Loop:
     """A closed loop x' = A x + B d (intensity Nz), y = C x, with its derivatives by the P names.
 
-    dA, dB, dC have shapes (*S, P, ., .); ``fixed`` says whether they hold the
-    gains fixed (J's explicit derivative) or include the gains' derivatives.
+    dA, dB, dC have shapes (*S, P', ., .): the rows ``own`` of the P names (the
+    parameters, when the weights move nothing but w; all P when they move a
+    gain); dw has all P rows, shape (*S, P, p).  They hold the gains fixed (J's
+    explicit derivative) or include the gains' derivatives, as the builder was asked.
     ``adjoint`` is L of eq. (2) when known without a solve (P of an LQR loop).
     """
 
@@ -227,14 +229,19 @@ class _Loop:
     dC: np.ndarray
     dw: np.ndarray
     outcome: BatchOutcome
+    own: np.ndarray | None = None
     adjoint: np.ndarray | None = None
 
 
 # ------------------------------------------------------------------------------------------- derivatives
 
 
-def _model_derivatives(model: Model, names: tuple, params: dict, shape: tuple) -> tuple:
-    """(dA, dB1, dB2, dC, dD), shapes (*S, P, ., .), zero for the weights in ``names``."""
+def _model_derivatives(model: Model, names: tuple, params: dict, shape: tuple, every: bool) -> tuple:
+    """(dA, dB1, dB2, dC, dD, own): shapes (*S, P', ., .) for the rows ``own`` of ``names``.
+
+    The rows of the parameters only (P' of them), or with ``every`` all P rows,
+    zero for the weights (a copy: only where a weight moves a gain).
+    """
     own = [i for i, n in enumerate(names) if n in model.parameters]
     wanted = [names[i] for i in own]
     P = len(names)
@@ -246,13 +253,13 @@ def _model_derivatives(model: Model, names: tuple, params: dict, shape: tuple) -
         parts = tuple(np.zeros(M.shape[:-2] + (0,) + M.shape[-2:]) for M in (A, B1, B2, C, D))
     out = []
     for d in parts:
-        if len(own) == P:
+        if len(own) == P or not every:
             out.append(np.broadcast_to(d, shape + d.shape[-3:]))
             continue
         full = np.zeros(shape + (P,) + d.shape[-2:])
         full[..., own, :, :] = d
         out.append(full)
-    return tuple(out)
+    return tuple(out) + (np.arange(P) if every else np.array(own, dtype=int),)
 
 
 def _weight_derivatives(model: Model, names: tuple) -> np.ndarray:
@@ -261,9 +268,9 @@ def _weight_derivatives(model: Model, names: tuple) -> np.ndarray:
     return np.array([[1.0 if terms.get(out) == name else 0.0 for out in model.outputs] for name in names])
 
 
-def _batch(model: Model, names: tuple, values: dict, shape: tuple) -> tuple:
+def _batch(model: Model, names: tuple, values: dict, shape: tuple, every: bool = False) -> tuple:
     params, _ = model.split_values(values)
-    return _model_derivatives(model, names, params, shape) + (_weight_derivatives(model, names),)
+    return _model_derivatives(model, names, params, shape, every) + (_weight_derivatives(model, names),)
 
 
 def _gain_derivative(A_cl, B2, D, C_cl, w, R, P, K, dA, dB2, dC, dD, dw, errors) -> tuple:
@@ -285,17 +292,17 @@ def _gain_derivative(A_cl, B2, D, C_cl, w, R, P, K, dA, dB2, dC, dD, dw, errors)
 
 def _passive_loop(model, names, W, errors, values) -> _Loop:
     cl = passive_design(model, errors=errors, **values)
-    dA, dB1, _, dC, _, dw = _batch(model, names, values, cl.shape)
+    dA, dB1, _, dC, _, own, dw = _batch(model, names, values, cl.shape)
     Nz = _intensity(W, cl.B1.shape[-1], cl.shape)
     return _Loop(cl.A, cl.B1, Nz, cl.C, cl.output_weights, dA, dB1, dC, np.broadcast_to(dw, cl.shape + dw.shape),
-                 cl.outcome)
+                 cl.outcome, own)
 
 
 def _lqr_loop(model, names, W, errors, rtol, values, fixed: bool) -> _Loop:
     cl = lqr_design(model, errors=errors, rtol=rtol, **values) if errors == "raise" else \
         _quiet(lqr_design, model, errors=errors, rtol=rtol, **values)
     S = cl.shape
-    dA, dB1, dB2, dC, dD, dw = _batch(model, names, values, S)
+    dA, dB1, dB2, dC, dD, own, dw = _batch(model, names, values, S, every=not fixed)
     dw = np.broadcast_to(dw, S + dw.shape)
     params, _ = model.split_values(values)
     D = np.broadcast_to(model.output_matrices(**params)[1], S + (len(model.outputs), model.m))
@@ -304,12 +311,12 @@ def _lqr_loop(model, names, W, errors, rtol, values, fixed: bool) -> _Loop:
     Ke = K[..., None, :, :]
     dA_cl, dC_cl = dA - dB2 @ Ke, dC - dD @ Ke
     if fixed:
-        return _Loop(cl.A, cl.B1, Nz, cl.C, cl.output_weights, dA_cl, dB1, dC_cl, dw, cl.outcome, adjoint=P)
+        return _Loop(cl.A, cl.B1, Nz, cl.C, cl.output_weights, dA_cl, dB1, dC_cl, dw, cl.outcome, own, adjoint=P)
     R = np.broadcast_to(cl.lqr.R, S + (model.m, model.m))
     dK, failed = _gain_derivative(cl.A, B2, D, cl.C, cl.output_weights, R, P, K, dA, dB2, dC, dD, dw, errors)
     outcome = _merge_failed(cl.outcome, failed, "the gain's sensitivity equation could not be solved")
     return _Loop(cl.A, cl.B1, Nz, cl.C, cl.output_weights, dA_cl - B2[..., None, :, :] @ dK, dB1,
-                 dC_cl - D[..., None, :, :] @ dK, dw, outcome)
+                 dC_cl - D[..., None, :, :] @ dK, dw, outcome, own)
 
 
 def _merge_failed(outcome: BatchOutcome, failed, why: str) -> BatchOutcome:
@@ -326,10 +333,10 @@ def _lqg_loop(model, names, W, sensors, errors, rtol, values, fixed: bool) -> _L
     design = lqg_design(model, sensors, W, errors=errors, rtol=rtol, **values) if errors == "raise" else \
         _quiet(lqg_design, model, sensors, W, errors=errors, rtol=rtol, **values)
     loop, S, n = design.closed_loop, design.shape, model.n
-    dA, dB1, dB2, dC, dD, dw = _batch(model, names, values, S)
+    dA, dB1, dB2, dC, dD, own, dw = _batch(model, names, values, S, every=not fixed)
     dw = np.broadcast_to(dw, S + dw.shape)
     rows = [model.output_index(s) if s in model.outputs else None for s in design.sensors]
-    P = len(names)
+    P = dC.shape[-3]
     dC_m = np.stack([dC[..., r, :] if r is not None else np.zeros(S + (P, n)) for r in rows], axis=-2)
     wide = lambda M: np.broadcast_to(M, S + M.shape[-2:])
     K, B2, L, C_m, V = design.K, wide(design.lqr.B), design.L, design.C_m, design.V
@@ -361,7 +368,7 @@ def _lqg_loop(model, names, W, sensors, errors, rtol, values, fixed: bool) -> _L
     dBz[..., :n, :q], dBz[..., n:, :q], dBz[..., n:, q:] = dB1, dB1, -dL
     De = D[..., None, :, :]
     dCz = np.concatenate([dC - dD @ Ke - De @ dK, dD @ Ke + De @ dK], axis=-1)
-    return _Loop(loop.A, B, Nz, loop.C, loop.output_weights, dAz, dBz, dCz, dw, outcome)
+    return _Loop(loop.A, B, Nz, loop.C, loop.output_weights, dAz, dBz, dCz, dw, outcome, own)
 
 
 def _filter_gain_derivative(design, dA, dB1, dC_m, errors) -> tuple:
@@ -417,6 +424,20 @@ def _variances(A, B, C, dA, dB, dC, Nz, S, errors) -> tuple:
     return v, dv, failed
 
 
+def _own(loop: _Loop):
+    return slice(None) if loop.own is None else loop.own
+
+
+def _all_rows(loop: _Loop, d: np.ndarray) -> np.ndarray:
+    """d of the rows ``own`` (axis -2 of (*S, P', p)) with zero rows for the others, shape (*S, P, p)."""
+    P = loop.dw.shape[-2]
+    if d.shape[-2] == P:
+        return d
+    full = np.zeros(d.shape[:-2] + (P, d.shape[-1]))
+    full[..., loop.own, :] = d
+    return full
+
+
 def _J(loop: _Loop, S: np.ndarray, errors: str) -> tuple:
     """(J, dJ, failed) of eq. (2) for the loop's covariance S; the adjoint solved unless the loop has it."""
     C, w = loop.C, loop.w
@@ -425,8 +446,9 @@ def _J(loop: _Loop, S: np.ndarray, errors: str) -> tuple:
     J = np.einsum("...i,...i->...", w, y)
     L, failed = (loop.adjoint, None) if loop.adjoint is not None else \
         _lyap(_T(loop.A), _T(C) @ (w[..., :, None] * C), errors)
-    dJ = (2 * _pair(loop.dC, w[..., :, None] * CS) + np.einsum("...ki,...i->...k", loop.dw, y)
-          + 2 * _pair(loop.dA, L @ S) + 2 * _pair(loop.dB, L @ loop.B @ loop.Nz))
+    dJ = np.einsum("...ki,...i->...k", loop.dw, y)
+    dJ[..., _own(loop)] += 2 * (_pair(loop.dC, w[..., :, None] * CS) + _pair(loop.dA, L @ S)
+                              + _pair(loop.dB, L @ loop.B @ loop.Nz))
     return J, dJ, failed
 
 
@@ -587,6 +609,7 @@ def variance_gradient(model, wrt=None, *, W, outputs=None, design: str = "passiv
         S, outcome = _covariance_of(loop, errors)
         v, dv, failed = _variances(loop.A, loop.B, loop.C[..., rows, :], loop.dA, loop.dB,
                                    loop.dC[..., rows, :], loop.Nz, S, errors)
+        dv = _all_rows(loop, dv)
         return v, dv, _merge_failed(outcome, failed, "an output's sensitivity equation could not be solved")
 
     return _finish(where, *_blocks(measure, model, names, W, design, sensors, errors, values), errors)
@@ -631,6 +654,7 @@ def weighted_variance_gradient(model, wrt=None, *, W, output: str = "sprung_acce
         A, B, C, dA, dB = _weighted(loop, row, Aw, Bw, Cw)
         S, outcome = _covariance_of(_Loop(A, B, loop.Nz, C, None, None, None, None, None, loop.outcome), errors)
         v, dv, failed = _variances(A, B, C, dA, dB, np.zeros(dA.shape[:-2] + C.shape[-2:]), loop.Nz, S, errors)
+        dv = _all_rows(loop, dv)
         outcome = _merge_failed(outcome, failed, "the weighted output's sensitivity equation could not be solved")
         return v[..., 0], dv[..., 0], outcome
 
