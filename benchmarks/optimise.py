@@ -78,13 +78,13 @@ def main() -> None:
     with threadpool_limits(limits=1):
         for design in ("passive", "lqr"):
             name = f"absorber {design} (kd, cd, c) for J"
-            t, r = best(lambda: ours(design, args.starts))
+            t, r = best(lambda design=design: ours(design, args.starts))
             met = "met" if t <= TARGETS[design] else "NOT met"
             print(f"{name:34s} {'optimise (L-BFGS-B, exact)':26s} {t * 1e3:8.1f} ms {r.fun[r.best]:14.8g} "
                   f"{r.evaluations:7d} {'':>8s}  target <= {TARGETS[design]:g} s: {met}; "
                   f"{r.improvement[r.best]:.3f} % below the start")
             for method in ("Nelder-Mead", "Powell"):
-                tb, (J, nfev) = best(lambda: gradient_free(design, method), repeat=1)
+                tb, (J, nfev) = best(lambda design=design, method=method: gradient_free(design, method), repeat=1)
                 print(f"{'':34s} {'scipy ' + method:26s} {tb * 1e3:8.1f} ms {J:14.8g} {nfev:7d} {tb / t:7.1f}x"
                       f"  (J {100 * (J / r.fun[r.best] - 1):+.2e} % from ours)")
 

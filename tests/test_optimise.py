@@ -232,7 +232,7 @@ def test_batched_starts_reach_what_each_start_reaches_alone(classical):
     mu = 0.2
     kd0, cd0 = _kd_cd(mu, 1.0, 0.1)
     bounds = {"kd": (kd0 / 10, 10 * kd0), "cd": (cd0 / 100, 100 * cd0)}
-    args = dict(objective="var:primary_displacement", noise="f", M=1.0, K=1.0, m=mu)
+    args = {"objective": "var:primary_displacement", "noise": "f", "M": 1.0, "K": 1.0, "m": mu}
     together = optimise(classical["absorber_force"], ["kd", "cd"], bounds, starts=4, seed=7, **args)
     for i in range(4):
         alone = optimise(classical["absorber_force"], ["kd", "cd"], bounds, starts=together.x0[i:i + 1], **args)
@@ -253,7 +253,7 @@ def test_result_summary_is_json_and_consistent(classical):
     assert result.values()["m"] == mu and set(result.values()) == {"M", "K", "m", "kd", "cd"}
     # the weighted sum is the weighted variances of the design at the optimum
     loop = av.passive_design(classical["absorber_force"], **result.values())
-    A, B1, B2 = classical["absorber_force"].state_space(**result.values())
+    _, _, B2 = classical["absorber_force"].state_space(**result.values())
     Y = av.output_covariance(loop.A, B2, loop.C, W=1.0)
     i, j = (classical["absorber_force"].output_index(o) for o in ("primary_displacement", "absorber_stroke"))
     assert result.fun[result.best] == pytest.approx(Y[i, i] + 0.5 * Y[j, j], rel=1e-12)
@@ -331,7 +331,7 @@ def test_the_command_on_a_shipped_model_starts_from_its_comparison_design():
     (["--vary", "kd", "--starts", "0"], "argument --starts: must be a positive integer"),
 ])
 def test_the_command_refuses_bad_usage_with_status_2(args, fragment, capsys):
-    code, out, err = call_main("optimise", "absorber", *args)
+    code, _, err = call_main("optimise", "absorber", *args)
     err = err + capsys.readouterr().err  # argparse writes to the real stderr
     assert code == 2 and fragment in err
 

@@ -482,7 +482,7 @@ class _Lockstep:
         Z = np.stack([self._pending.pop(i) for i in order])
         try:
             f, g = self._evaluate(np.array(order), Z)
-        except BaseException as exc:  # re-raised in the caller's thread
+        except BaseException as exc:  # noqa: BLE001 -- re-raised in the caller's thread
             self.error = exc
         else:
             self.calls += 1
@@ -511,7 +511,7 @@ def _minimise_all(problem: _Problem, z0: np.ndarray, scale: np.ndarray, options:
                               options=options)
         except _Aborted:
             pass
-        except BaseException as exc:
+        except BaseException as exc:  # noqa: BLE001 -- re-raised by the main thread
             lock.abort(exc)
         finally:
             lock.done()
