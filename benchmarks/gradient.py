@@ -25,7 +25,6 @@ import os
 import sys
 
 import numpy as np
-
 from run import SEED, _pinned, best
 
 import avabsorber as av
@@ -57,15 +56,26 @@ def values(name: str, size: int) -> dict:
     return {k: v * rng.uniform(0.8, 1.25, size) for k, v in nominal.items()}
 
 
-def measure(name: str, design: str, size: int) -> None:
+def measure(name: str, design: str, size: int, measures: tuple) -> None:
     make = av.lqr_design if design == "lqr" else av.passive_design
     v = values(name, size)
     repeat = 5 if size <= 100 else 2
+    if "J" in measures:
+        _J_row(name, design, size, make, v, repeat)
+    if "variances" in measures:
+        _variance_row(name, design, size, make, v, repeat)
+
+
+def _J_row(name, design, size, make, v, repeat) -> None:
     P = len(v)
     t_J = best(lambda: make(name, **v).J(W=1.0), repeat)
     t_dJ = best(lambda: gr.J_gradient(name, W=1.0, design=design, **v), repeat)
     print(f"{name:20s} {design:8s} {size:>7} {P:>3} {'J':9s} {t_J * 1e3:10.2f} ms {t_dJ * 1e3:10.2f} ms "
           f"{t_dJ / t_J:7.2f}x  target <= 3x: {'met' if t_dJ <= 3 * t_J else 'NOT met'}", flush=True)
+
+
+def _variance_row(name, design, size, make, v, repeat) -> None:
+    P = len(v)
     t_v = best(lambda: make(name, **v).rms(W=1.0), repeat)
     t_dv = best(lambda: gr.variance_gradient(name, W=1.0, design=design, **v), repeat)
     print(f"{name:20s} {design:8s} {size:>7} {P:>3} {'variances':9s} {t_v * 1e3:10.2f} ms {t_dv * 1e3:10.2f} ms "
@@ -76,6 +86,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--batches", type=int, nargs="+", default=[1, 10_000])
     parser.add_argument("--models", nargs="+", default=["absorber", "full_car_absorbers"])
+    parser.add_argument("--measures", nargs="+", choices=["J", "variances"], default=["J", "variances"])
     args = parser.parse_args()
     import scipy
 
@@ -87,7 +98,7 @@ def main() -> None:
         for name in args.models:
             for design in ("passive", "lqr"):
                 for size in args.batches:
-                    measure(name, design, size)
+                    measure(name, design, size, tuple(args.measures))
 
 
 if __name__ == "__main__":
