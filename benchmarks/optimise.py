@@ -5,7 +5,7 @@ Usage::
     python benchmarks/optimise.py           # passive and active absorber
     python benchmarks/optimise.py --starts 4
 
-Rows: the problem, ours (``avabsorber.vehicle.optimise``: L-BFGS-B with exact
+Rows: the problem, ours (``avabsorber.vehicle.optimisation``: L-BFGS-B with exact
 gradients, the starts batched), its time, the J reached, evaluations; beside
 it, in the same run and on the same problem (same start, same bounds, same
 log coordinates), scipy's gradient-free Nelder-Mead and Powell on the same J
@@ -26,7 +26,7 @@ from threadpoolctl import threadpool_limits
 
 from avabsorber.apps.paper import data as paper
 from avabsorber.vehicle.design import lqr_design, passive_design
-from avabsorber.vehicle.optimise import optimise
+from avabsorber.vehicle.optimisation import optimise
 
 VARY = ("kd", "cd", "c")
 TARGETS = {"passive": 1.0, "lqr": 3.0}

@@ -1,4 +1,4 @@
-"""Bad inputs of the optimiser (avabsorber.vehicle.optimise) and its command: each refused by name."""
+"""Bad inputs of the optimiser (avabsorber.vehicle.optimisation) and its command: each refused by name."""
 
 import functools
 
@@ -15,7 +15,7 @@ def _values():
 
 
 def _opt(vary=("kd", "cd"), bounds=None, objective="J", **kwargs):
-    from avabsorber.vehicle.optimise import optimise
+    from avabsorber.vehicle.optimisation import optimise
 
     values = _values() | kwargs.pop("values", {})
     for name in kwargs.pop("drop", ()):

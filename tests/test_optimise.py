@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 import avabsorber as av
-from avabsorber.vehicle.optimise import optimise
+from avabsorber.vehicle.optimisation import optimise
 from conftest import ROOT, call_main
 
 MASS_RATIOS = (0.01, 0.05, 0.2, 0.5)
@@ -270,7 +270,7 @@ def test_the_gradient_the_optimiser_follows_is_the_finite_difference_one(classic
     """Exact gradients (the adjoint here for actuator noise, gradient.py's for road noise) against
     central differences of the batched objective, in the optimiser's coordinates."""
     from avabsorber.apps.paper import data as paper
-    from avabsorber.vehicle import optimise as module
+    from avabsorber.vehicle import optimisation as module
 
     if case == "road":
         p = paper.reference_parameters()

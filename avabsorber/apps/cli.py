@@ -374,7 +374,7 @@ def _optimise_values(args: argparse.Namespace) -> dict:
 
 
 def _run_optimise(args: argparse.Namespace) -> int:
-    from ..vehicle.optimise import optimise
+    from ..vehicle.optimisation import optimise
     from .strict_json import dumps
     from .values import ValuesError, _load
 

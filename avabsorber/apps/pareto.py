@@ -7,7 +7,7 @@ reference design (so the weights compare like with like, free of units),
     F_w(theta) = sum_i w_i var(y_i; theta) / var(y_i; theta_ref),
 
 over the varied parameters (by default the passive absorber's kd, cd, c), with
-:func:`~avabsorber.vehicle.optimise.optimise` from the reference design.  The
+:func:`~avabsorber.vehicle.optimisation.optimise` from the reference design.  The
 optimum of every weighting is a point of the trade-off surface; the points
 that no other point dominates in all three r.m.s. values form the front.
 :func:`pareto_figure` plots comfort against road holding and against travel
@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from ..vehicle.model import load_model
-from ..vehicle.optimise import optimise
+from ..vehicle.optimisation import optimise
 
 __all__ = ["OUTPUTS", "ParetoFront", "weight_grid", "pareto_front", "nondominated", "pareto_figure",
            "write_pareto_figure"]
@@ -105,7 +105,7 @@ def pareto_front(model="absorber", vary=("kd", "cd", "c"), outputs=OUTPUTS, weig
         Nonnegative weightings, one row per point (normalised to sum 1); by default
         :func:`weight_grid` of k outputs (15 interior points for k = 3).
     bounds, design, W
-        As in :func:`~avabsorber.vehicle.optimise.optimise` (noise through the roads).
+        As in :func:`~avabsorber.vehicle.optimisation.optimise` (noise through the roads).
     **values
         Every parameter (and weight for ``design="lqr"``) of the model.
     """

@@ -24,6 +24,10 @@
   frequency and time, Pade states for covariance, H2 and LQR);
 - :mod:`.decoupled`: the half car at dynamic index 1 built from two quarter cars;
 - :mod:`.cars`: the published half and full car parameter set, as data.
+- :mod:`.gradient`: exact gradients of J, output variances and ISO-weighted
+  measures from the generated partial derivatives (passive, LQR, LQG);
+- :mod:`.optimisation`: gradient-based H2 design of chosen parameters from many
+  starts at once (road, actuator-force or combined white noise).
 
 It builds on :mod:`avabsorber.numerics` and the generated models; the
 applications (:mod:`avabsorber.apps`) build on it, never the other way round.
@@ -47,7 +51,9 @@ from .limits import (
     StaticEquilibrium, TyreLoad, exceedance_probability, lift_off_probability, static_equilibrium,
     travel_exceedance, tyre_load,
 )
+from .gradient import Gradient, J_gradient, variance_gradient, weighted_variance_gradient
 from .model import Model, catalogue, load_model
+from .optimisation import OptimisationResult, optimise
 from .road import ROAD_SOURCES, IntensityMatrix, intensity_matrix, road_intensity
 from .simulate import CoarseStepWarning, Simulation, actuator_power, simulate_lti, simulate_road
 from .sweep import SweepResult, sweep
@@ -69,4 +75,5 @@ __all__ = [
     "Transient", "simulate_profile",
     "delay", "decoupled_half_car", "DelayedClosedLoop", "RoadTracks", "left_right_intensity", "wheelbase",
     "wheelbase_design", "ROAD_SOURCES", "road_intensity", "cars",
+    "Gradient", "J_gradient", "variance_gradient", "weighted_variance_gradient", "OptimisationResult", "optimise",
 ]

@@ -19,7 +19,7 @@ the paper: the report keeps it in its own section, apart from C1-C13.
   tunes the absorber by Den Hartog's equal peaks (eq. 17), an optimum for a
   harmonic force on an undamped primary, then scans xi.  Under the random
   road the J-optimal passive absorber is another one: (kd, cd, c) minimising
-  J of eq. (12) together (:func:`~avabsorber.vehicle.optimise.optimise`,
+  J of eq. (12) together (:func:`~avabsorber.vehicle.optimisation.optimise`,
   exact gradients), beside Den Hartog's kd, cd at the paper's xi_opt, with
   the improvement in J.
 """
@@ -30,7 +30,7 @@ import numpy as np
 
 from ...vehicle.iso2631 import weighted_rms
 from ...vehicle.limits import tyre_load
-from ...vehicle.optimise import optimise
+from ...vehicle.optimisation import optimise
 from ...vehicle.tuning import damping_from_ratio, damping_ratio
 
 __all__ = ["DESIGNS", "WEIGHTING", "LABEL", "H2_LABEL", "H2_STARTS", "beyond_the_paper", "h2_optimal_absorber"]

@@ -46,7 +46,6 @@ from dataclasses import dataclass, field
 from typing import Mapping, Sequence
 
 import numpy as np
-from scipy.optimize import minimize
 
 from ..numerics.outcome import BatchMemberWarning
 from ..numerics.lyapunov import state_covariance
@@ -493,6 +492,9 @@ class _Lockstep:
 
 def _minimise_all(problem: _Problem, z0: np.ndarray, scale: np.ndarray, options: dict) -> tuple:
     """One L-BFGS-B per start, in lockstep; returns (z, messages, success, iterations, calls)."""
+    # Here, not at import: scipy.optimize costs ~0.1 s, and ``import avabsorber`` imports this module.
+    from scipy.optimize import minimize
+
     N = z0.shape[0]
 
     def evaluate(idx, Z):
