@@ -74,3 +74,35 @@ CASES = [
     pytest.param(lambda: J(design="lqg", sensors={"sprung_acceleration": 0.0}), ValueError,
                  r"sensors\['sprung_acceleration'\] .* must be positive", id="gradient-lqg-noise-free-sensor"),
 ]
+
+
+def _loop(**change):
+    rng = np.random.default_rng(0)
+    n, q, p, P = 3, 1, 2, 2
+    parts = dict(A=-np.eye(n) + 0.1 * rng.normal(size=(n, n)), B1=rng.normal(size=(n, q)), C=rng.normal(size=(p, n)),
+                 weights=np.ones(p), dA=np.zeros((P, n, n)), dB1=np.zeros((P, n, q)), dC=np.zeros((P, p, n)), W=1.0)
+    parts.update(change)
+    return gr.h2_cost_gradient(**parts)
+
+
+CASES += [
+    pytest.param(lambda: _loop(W=None), TypeError, r"h2_cost_gradient: W \(the noise intensity\) is required",
+                 id="h2-gradient-no-W"),
+    pytest.param(lambda: _loop(dA=np.zeros((2, 3, 4))), ValueError,
+                 r"dA must have shape \(\.\.\., P, 3, 3\).*got \(2, 3, 4\)", id="h2-gradient-dA-shape"),
+    pytest.param(lambda: _loop(dB1=np.zeros((3, 3, 1))), ValueError,
+                 r"dB1 must have shape \(\.\.\., 2, 3, 1\).*got \(3, 3, 1\)", id="h2-gradient-P-differs"),
+    pytest.param(lambda: _loop(dC=np.zeros((2, 2))), ValueError, r"dC must have at least 3 dimensions",
+                 id="h2-gradient-dC-2d"),
+    pytest.param(lambda: _loop(C=np.zeros((2, 4))), ValueError, r"C must have shape \(\.\.\., p, 3\)",
+                 id="h2-gradient-C-columns"),
+    pytest.param(lambda: _loop(weights=-np.ones(2)), ValueError, r"weights must be nonnegative",
+                 id="h2-gradient-negative-weights"),
+    pytest.param(lambda: _loop(dA=np.full((2, 3, 3), np.nan)), ValueError, r"dA must be finite",
+                 id="h2-gradient-nan-derivative"),
+    pytest.param(lambda: _loop(A=np.eye(3)), ValueError, r"A must be Hurwitz \(every eigenvalue with negative real part\)",
+                 id="h2-gradient-unstable"),
+    pytest.param(lambda: _loop(A=np.stack([-np.eye(3)] * 3), dA=np.zeros((4, 2, 3, 3))), ValueError,
+                 r"batch shapes do not broadcast",
+                 id="h2-gradient-batch-mismatch"),
+]

@@ -355,3 +355,58 @@ def test_the_J_formula_and_the_variances_with_a_moving_input_matrix_match_scipy_
     np.testing.assert_allclose(dJ, num[:, 0], rtol=1e-7)
     np.testing.assert_allclose(dv, num[:, 1:], rtol=1e-7)
     np.testing.assert_allclose(dv_forward[:, 0], num[:, 1], rtol=1e-7)
+
+
+def _random_loop(rng, batch=(4,), n=5, q=2, p=3, P=3):
+    """A random stable loop with random derivatives of A, B1, C along P parameters (affine in theta)."""
+    A0 = rng.normal(size=batch + (n, n)) - 3 * n ** 0.5 * np.eye(n)
+    B0, C0 = rng.normal(size=batch + (n, q)), rng.normal(size=batch + (p, n))
+    dA, dB, dC = (rng.normal(size=batch + (P,) + M.shape[-2:]) for M in (A0, B0, C0))
+    return A0, B0, C0, dA, dB, dC
+
+
+def test_h2_cost_gradient_matches_central_differences_of_scipys_lyapunov_solver():
+    """The matrix-level eq. (2), against J = tr(diag(w) C S C^T) by scipy.linalg, moved along each parameter."""
+    rng = np.random.default_rng(SEED)
+    A, B, C, dA, dB, dC = _random_loop(rng)
+    w, W = rng.uniform(0.5, 2.0, 3), 0.7
+    g = gr.h2_cost_gradient(A, B, C, w, dA, dB, dC, W)
+
+    def J(A, B, C):
+        S = sl.solve_continuous_lyapunov(A, -W * B @ B.T)
+        return float(np.trace(np.diag(w) @ C @ S @ C.T))
+
+    h = 1e-6
+    for i in range(A.shape[0]):
+        assert np.isclose(g.value[i], J(A[i], B[i], C[i]), rtol=1e-10)
+        for k in range(dA.shape[1]):
+            up = J(A[i] + h * dA[i, k], B[i] + h * dB[i, k], C[i] + h * dC[i, k])
+            down = J(A[i] - h * dA[i, k], B[i] - h * dB[i, k], C[i] - h * dC[i, k])
+            assert np.isclose(g.gradient[i, k], (up - down) / (2 * h), rtol=1e-6, atol=1e-9 * abs(up))
+
+
+def test_h2_cost_gradient_is_J_gradient_for_the_models_own_matrices():
+    """The passive J_gradient of the paper's absorber equals the matrix-level one fed its matrices (weights fixed)."""
+    model = av.load_model("absorber")
+    values, _ = case("absorber")
+    params = {p: values[p] for p in model.parameters}
+    A, B1, _ = model.state_space(**params)
+    C, _ = model.output_matrices(**params)
+    dA, dB1, _ = model.state_space_derivatives(**params)
+    dC, _ = model.output_derivatives(**params)
+    w = model.output_weights(**{k: values[k] for k in model.weights})
+    ours = gr.h2_cost_gradient(A, B1, C, w, dA, dB1, dC, 2.0)
+    theirs = gr.J_gradient(model, model.parameters, W=2.0, **values)
+    np.testing.assert_allclose(ours.value, theirs.value, rtol=1e-12)
+    np.testing.assert_allclose(ours.gradient, theirs.gradient, rtol=1e-9, atol=1e-12 * np.abs(theirs.gradient).max())
+
+
+def test_h2_cost_gradient_errors_nan_marks_the_unstable_member():
+    rng = np.random.default_rng(SEED)
+    A, B, C, dA, dB, dC = _random_loop(rng)
+    A = A.copy()
+    A[1] = -A[1]  # unstable
+    with pytest.warns(av.BatchMemberWarning):
+        g = gr.h2_cost_gradient(A, B, C, np.ones(3), dA, dB, dC, 1.0, errors="nan")
+    assert np.isnan(g.value[1]) and np.isnan(g.gradient[1]).all()
+    assert np.isfinite(np.delete(g.value, 1)).all() and np.isfinite(np.delete(g.gradient, 1, axis=0)).all()

@@ -51,7 +51,7 @@ from .limits import (
     StaticEquilibrium, TyreLoad, exceedance_probability, lift_off_probability, static_equilibrium,
     travel_exceedance, tyre_load,
 )
-from .gradient import Gradient, J_gradient, variance_gradient, weighted_variance_gradient
+from .gradient import Gradient, J_gradient, h2_cost_gradient, variance_gradient, weighted_variance_gradient
 from .model import Model, catalogue, load_model
 from .optimisation import OptimisationResult, optimise
 from .road import ROAD_SOURCES, IntensityMatrix, intensity_matrix, road_intensity
@@ -75,5 +75,5 @@ __all__ = [
     "Transient", "simulate_profile",
     "delay", "decoupled_half_car", "DelayedClosedLoop", "RoadTracks", "left_right_intensity", "wheelbase",
     "wheelbase_design", "ROAD_SOURCES", "road_intensity", "cars",
-    "Gradient", "J_gradient", "variance_gradient", "weighted_variance_gradient", "OptimisationResult", "optimise",
+    "Gradient", "J_gradient", "h2_cost_gradient", "variance_gradient", "weighted_variance_gradient", "OptimisationResult", "optimise",
 ]

@@ -86,15 +86,15 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ..numerics._checks import _at
+from ..numerics._checks import _array, _at, _broadcast
 from ..numerics.lyapunov import solve_lyapunov
 from ..numerics.outcome import BatchMemberWarning, BatchOutcome, _check_errors, _warn
 from .design import lqr_design, passive_design
-from .h2 import _covariance, _widen
+from .h2 import _covariance, _weights, _widen
 from .model import Model, load_model
 from .road import IntensityMatrix, _intensity
 
-__all__ = ["DESIGNS", "Gradient", "J_gradient", "variance_gradient", "weighted_variance_gradient"]
+__all__ = ["DESIGNS", "Gradient", "J_gradient", "h2_cost_gradient", "variance_gradient", "weighted_variance_gradient"]
 
 DESIGNS = ("passive", "lqr", "lqg")
 
@@ -526,6 +526,73 @@ def _blocks(measure, model: Model, names: tuple, W, design: str, sensors, errors
         for (i,), why in p[2].reasons.items():
             reasons[tuple(int(j) for j in np.unravel_index(start + i, S))] = why
     return value, gradient, BatchOutcome(failed.reshape(S), reasons)
+
+
+def _sensitivity(name: str, d, P: int | None, rows: int, cols: int, finite: bool) -> np.ndarray:
+    """A derivative of shape (*S, P, rows, cols), checked; P taken from the first one."""
+    d = _array(name, d, 3, finite=finite)
+    if d.shape[-2:] != (rows, cols) or (P is not None and d.shape[-3] != P):
+        want = f"(..., {'P' if P is None else P}, {rows}, {cols})"
+        raise ValueError(f"{name} must have shape {want} (one {rows} x {cols} derivative per parameter); "
+                         f"got {d.shape}")
+    return d
+
+
+def h2_cost_gradient(A, B1, C, weights, dA, dB1, dC, W, *, errors: str = "raise") -> Gradient:
+    """J = tr(diag(w) C S C^T) (:func:`~.h2.h2_cost`) and its gradient by eq. (2), from matrices.
+
+    The matrix-level form of :func:`J_gradient` for any loop x' = A x + B1 d,
+    y = C x with d white of intensity W (e.g. noise through an actuator column
+    instead of the road): one covariance and one adjoint Lyapunov solve,
+
+        dJ_k = 2 tr(diag(w) dC_k S C^T) + 2 tr(L dA_k S) + 2 tr(L dB1_k W B1^T),
+
+    with A S + S A^T + B1 W B1^T = 0 and A^T L + L A + C^T diag(w) C = 0 (the
+    weights are held fixed; differentiate by a weight with :func:`J_gradient`).
+
+    Parameters
+    ----------
+    A, B1, C : array_like, shapes (*S, n, n), (*S, n, q), (*S, p, n)
+        A stable loop (as :func:`~.h2.h2_cost` takes it).
+    weights : array_like, shape (*S, p) or (p,)
+        Nonnegative weight of each output.
+    dA, dB1, dC : array_like, shapes (*S, P, n, n), (*S, P, n, q), (*S, P, p, n)
+        Their derivatives by P parameters.
+    W : float, array_like broadcasting to S, or IntensityMatrix
+        Intensity of d (required: J scales with it).
+    errors : {"raise", "nan"}
+        A member whose A is not Hurwitz raises naming its index, or is NaN in
+        both results with one warning.
+
+    Returns
+    -------
+    Gradient
+        ``value`` J of shape S, ``gradient`` of shape (*S, P).
+    """
+    where = "h2_cost_gradient"
+    errors = _check_errors(errors)
+    if W is None:
+        raise TypeError(f"{where}: W (the noise intensity) is required: J scales with it")
+    S, outcome = _covariance(A, B1, W, errors)
+    n, q = S.shape[-1], np.shape(B1)[-1]
+    finite = errors == "raise"  # with "nan", failed members may hold NaN
+    C = _array("C", C, 2, finite=finite)
+    if C.shape[-1] != n:
+        raise ValueError(f"C must have shape (..., p, {n}) to match the {n} states of A; got {C.shape}")
+    p = C.shape[-2]
+    w = _weights(weights, p)
+    dA = _sensitivity("dA", dA, None, n, n, finite)
+    P = dA.shape[-3]
+    dB1, dC = _sensitivity("dB1", dB1, P, n, q, finite), _sensitivity("dC", dC, P, p, n, finite)
+    named, shape = _broadcast({"A": np.asarray(A, dtype=float), "B1": np.asarray(B1, dtype=float), "C": C,
+                               "weights": w, "S": S, "dA": dA, "dB1": dB1, "dC": dC},
+                              {"A": 2, "B1": 2, "C": 2, "weights": 1, "S": 2, "dA": 3, "dB1": 3, "dC": 3})
+    Nz = _intensity(W, q, shape)
+    loop = _Loop(named["A"], named["B1"], Nz, named["C"], named["weights"], named["dA"], named["dB1"],
+                 named["dC"], np.zeros(shape + (P, p)), _widen(outcome, shape))
+    J, dJ, failed = _J(loop, named["S"], errors)
+    outcome = _merge_failed(loop.outcome, failed, "the adjoint Lyapunov equation could not be solved")
+    return _finish(where, J, dJ, outcome, errors)
 
 
 def J_gradient(model, wrt=None, *, W, design: str = "passive", sensors: Mapping | None = None,

@@ -48,8 +48,7 @@ from typing import Mapping, Sequence
 import numpy as np
 
 from ..numerics.outcome import BatchMemberWarning
-from ..numerics.lyapunov import state_covariance
-from .gradient import J_gradient, variance_gradient
+from .gradient import J_gradient, h2_cost_gradient, variance_gradient
 from .model import Model, load_model
 from .road import intensity_matrix
 
@@ -377,34 +376,19 @@ def _road_gradient(problem: _Problem, values: dict, K: int) -> tuple:
 
 
 def _force_gradient(problem: _Problem, values: dict, K: int) -> tuple:
-    """F and dF/dtheta for noise through actuators (a passive design), by one adjoint.
-
-    With B = [B1 B2] c, S and L of A S + S A^T + B W B^T = 0 and
-    A^T L + L A + C^T diag(w) C = 0:  F = tr(diag(w) C S C^T),
-    dF = 2 tr(diag(w) dC S C^T) + 2 tr(L dA S) + 2 tr(L dB W B^T)
-    (:mod:`.gradient`'s eq. 2 with the model's B1 replaced by B).
-    """
-    model, c, w = problem.model, problem.noise, problem.weights
+    """F and dF/dtheta for noise through actuators (a passive design): :func:`.gradient.h2_cost_gradient`
+    with the loop's noise input B = [B1 B2] c (one adjoint)."""
+    model, c = problem.model, problem.noise
     params = {p: values[p] for p in model.parameters}
     A, B1, B2 = model.state_space(**params)
     dA, dB1, dB2 = model.state_space_derivatives(problem.vary, **params)
     C, _ = model.output_matrices(**params)
     dC, _ = model.output_derivatives(problem.vary, **params)
-    A, C = (np.broadcast_to(M, (K,) + M.shape[-2:]) for M in (A, C))
-    B = np.concatenate([np.broadcast_to(M, (K,) + M.shape[-2:]) for M in (B1, B2)], axis=-1) @ c
-    dB = np.concatenate([np.broadcast_to(M, (K, len(problem.vary)) + M.shape[-2:]) for M in (dB1, dB2)],
-                        axis=-1) @ c
-    S = state_covariance(A, B, problem.W, errors="nan")
-    L = state_covariance(np.swapaxes(A, -1, -2), np.swapaxes(C, -1, -2), np.diag(w), errors="nan")
-    CS = C @ S
-    F = np.einsum("i,...ij,...ij->...", w, CS, C)
-    dF = 2 * (_pair(dC, w[:, None] * CS) + _pair(dA, L @ S) + _pair(dB, problem.W * L @ B))
-    return F, dF
-
-
-def _pair(dM: np.ndarray, M: np.ndarray) -> np.ndarray:
-    """tr(dM_k M^T) for each parameter k: (K, P, r, c) with (K, r, c) -> (K, P)."""
-    return np.einsum("...kij,...ij->...k", dM, M)
+    # The generated functions return every matrix at the full batch shape, so they concatenate as they are.
+    B = np.concatenate([B1, B2], axis=-1) @ c
+    dB = np.concatenate([dB1, dB2], axis=-1) @ c
+    g = h2_cost_gradient(A, B, C, problem.weights, dA, dB, dC, problem.W, errors="nan")
+    return g.value, g.gradient
 
 
 def _objective_gradient(problem: _Problem, theta: np.ndarray) -> tuple:
