@@ -240,16 +240,20 @@ def test_units_change_neither_verdict_nor_solution(c_zero):
             pytest.approx(av.care_residual(A, B2, Q, R, N, P0), rel=1e-3, abs=1e-15)
 
 
-def test_a_stiff_absorber_is_not_called_unstabilisable():
-    """md = 1e-12: A is Hurwitz (so stabilisable); the old PBH test called it not stabilisable."""
+def test_a_stiff_absorber_is_not_called_unstabilisable_and_is_solved_in_balanced_coordinates():
+    """md = 1e-12: A is Hurwitz (so stabilisable); the old PBH test called it not stabilisable.
+
+    The balanced path solves it to the default rtol (SciPy's residual is about 1e-4); with the
+    Hamiltonian balanced the wrong way round (D = sqrt(s2 / s1)) it stopped at 3e-8.
+    """
     A, B1, B2, Q, N, R = paper_plant(md=1e-12)
     assert np.linalg.eigvals(A).real.max() < 0
-    P, res = av.solve_care(A, B2, Q, R, N, rtol=1e-6, return_residual=True)
+    P, res = av.solve_care(A, B2, Q, R, N, return_residual=True)
     Ps = sl.solve_continuous_are(A, B2, Q, R, s=N)
-    assert res <= av.care_residual(A, B2, Q, R, N, Ps)  # at least SciPy's accuracy
-    with pytest.raises(av.RiccatiError, match=r"could not be solved to rtol=1e-10.*ill-conditioned") as info:
-        av.solve_care(A, B2, Q, R, N)
-    assert not isinstance(info.value, av.NotStabilisableError)
+    assert res <= min(1e-12, av.care_residual(A, B2, Q, R, N, Ps))  # at least SciPy's accuracy
+    assert av.care_error_estimate(A, B2, Q, R, N, P) < 1e-10
+    G = np.linalg.solve(R, B2.T @ P + N.T)
+    assert np.linalg.eigvals(A - B2 @ G).real.max() < 0
 
 
 def test_tiny_R_is_diagnosed_as_a_cost_scale_problem_naming_R():

@@ -11,8 +11,11 @@ tolerance, rank) is taken in coordinates that undo such scalings:
 - states and cost: x = D xs with D diagonal, chosen by Osborne's balancing of
   the Hamiltonian [[A, G], [H, A^T]] (absolute values, diagonal ignored) and
   made symplectic as in SciPy's ``solve_continuous_are`` (after Benner 1997):
-  D = sqrt(s2 / s1) from the balancing factors s1 (first n rows) and s2.  A
-  uniform D is a change of cost scale, so the cost units are covered too.
+  D = sqrt(s1 / s2) from the balancing factors s1 (first n rows) and s2
+  (balanced = S^-1 Ham S, S = diag(s1, s2)): in the scaled coordinates the
+  Hamiltonian is T^-1 Ham T with T = diag(D, D^-1), so D stands for s1 and
+  D^-1 for s2, and their geometric mean is sqrt(s1 / s2).  A uniform D is a
+  change of cost scale, so the cost units are covered too.
 
 Powers of two make the scaling exact in floating point.  In the scaled
 coordinates As = D^-1 A D, Bs = D^-1 B E, Qs = D Q D, Rs = E R E, Ns = D N E
@@ -66,7 +69,7 @@ def _state_scaling(A: np.ndarray, G: np.ndarray, H: np.ndarray, sweeps: int = 6)
                 logs[:, i] += np.log2(f)
         if not moved:
             break
-    return np.exp2(np.round((logs[:, n:] - logs[:, :n]) / 2))
+    return np.exp2(np.round((logs[:, :n] - logs[:, n:]) / 2))
 
 
 def _scale(A, B, Q, R, N, d, e) -> tuple:

@@ -15,35 +15,50 @@ import numpy as np
 
 from ._parallel import _blockwise
 
+try:  # the ufunc behind np.linalg.inv (see _inv)
+    from numpy.linalg._umath_linalg import inv as _INV
+except ImportError:  # pragma: no cover
+    _INV = None
+
 __all__: list = []
 
 
 def _inv(M: np.ndarray) -> tuple:
     """Inverses of a stack, and a mask of the members that could be inverted.
 
-    numpy refuses a whole stack when one member is exactly singular; then only
-    those members (found by their determinant) are replaced by the identity and
-    reported, so the others need not be solved again one by one.
+    The members that cannot be inverted (exactly singular in LU, or not
+    finite) are replaced by the identity and reported, so the others need
+    not be solved again one by one.  numpy's own inverse ufunc is called
+    directly where it exists: ``np.linalg.inv`` computes exactly the same
+    numbers but costs 8 us of Python per call (its error-state bookkeeping),
+    more than the inversion of a 6 x 6 stack of a few members, and refuses
+    the whole stack when one member is singular.
     """
-    try:
-        return np.linalg.inv(M), np.ones(M.shape[:-2], dtype=bool)
-    except np.linalg.LinAlgError:
-        pass
+    if _INV is None:  # pragma: no cover - numpy without the private ufunc
+        return _inv_checked(M)
     with np.errstate(all="ignore"):
-        sign, _ = np.linalg.slogdet(M)
-    ok = sign != 0
-    M = M.copy()
-    M[~ok] = np.eye(M.shape[-1])
+        out = _INV(M, signature="d->d")
+    ok = np.isfinite(out).all(axis=(-1, -2))
+    if not ok.all():
+        out[~ok] = np.eye(M.shape[-1])
+    return out, ok
+
+
+def _inv_checked(M: np.ndarray) -> tuple:
+    """:func:`_inv` by ``np.linalg.inv``: the whole stack, else the members one by one."""
     try:
-        return np.linalg.inv(M), ok
-    except np.linalg.LinAlgError:  # singular in LU but not in slogdet: go member by member
-        out = np.empty_like(M)
+        out = np.linalg.inv(M)
+        ok = np.isfinite(out).all(axis=(-1, -2))
+    except np.linalg.LinAlgError:
+        out, ok = np.empty_like(M), np.ones(M.shape[:-2], dtype=bool)
         for i in np.ndindex(M.shape[:-2]):
             try:
                 out[i] = np.linalg.inv(M[i])
             except np.linalg.LinAlgError:
-                out[i], ok[i] = np.eye(M.shape[-1]), False
-        return out, ok
+                ok[i] = False
+        ok &= np.isfinite(out).all(axis=(-1, -2))
+    out[~ok] = np.eye(M.shape[-1])
+    return out, ok
 
 
 def _converge(step: Callable, state: tuple, result: int, max_iter: int) -> tuple:
@@ -70,13 +85,16 @@ def _converge(step: Callable, state: tuple, result: int, max_iter: int) -> tuple
                 out[active[new]] = state[result][new]
                 converged[active[new]] = True
                 recorded |= new
+            elif not broken.any():
+                continue  # nothing finished: no bookkeeping (most iterations)
             finished = recorded | broken
-            if finished.all() or finished.sum() * 4 >= active.size:
+            count = int(np.count_nonzero(finished))
+            if count == active.size:
+                break
+            if count * 4 >= active.size:
                 keep = ~finished
                 active, recorded = active[keep], recorded[keep]
                 state = tuple(s[keep] for s in state)
-            if active.size == 0:
-                break
     return out, converged
 
 

@@ -55,6 +55,10 @@ def _newton_step(A, B, Q, R, N, P) -> np.ndarray:
     return np.where(ok[..., None, None], P + dP, P)
 
 
+# A closed loop judged Hurwitz by its eigenvalues alone counts only with an error estimate of P below this.
+_KNOWN = 1e-2
+
+
 def _stabilising(A, B, Q, R, N, P) -> np.ndarray:
     """True where A - B R^-1 (B^T P + N^T) is Hurwitz (:func:`_hurwitz`) and P means something.
 
@@ -62,15 +66,18 @@ def _stabilising(A, B, Q, R, N, P) -> np.ndarray:
     within about 1e-7 of the axis, relative to the shift), rounding can put
     a mode that is on the axis an ulp to its left.  Such members count only
     if P's own first-order error estimate (:func:`_error_estimate`) is below
-    one: a P that is not known to one digit is no solution.  This catches
-    the SDA's false convergence along a hidden axis mode (P ~ 1e21).
+    ``_KNOWN`` (P known to two digits).  This catches the SDA's false
+    convergence along a hidden axis mode (P ~ 1e21): the estimate of such a
+    P is of order one and, being garbage, depends on the coordinates (0.67
+    in balanced ones and 2.2 in the user's for one member of the tests),
+    while a genuine solution with a mode 5e-13 from the axis (CAREX 14) has 1e-4.
     """
     with np.errstate(all="ignore"):
         ok, certified = _hurwitz(A - B @ _rsolve(R, _transpose(P @ B + N)))
         doubt = np.flatnonzero(ok & ~certified)
         if doubt.size:
             est = _error_estimate(A[doubt], B[doubt], Q[doubt], R[doubt], N[doubt], P[doubt])
-            ok[doubt[~(est < 1)]] = False
+            ok[doubt[~(est < _KNOWN)]] = False
     return ok
 
 
@@ -107,14 +114,20 @@ def _hurwitz(M: np.ndarray, squarings: int = 24) -> tuple:
         Si, tame = _inv(S)
         tame &= _fro(S) * _fro(Si) < 1e6
         C = Si @ (M[live] + g * eye)
+        if not tame.all():
+            live, C = live[tame], C[tame]
         for _ in range(squarings + 1):
-            size = np.einsum("bij,bij->b", C, C)
-            proved = tame & (size <= 0.25)
-            out[live[proved]] = True
-            keep = tame & ~proved & (size < 1e12)
-            live, C, tame = live[keep], C[keep], tame[keep]
             if live.size == 0:
                 break
+            size = np.einsum("bij,bij->b", C, C)
+            proved = size <= 0.25
+            gone = proved | ~(size < 1e12)
+            if gone.any():  # the stack shrinks only when a member is decided
+                out[live[proved]] = True
+                keep = ~gone
+                live, C = live[keep], C[keep]
+                if live.size == 0:
+                    break
             C = C @ C
     certified = out.copy()
     rest = np.flatnonzero(~out & finite)

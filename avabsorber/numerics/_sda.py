@@ -76,8 +76,10 @@ def _sda_block(A, G, H, max_iter, tol, factor: float = 1.0) -> tuple:
         E = E @ TE
         change = np.einsum("bij,bij->b", dH, dH)
         size = np.einsum("bij,bij->b", Hk, Hk)
-        # E_k -> 0 certifies a stable closed loop; H_k settling gives P.
-        done = (change <= tol**2 * size) & (np.einsum("bij,bij->b", E, E) < 1e-12) & invertible
+        # H_k settling gives P; E_k -> 0 (a stable closed loop) says it will not move again.  The
+        # convergence is quadratic: once this step's increment is below sqrt(tol) and ||E_(k+1)||^2
+        # below tol, the next increment (of size ||E_(k+1)||^2) is below tol, and is not computed.
+        done = (change <= tol * size) & (np.einsum("bij,bij->b", E, E) < tol) & invertible
         return (E, Gk, Hk), done, ~np.isfinite(change) | ~invertible
 
     P, converged = _converge(step, (E, Gk, Hk), 2, max_iter)

@@ -58,6 +58,9 @@ _TARGET = 1e-13
 # Members left above this (or above rtol) after the fast path are solved again in balanced
 # coordinates and by SciPy, keeping the best: at least SciPy's accuracy.
 _GOOD = 1e-12
+# Newton steps at most for the members of the balanced path (strongly non-normal closed loops, where
+# the Lyapunov corrections are inexact and each step gains less than its quadratic rate).
+_HARD_STEPS = 8
 
 
 def _natural_scale(A, Q, P, KRK) -> np.ndarray:
@@ -482,7 +485,8 @@ def _solve_balanced(A, B, Q, R, N, P0, res0, rtol) -> tuple:
     with np.errstate(all="ignore"):
         earlier = res0 < res
         P[earlier], res[earlier] = (P0 * d[:, :, None] * d[:, None, :])[earlier], res0[earlier]
-    _refine(A, B, Q, R, N, P, res, _TARGET, _care_residual)
+    # the few hard members may take more Newton steps (each must still halve the residual)
+    _refine(A, B, Q, R, N, P, res, _TARGET, _care_residual, steps=_HARD_STEPS)
     _try_scipy(A, B, Q, R, N, P, res, np.flatnonzero(~(res <= min(rtol, _GOOD))))
     bad = ~(res <= rtol)
     # a candidate counts as "found but inaccurate" only with a stable closed loop
@@ -513,7 +517,7 @@ def _try_scipy(A, B, Q, R, N, P, res, idx) -> None:
     better[sel] = _stabilising(*(M[sel] for M in sub), Ps[sel])
     P[idx[better]], res[idx[better]] = Ps[better], rs[better]
     Pi, ri = P[idx], res[idx]
-    _refine(*sub, Pi, ri, _TARGET, _care_residual)
+    _refine(*sub, Pi, ri, _TARGET, _care_residual, steps=_HARD_STEPS)
     P[idx], res[idx] = Pi, ri
 
 
