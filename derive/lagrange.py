@@ -52,45 +52,74 @@ def generalised_lagrange(layout: Layout, equations: bool = False) -> dict:
     Hessians with h and h', and ``Bu`` the actuators' virtual work.
     """
     parts = _mechanics(layout)
-    q, h, T, V = parts["q"], parts["h"], parts["T"], parts["V"]
-    t = me.dynamicsymbols._t
-    qd = [sp.diff(c, t) for c in q]
-    hd = [sp.diff(c, t) for c in h]
-    rest = {c: 0 for c in qd + hd}
-    rest.update({c: 0 for c in q + h})
+    q, h = parts["q"], parts["h"]
     u = [sp.Symbol(a.name) for a in parts["actuators"]]
+    plain, (Q, Qd, H, Hd) = _plain_symbols(q, h)
+    rest = {c: 0 for c in Q + Qd + H + Hd}
     if equations:
-        method = me.LagrangesMethod(T - V, q, forcelist=parts["loads"], frame=parts["frame"])
+        method = me.LagrangesMethod(parts["T"] - parts["V"], q, forcelist=parts["loads"], frame=parts["frame"])
         method.form_lagranges_equations()
-        forcing = sp.Matrix(method.forcing)
+        forcing = plain(sp.Matrix(method.forcing))
 
         def jac(variables: list) -> sp.Matrix:
             if not variables:
                 return sp.zeros(len(q), 0)
-            return forcing.jacobian(sp.Matrix(variables)).subs(rest).applyfunc(sp.expand)
+            return forcing.jacobian(sp.Matrix(variables)).xreplace(rest).applyfunc(sp.expand)
 
-        return {"M": method.mass_matrix.subs(rest).applyfunc(sp.expand),
-                "C": -jac(qd), "K": -jac(q), "Ch": -jac(hd), "Kh": -jac(h), "Bu": jac(u)}
+        return {"M": plain(method.mass_matrix).xreplace(rest).applyfunc(sp.expand),
+                "C": -jac(Qd), "K": -jac(Q), "Ch": -jac(Hd), "Kh": -jac(H), "Bu": jac(u)}
 
     def hessian(f: sp.Expr, rows: list, cols: list) -> sp.Matrix:
         # Term by term, and only in the variables a term has: the energies are
         # sums of small terms, each in a few coordinates.
         out = sp.zeros(len(rows), len(cols))
         for term in sp.Add.make_args(sp.expand(f, trig=False, mul=False, multinomial=False)):
-            rs = [(i, r) for i, r in enumerate(rows) if term.has(r)]
-            cs = [(j, c) for j, c in enumerate(cols) if term.has(c)]
+            present = term.free_symbols
+            rs = [(i, r) for i, r in enumerate(rows) if r in present]
+            cs = [(j, c) for j, c in enumerate(cols) if c in present]
             for i, r in rs:
                 first = sp.diff(term, r)
                 for j, c in cs:
-                    out[i, j] += sp.diff(first, c).subs(rest)
+                    out[i, j] += sp.diff(first, c).xreplace(rest)
         return out.applyfunc(sp.expand)
 
-    work = sum((ui * rel for ui, rel in zip(u, parts["actuators_rel"])), sp.Integer(0))
+    T, V, D = plain(parts["T"]), plain(parts["V"]), plain(parts["D"])
+    work = plain(sum((ui * rel for ui, rel in zip(u, parts["actuators_rel"])), sp.Integer(0)))
     return {
-        "M": hessian(T, qd, qd), "K": hessian(V, q, q), "Kh": hessian(V, q, h),
-        "C": hessian(parts["D"], qd, qd), "Ch": hessian(parts["D"], qd, hd),
-        "Bu": sp.Matrix(len(q), len(u), lambda i, j: sp.expand(sp.diff(work, q[i], u[j]).subs(rest))),
+        "M": hessian(T, Qd, Qd), "K": hessian(V, Q, Q), "Kh": hessian(V, Q, H),
+        "C": hessian(D, Qd, Qd), "Ch": hessian(D, Qd, Hd),
+        "Bu": sp.Matrix(len(q), len(u), lambda i, j: sp.expand(sp.diff(work, Q[i], u[j]).xreplace(rest))),
     }
+
+
+def _plain_symbols(q: list, h: list) -> tuple:
+    """Plain symbols for the coordinates ``q(t)``, road elevations ``h(t)`` and their derivatives.
+
+    Returns ``(plain, (Q, Qd, H, Hd))``: ``plain(expr)`` writes ``expr`` in the
+    symbols, which are returned in the order of ``q, q', h, h'``.  The
+    linearisation is the same (a Hessian or Jacobian at rest is a partial
+    derivative either way), and SymPy differentiates in Symbols several times
+    faster than in functions of time.  Accelerations are replaced first,
+    then rates, then coordinates (a coordinate replaced inside its own
+    derivative would make the derivative vanish); anything still depending on
+    time is an error, not a silent zero.
+    """
+    t = me.dynamicsymbols._t
+    functions = q + h
+    steps = [{c.diff(t, 2): sp.Dummy(f"{c.func.__name__}_dd") for c in functions},
+             {c.diff(t): sp.Dummy(f"{c.func.__name__}_d") for c in functions},
+             {c: sp.Dummy(c.func.__name__) for c in functions}]
+    rates, coords = steps[1], steps[2]
+
+    def plain(expr):
+        for step in steps:
+            expr = expr.xreplace(step)
+        if expr.has(t):
+            raise ValueError(f"an expression still depends on time after the coordinates were replaced: {expr}")
+        return expr
+
+    return plain, ([coords[c] for c in q], [rates[c.diff(t)] for c in q],
+                   [coords[c] for c in h], [rates[c.diff(t)] for c in h])
 
 
 def _mechanics(layout: Layout) -> dict:

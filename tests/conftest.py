@@ -13,12 +13,31 @@ ROOT = Path(__file__).resolve().parents[1]
 def pytest_configure(config):
     """One BLAS thread per test process: the suite runs on both cores as two pytest-xdist
     workers (pyproject's addopts), and the small matrices here gain nothing from BLAS threads.
-    Set before numpy loads where possible (the environment), and limited again if it has."""
+    Set before numpy loads where possible (the environment), and limited again if it has.
+
+    The controller (or the only process) also makes the run's folder for the results its
+    workers share (tests/derive_cache.py); the workers inherit its path in the environment."""
     for name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
         os.environ.setdefault(name, "1")
     from threadpoolctl import threadpool_limits
 
     config._avabsorber_blas = threadpool_limits(limits=1)
+    if not hasattr(config, "workerinput"):  # the controller (or the only process): the run's shared folder
+        import tempfile
+
+        from derive_cache import CACHE_ENV
+
+        config._avabsorber_cache = tempfile.mkdtemp(prefix="avabsorber-tests-")
+        os.environ[CACHE_ENV] = config._avabsorber_cache  # its workers inherit it
+
+
+def pytest_unconfigure(config):
+    """The controller removes the folder its workers shared (derive_cache): its own run's only."""
+    folder = getattr(config, "_avabsorber_cache", None)
+    if folder:
+        import shutil
+
+        shutil.rmtree(folder, ignore_errors=True)
 
 
 @pytest.fixture
@@ -74,13 +93,3 @@ def reproduction_run(tmp_path_factory):
 def reproduction(reproduction_run):
     """The :class:`~avabsorber.apps.paper.reproduce.Reproduction` of the stated parameters (shared)."""
     return reproduction_run.result
-
-
-def pytest_sessionfinish(session):
-    """The controller removes the catalogue render that its workers shared (derive_cache)."""
-    if hasattr(session.config, "workerinput"):  # a worker: the controller cleans up at the end
-        return
-    import tempfile
-
-    for path in Path(tempfile.gettempdir()).glob("avabsorber-tests-*-catalogue.*"):
-        path.unlink(missing_ok=True)

@@ -106,28 +106,15 @@ def test_stale_file_is_reported(tmp_path):
     assert not (out / "old_model.py").exists()
 
 
-def test_output_is_identical_under_different_hash_seeds(tmp_path):
-    """A process without hash randomisation (PYTHONHASHSEED=0) renders the same bytes as this one
-    (randomised) and as the committed files; a point-mass, an inerter and a rigid-body layout
-    (the whole catalogue's render is checked by the up-to-date test)."""
-    names = ("absorber", "inerter_suspension", "half_car", "half_car_absorbers")
-    code = (
-        "import sys; from pathlib import Path\n"
-        "from avabsorber.derive.codegen import render_model\n"
-        "from avabsorber.derive.regenerate import render_catalogue\n"
-        "import avabsorber.derive.regenerate as r\n"
-        f"r.CATALOGUE = {names!r}\n"
-        "for f in render_catalogue(): (Path(sys.argv[1]) / f.name).write_text(f.text)\n"
-    )
-    out = tmp_path / "seed0"
-    out.mkdir()
-    env = dict(os.environ, PYTHONHASHSEED="0")
-    subprocess.run([sys.executable, "-c", code, out], check=True, env=env)
-    here = {f.name: f.text.encode() for f in catalogue_files()}
+def test_output_is_identical_under_different_hash_seeds():
+    """The session's render (in a test process, hash randomisation on) is the committed files byte for
+    byte; test_packaging's installed ``derive --check`` renders the whole catalogue again without hash
+    randomisation (PYTHONHASHSEED=0) and finds the same files."""
     assert sys.flags.hash_randomization
-    for name in names:
-        fresh = (out / f"{name}.py").read_bytes()
-        assert fresh == here[f"{name}.py"] == (GENERATED_DIR / f"{name}.py").read_bytes(), name
+    files = catalogue_files()
+    assert sorted(f.name for f in files) == sorted(p.name for p in GENERATED_DIR.glob("*.py"))
+    for f in files:
+        assert f.text.encode() == (GENERATED_DIR / f.name).read_bytes(), f.name
 
 
 @pytest.mark.parametrize("name", CATALOGUE)

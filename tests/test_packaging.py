@@ -38,19 +38,35 @@ def test_wheel_has_only_the_namespaced_packages(wheel):
         assert needed in names
 
 
-def test_installed_wheel_imports_and_checks(wheel, tmp_path):
+def test_installed_wheel_imports_and_checks_without_hash_randomisation(wheel, tmp_path):
+    """The installed copy imports from where it was installed, and its ``avabsorber derive --check``
+    passes in a process without hash randomisation (PYTHONHASHSEED=0).
+
+    That check renders the whole catalogue afresh from the installed derive, layouts and templates,
+    with set and dict orders other than those of the test processes (randomised), and compares it
+    with the installed generated files, which are the committed ones byte for byte. With
+    test_codegen's byte comparison of the session's (randomised) render with the committed files,
+    this is the test that the generated output does not depend on the hash seed.
+    """
+    from avabsorber.derive.regenerate import GENERATED_DIR
+
     target = tmp_path / "site"
     subprocess.run(
         [sys.executable, "-m", "pip", "install", "--no-deps", "-q", "--target", str(target), str(wheel)],
         check=True, capture_output=True, timeout=600,
     )
-    env = dict(os.environ, PYTHONPATH=str(target))
+    installed = target / "avabsorber" / "generated"
+    committed = {p.name: p.read_bytes() for p in GENERATED_DIR.glob("*.py")}
+    assert {p.name: p.read_bytes() for p in installed.glob("*.py")} == committed
+    assert sys.flags.hash_randomization  # so the test processes' orders differ from the check's
+    env = dict(os.environ, PYTHONPATH=str(target), PYTHONHASHSEED="0")
     code = (
-        "import avabsorber, avabsorber.generated.absorber as m\n"
+        "import sys, avabsorber, avabsorber.generated.absorber as m\n"
         "assert m.__file__.startswith(%r), m.__file__\n"
+        "assert not sys.flags.hash_randomization\n"
         "from avabsorber.apps.cli import main\n"
         "raise SystemExit(main(['derive', '--check']))\n" % str(target)
     )
     res = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, cwd=tmp_path)
     assert res.returncode == 0, res.stdout[-2000:] + res.stderr[-2000:]
-    assert "up to date" in res.stdout
+    assert "up to date" in res.stdout and str(installed) in res.stdout
