@@ -78,4 +78,9 @@ def test_the_figure_is_a_matplotlib_figure_outside_pyplot(front, tmp_path):
 ])
 def test_bad_requests_are_refused_by_name(values, kwargs, error, match):
     with pytest.raises(error, match=match):
-        pareto_front("absorber", **kwargs, **values)
+        pareto_front("absorber", **kwargs, W=1.0, **values)
+
+
+def test_the_intensity_is_required_because_the_rms_values_scale_with_it(values):
+    with pytest.raises(TypeError, match="required keyword-only argument: 'W'"):
+        pareto_front("absorber", weights=[[1.0, 1.0, 1.0]], **values)

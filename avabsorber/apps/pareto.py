@@ -22,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..vehicle.design import lqr_design, passive_design
 from ..vehicle.model import load_model
 from ..vehicle.optimisation import optimise
 
@@ -90,8 +91,8 @@ def nondominated(points: np.ndarray) -> np.ndarray:
     return ~(no_worse & better).any(axis=1)
 
 
-def pareto_front(model="absorber", vary=("kd", "cd", "c"), outputs=OUTPUTS, weights=None, *, bounds=None,
-                 design: str = "passive", W: float = 1.0, **values) -> ParetoFront:
+def pareto_front(model="absorber", vary=("kd", "cd", "c"), outputs=OUTPUTS, weights=None, *, W, bounds=None,
+                 design: str = "passive", **values) -> ParetoFront:
     """Optimise the weighted sum of normalised variances for each weighting; see the module docstring.
 
     Parameters
@@ -104,7 +105,10 @@ def pareto_front(model="absorber", vary=("kd", "cd", "c"), outputs=OUTPUTS, weig
     weights : array_like (M, k), optional
         Nonnegative weightings, one row per point (normalised to sum 1); by default
         :func:`weight_grid` of k outputs (15 interior points for k = 3).
-    bounds, design, W
+    W : float or IntensityMatrix
+        Road-velocity intensity [m^2/s] (required: the r.m.s. values scale with
+        sqrt(W), the optima do not), e.g. ``road.road_intensity(("iso", "C"), 25.0)``.
+    bounds, design
         As in :func:`~avabsorber.vehicle.optimisation.optimise` (noise through the roads).
     **values
         Every parameter (and weight for ``design="lqr"``) of the model.
@@ -121,13 +125,13 @@ def pareto_front(model="absorber", vary=("kd", "cd", "c"), outputs=OUTPUTS, weig
         raise ValueError(f"weights must be nonnegative and finite, of shape (M, {len(outputs)}), each row with a "
                          f"positive weight; got shape {w.shape}")
     w = w / w.sum(axis=1, keepdims=True)
-    reference = _variances(model, vary, outputs, design, W, bounds, values)
+    reference = _variances(model, outputs, design, W, values)
     rms, params, converged = [], [], []
     for row in w:
         objective = {o: float(wi / v) for o, wi, v in zip(outputs, row, reference) if wi > 0}
         r = optimise(model, list(vary), bounds, objective, design=design, W=W, **values)
         b = r.best
-        rms.append(np.sqrt(_variances(model, vary, outputs, design, W, bounds, r.values(b))))
+        rms.append(np.sqrt(_variances(model, outputs, design, W, r.values(b))))
         params.append(r.x[b])
         converged.append(bool(r.converged[b]))
     rms = np.array(rms)
@@ -136,13 +140,15 @@ def pareto_front(model="absorber", vary=("kd", "cd", "c"), outputs=OUTPUTS, weig
                        np.array(converged), units)
 
 
-def _variances(model, vary, outputs, design, W, bounds, values) -> np.ndarray:
-    """Each output's variance at ``values`` (the objective at the start of a zero-iteration run)."""
-    out = []
-    for name in outputs:
-        r = optimise(model, list(vary), bounds, f"var:{name}", design=design, W=W, maxiter=1, **values)
-        out.append(r.fun0[0])
-    return np.array(out)
+def _variances(model, outputs, design, W, values) -> np.ndarray:
+    """Each output's variance at ``values``: the design's r.m.s. squared (as the optimiser's objective)."""
+    build = {"passive": passive_design, "lqr": lqr_design}.get(design)
+    if build is None:
+        raise ValueError(f"design must be 'passive' or 'lqr'; got {design!r}")
+    if design == "passive":  # the weights move no variance of a passive design: any value serves
+        values = {w: 0.0 for w in model.weights} | dict(values)
+    rms = build(model, **values).rms(W=W)
+    return np.array([float(rms[name]) ** 2 for name in outputs])
 
 
 def pareto_figure(front: ParetoFront, title: str = ""):
