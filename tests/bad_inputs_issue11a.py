@@ -39,12 +39,21 @@ def batch():
 
 @lru_cache(maxsize=None)
 def failed():
-    import warnings
+    """Two LQR designs whose member 1 failed (NaN, with its reason), as a failing solve leaves them.
 
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", av.BatchMemberWarning)
-        return av.lqr_design("absorber", errors="nan", **paper_absorber(), rho1=5e4, rho2=5e3,
-                             rho3=np.array([1e-5, 0.0]))
+    Made to fail here rather than by a hard problem: what the solver can solve
+    changes as it improves (rho3 = 0 used to fail and now solves), while what is
+    tested is that a failed member is refused downstream, by name.
+    """
+    import dataclasses
+
+    from avabsorber.numerics.outcome import BatchOutcome
+
+    cl = av.lqr_design("absorber", **paper_absorber(), rho1=5e4, rho2=5e3, rho3=np.array([1e-5, 2e-5]))
+    bad = np.array([False, True])
+    nan = lambda M: np.where(bad.reshape((2,) + (1,) * (M.ndim - 1)), np.nan, M)  # noqa: E731
+    return dataclasses.replace(cl, A=nan(cl.A), C=nan(cl.C), G=nan(cl.G), errors="nan",
+                               outcome=BatchOutcome(bad, {(1,): "the Riccati equation could not be solved"}))
 
 
 @lru_cache(maxsize=None)

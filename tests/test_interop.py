@@ -107,12 +107,9 @@ def test_weighted_and_shaped_designs_export_with_their_names():
 
 
 def test_a_failed_member_is_refused_by_name():
-    import warnings
+    from bad_inputs_issue11a import failed
 
-    values = dict(paper_absorber(), rho1=np.array([5e4, 5e4]), rho2=5e3, rho3=np.array([1e-5, 0.0]))
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", av.BatchMemberWarning)
-        cl = av.lqr_design("absorber", errors="nan", **values)
+    cl = failed()
     assert not cl.outcome.ok
     with pytest.raises(ValueError, match=r"member \(1,\) of the design failed"):
         interop.to_control(cl, member=1)
