@@ -27,7 +27,11 @@ Lyapunov and Riccati solvers are batched).  Positive parameters (bounds
 above zero) vary as log(theta), so that a stiffness and a damping are
 equally scaled; a parameter whose lower bound is 0 (a damping) varies as
 theta / upper bound.  F is divided by its value at the start, so the
-tolerances are relative and free of the units.
+tolerances are relative and free of the units.  Where the design fails (an
+undamped mode at a damping bound of 0, no LQR solution) L-BFGS-B is told a
+finite value above the start's, so that its line search backtracks; and a
+start is reported converged only where F is finite and its projected
+gradient is small, whatever scipy's flag says.
 
 The gradient is exact: :mod:`.gradient`'s (one adjoint Lyapunov solve
 for a passive J, none for an LQR J, the gain's derivative for variances of
@@ -60,6 +64,13 @@ _DEFAULT_SPAN = 10.0  # default bounds: value / 10 to value * 10
 # A line search that can no longer decrease F where the projected gradient (of F / F(start), in the
 # optimiser's coordinates) is below this has converged to the rounding level of F, not failed.
 _ROUNDING_GRADIENT = 1e-7
+# A stop that scipy calls convergence is one only where that projected gradient is below this (a line
+# search that met an undamped or unstable trial point can stop with "relative reduction" anywhere).
+_STATIONARY_GRADIENT = 1e-5
+# F / F(start) reported to L-BFGS-B where the design fails (an undamped mode, no LQR solution): finite
+# and above 1, the value every accepted iterate is below, so the line search backtracks from it
+# (an infinite value ends the search with a false "relative reduction" convergence).
+_INFEASIBLE = 10.0
 
 
 @dataclass(frozen=True)
@@ -485,7 +496,7 @@ def _minimise_all(problem: _Problem, z0: np.ndarray, scale: np.ndarray, options:
         F, g = _evaluate(problem, Z)
         F, g = F / scale[idx], g / scale[idx, None]
         bad = ~np.isfinite(F)
-        return np.where(bad, np.inf, F), np.where(bad[:, None], 0.0, g)
+        return np.where(bad, _INFEASIBLE, F), np.where(bad[:, None], 0.0, g)
 
     lock = _Lockstep(evaluate, N)
     out: list = [None] * N
@@ -515,21 +526,28 @@ def _minimise_all(problem: _Problem, z0: np.ndarray, scale: np.ndarray, options:
     if lock.error is not None:
         raise lock.error
     z = np.stack([r.x for r in out])
-    verdicts = [_verdict(r, bounds) for r in out]
-    return (z, tuple(m for _, m in verdicts), np.array([s for s, _ in verdicts]),
+    return (z, tuple(str(r.message) for r in out), np.array([bool(r.success) for r in out]),
             np.array([int(r.nit) for r in out]), lock.calls)
 
 
-def _verdict(res, bounds: list) -> tuple:
-    """(converged, message) of one L-BFGS-B result; a line search stalled at the gradient's rounding
-    level is convergence, said so."""
-    message = str(res.message)
-    if res.success:
-        return True, message
+def _verdict(message: str, success: bool, F: float, g: np.ndarray, z: np.ndarray, bounds: list) -> tuple:
+    """(converged, message) of one L-BFGS-B run from F and g = dF/dz / F(start) at the point z it reached.
+
+    Convergence is judged here, not taken from scipy's flag: the point must be
+    feasible and its projected gradient small (a stop by "relative reduction"
+    after a line search that met an infeasible trial point is neither); a line
+    search stalled at the gradient's rounding level is convergence, said so.
+    """
+    if not math.isfinite(F):
+        return False, f"{message}; the objective is not finite at the point reached"
     lo, hi = np.array(bounds).T
-    g = np.asarray(res.jac, dtype=float)
-    g = np.where(((res.x <= lo) & (g > 0)) | ((res.x >= hi) & (g < 0)), 0.0, g)  # pushing against a bound
+    g = np.where(((z <= lo) & (g > 0)) | ((z >= hi) & (g < 0)), 0.0, g)  # pushing against a bound
     norm = float(np.abs(g).max())
+    if success and norm <= _STATIONARY_GRADIENT:
+        return True, message
+    if success:
+        return False, (f"{message}, but the projected gradient {norm:.1e} of F / F(start) is not small: "
+                       "not a stationary point")
     if message.startswith("ABNORMAL") and norm <= _ROUNDING_GRADIENT:
         return True, (f"CONVERGENCE: the line search cannot decrease F further; the projected gradient "
                       f"{norm:.1e} is at its rounding level")
@@ -648,13 +666,14 @@ def optimise(model, vary: Sequence, bounds: Mapping | None = None, objective="J"
     messages = ["the design fails at this start (not finite)"] * len(F0)
     success, nit = np.zeros(len(F0), dtype=bool), np.zeros(len(F0), dtype=int)
     idx = np.flatnonzero(ok)
-    z[idx], msg, success[idx], nit[idx], calls = _minimise_all(
+    z[idx], msg, stopped, nit[idx], calls = _minimise_all(
         problem, z0[idx], F0[idx], {"gtol": float(gtol), "ftol": float(ftol), "maxiter": int(maxiter)})
-    for k, i in enumerate(idx):
-        messages[i] = msg[k]
     X = problem.to_theta(z)
     F = np.full(len(F0), np.nan)
-    F[idx] = _objective_values(problem, X[idx])
+    F[idx], G = _evaluate(problem, z[idx])  # F and dF/dz at the points reached: the verdicts' evidence
+    bounds = problem.z_bounds()
+    for k, i in enumerate(idx):
+        success[i], messages[i] = _verdict(msg[k], stopped[k], F[i], G[k] / F0[i], z[i], bounds)
     return OptimisationResult(
         model=problem.model, vary=problem.vary, design=design, objective=problem.texts[0], noise=problem.texts[1],
         x0=X0, x=X, fun0=F0, fun=F, converged=success, messages=tuple(messages), iterations=nit,
