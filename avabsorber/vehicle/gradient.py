@@ -475,11 +475,40 @@ def _start(model, wrt, design, sensors, errors, W, where: str) -> tuple:
     return model, names, design, errors
 
 
+def _shape_text(value) -> str:
+    try:
+        return str(np.shape(value))
+    except ValueError:  # a ragged sequence
+        return "(ragged)"
+
+
+def _batch_shape(model: Model, values: dict, sensors, where: str) -> tuple:
+    """The batch shape S the values (and the sensors' intensities) broadcast to, or an error naming them.
+
+    A value that is ragged or does not broadcast is refused by the generated
+    module, which names it (numpy's own message names only argument numbers).
+    """
+    try:
+        S = np.broadcast_shapes(*(np.shape(v) for v in values.values()))
+    except ValueError:
+        model.cost(**values)  # raises naming the value
+        raise
+    if sensors is None:
+        return S
+    try:
+        return np.broadcast_shapes(S, *(np.shape(v) for v in sensors.values()))
+    except ValueError:
+        got = ", ".join(f"sensors[{k!r}] {_shape_text(v)}" for k, v in sensors.items())
+        raise ValueError(f"{where}: the sensor noise intensities must broadcast to the values' batch shape {S}; "
+                         f"got {got}") from None
+
+
 # One (block, P, n, n) array of a block stays below this; a few of them live at once.
 _BLOCK_BYTES = 64 * 2**20
 
 
-def _blocks(measure, model: Model, names: tuple, W, design: str, sensors, errors: str, values: dict) -> tuple:
+def _blocks(measure, model: Model, names: tuple, W, design: str, sensors, errors: str, values: dict,
+            where: str) -> tuple:
     """(value, gradient, outcome) of ``measure`` over the batch, in blocks of members when it is large.
 
     The sensitivities hold P n x n matrices per member (1.5 GB for the full car
@@ -489,10 +518,7 @@ def _blocks(measure, model: Model, names: tuple, W, design: str, sensors, errors
     once before any block, so a bad value is refused by name as without blocks.
     """
     model.split_values(values)
-    shapes = [np.shape(v) for v in values.values()]
-    if design == "lqg":
-        shapes += [np.shape(v) for v in sensors.values()]
-    S = np.broadcast_shapes(*shapes)
+    S = _batch_shape(model, values, sensors if design == "lqg" else None, where)
     size = int(np.prod(S, dtype=int))
     factor = 4 if design == "lqg" else 1  # the z-loop has 2n states
     block = max(1, _BLOCK_BYTES // (8 * factor * len(names) * max(model.n, 1) ** 2))
@@ -640,7 +666,7 @@ def J_gradient(model, wrt=None, *, W, design: str = "passive", sensors: Mapping 
         J, dJ, failed = _J(loop, S, errors)
         return J, dJ, _merge_failed(outcome, failed, "the adjoint Lyapunov equation could not be solved")
 
-    return _finish(where, *_blocks(measure, model, names, W, design, sensors, errors, values), errors)
+    return _finish(where, *_blocks(measure, model, names, W, design, sensors, errors, values, where), errors)
 
 
 def variance_gradient(model, wrt=None, *, W, outputs=None, design: str = "passive",
@@ -679,7 +705,7 @@ def variance_gradient(model, wrt=None, *, W, outputs=None, design: str = "passiv
         dv = _all_rows(loop, dv)
         return v, dv, _merge_failed(outcome, failed, "an output's sensitivity equation could not be solved")
 
-    return _finish(where, *_blocks(measure, model, names, W, design, sensors, errors, values), errors)
+    return _finish(where, *_blocks(measure, model, names, W, design, sensors, errors, values, where), errors)
 
 
 def weighted_variance_gradient(model, wrt=None, *, W, output: str = "sprung_acceleration", weighting="Wk",
@@ -725,7 +751,7 @@ def weighted_variance_gradient(model, wrt=None, *, W, output: str = "sprung_acce
         outcome = _merge_failed(outcome, failed, "the weighted output's sensitivity equation could not be solved")
         return v[..., 0], dv[..., 0], outcome
 
-    return _finish(where, *_blocks(measure, model, names, W, design, sensors, errors, values), errors)
+    return _finish(where, *_blocks(measure, model, names, W, design, sensors, errors, values, where), errors)
 
 
 def _weighted(loop: _Loop, row: int, Aw, Bw, Cw) -> tuple:

@@ -1,0 +1,43 @@
+"""Bad inputs found by the review of issue 12 (gradients, optimiser, Pareto): each refused by name.
+
+Collected by tests/test_bad_inputs.py.  Nothing expensive at import time.
+"""
+
+from functools import cache
+
+import numpy as np
+import pytest
+
+
+@cache
+def _values():
+    from helpers import WEIGHTS_ACTIVE, paper_absorber
+
+    return dict(paper_absorber(), **WEIGHTS_ACTIVE)
+
+
+def _J(design="passive", sensors=None, **change):
+    from avabsorber.vehicle.gradient import J_gradient
+
+    return J_gradient("absorber", W=1.0, design=design, sensors=sensors, **(_values() | change))
+
+
+def _var(**change):
+    from avabsorber.vehicle.gradient import variance_gradient
+
+    return variance_gradient("absorber", W=1.0, **(_values() | change))
+
+
+CASES = [
+    # numpy's "shape mismatch ... arg 3 with shape (2, 2) and arg 4 with shape (3,)" named no value
+    pytest.param(lambda: _J(k=np.full((2, 2), 2e4), c=np.full(3, 2801.0)), ValueError,
+                 r"do not broadcast to one batch shape: .*k \(2, 2\), c \(3,\)", id="review12-gradient-values-broadcast"),
+    pytest.param(lambda: _var(k=np.full((2, 2), 2e4), c=np.full(3, 2801.0)), ValueError,
+                 r"do not broadcast to one batch shape: .*k \(2, 2\), c \(3,\)", id="review12-variance-values-broadcast"),
+    # numpy's "setting an array element with a sequence ... inhomogeneous shape" named no value
+    pytest.param(lambda: _J(k=[2e4, [2e4, 3e4]]), TypeError, r"k must be a real number or an array of them",
+                 id="review12-gradient-ragged-value"),
+    pytest.param(lambda: _J(design="lqg", sensors={"sprung_acceleration": np.full(4, 1e-3)}, k=np.full(3, 2e4)),
+                 ValueError, r"J_gradient: the sensor noise intensities must broadcast to the values' batch shape "
+                 r"\(3,\); got sensors\['sprung_acceleration'\] \(4,\)", id="review12-gradient-sensors-broadcast"),
+]
