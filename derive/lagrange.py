@@ -256,15 +256,17 @@ def lagrange_matrices(layout: Layout) -> tuple:
     return M, F, K
 
 
-def state_space_lagrange(layout: Layout, values: dict | None = None) -> tuple:
+def state_space_lagrange(layout: Layout, values: dict | None = None, matrices: tuple | None = None) -> tuple:
     """Return ``(A, B1, B2)`` of ``layout`` derived through Lagrange's equations.
 
     Without ``values``, symbolically (``M`` inverted by LU: fine for the
     small layouts of the catalogue, slow for many inerter-coupled bodies).
     With ``values`` (parameter name -> float), numerically: ``M`` and ``F``
     are evaluated and ``M G = F`` is solved with numpy, at any size.
+    ``matrices`` is ``lagrange_matrices(layout)`` if the caller has formed it
+    already (it is not formed again).
     """
-    M, F, K = lagrange_matrices(layout)
+    M, F, K = lagrange_matrices(layout) if matrices is None else matrices
     nb = len(layout.bodies)
     n, nd = 2 * nb, len(layout.roads)
     if values is None:

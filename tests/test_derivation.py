@@ -93,15 +93,16 @@ def test_lagrange_equations_and_energy_hessians_agree():
 def test_lagrange_route_agrees(name):
     """Mass and force matrices exactly; A, B1, B2 exactly when M is diagonal, else numerically."""
     model = derived(name)
-    M, F, _ = lagrange_matrices(layout(name))
+    matrices = lagrange_matrices(layout(name))
+    M, F, _ = matrices
     assert is_zero(model.mass_matrix - M) and is_zero(model.forcing - F)
     if model.solved:
-        A, B1, B2 = state_space_lagrange(layout(name))
+        A, B1, B2 = state_space_lagrange(layout(name), matrices=matrices)
         assert is_zero(model.A - A) and is_zero(model.B1 - B1) and is_zero(model.B2 - B2)
     rng = np.random.default_rng(4)
     values = {p: rng.uniform(1.0, 100.0) for p in layout(name).parameters() + layout(name).weights()}
     expected = model.evaluate(values)
-    for key, value in zip(("A", "B1", "B2"), state_space_lagrange(layout(name), values)):
+    for key, value in zip(("A", "B1", "B2"), state_space_lagrange(layout(name), values, matrices)):
         np.testing.assert_allclose(value, expected[key], rtol=1e-12, atol=1e-12, err_msg=key)
 
 

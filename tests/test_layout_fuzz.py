@@ -26,7 +26,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from avabsorber.derive.codegen import render_model
-from avabsorber.derive.equations import derive_model, generalised_matrices
+from avabsorber.derive.equations import derive_model
 from avabsorber.derive.lagrange import generalised_lagrange, lagrange_matrices, state_space_lagrange
 from avabsorber.derive.layout import (
     Acceleration, Actuator, ActuatorForce, Body, Damper, Deflection, Inerter, Layout, LayoutError, Node,
@@ -105,6 +105,10 @@ _NETWORKS = {
                                   Damper(f"n{j}c", t, b, f"cn{j}")), True, True),
 }
 _INERTER_AT_B = ("inerters", "mount")
+# A damper at the road end with no spring in the path (dampers in series, or an inerter then a
+# damper) passes the road velocity straight to the body's force: its acceleration would have an
+# infinite variance and is refused, so, like a single damper, these go between bodies.
+_BETWEEN_BODIES = _INERTER_AT_B + ("dampers", "inerter_damper")
 
 
 def _networks(draw, same_root, between_bodies, elements, names):
@@ -112,7 +116,7 @@ def _networks(draw, same_root, between_bodies, elements, names):
     nodes, outputs = [], []
     for j in range(draw(st.integers(0, 2))):
         kind = draw(st.sampled_from(sorted(_NETWORKS)))
-        pool = between_bodies if kind in _INERTER_AT_B else same_root
+        pool = between_bodies if kind in _BETWEEN_BODIES else same_root
         if not pool:
             continue
         a, b = draw(st.sampled_from(pool))
@@ -152,6 +156,26 @@ def _values(layout, seed):
     return values
 
 
+def _render(layout):
+    """``render_model(layout)``'s text and the model it derived (caught on its way to the template:
+    one derivation, not a second one beside the render's)."""
+    from avabsorber.derive import codegen
+
+    models = []
+
+    def spy(value):
+        model = derive_model(value)
+        if value == layout:  # not the probe layouts of the first reserved_names()
+            models.append(model)
+        return model
+
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(codegen, "derive_model", spy)
+        text = render_model(layout, b"fuzz").text
+    (model,) = models
+    return text, model
+
+
 @FUZZ
 @given(parts=layout_parts(), seed=st.integers(0, 2**32 - 1))
 def test_random_valid_layouts_derive_and_agree(parts, seed):
@@ -159,9 +183,9 @@ def test_random_valid_layouts_derive_and_agree(parts, seed):
     if layout.nodes:
         return _check_nodes_layout(layout, seed)
     with watchdog():
-        model = derive_model(layout)
-        text = render_model(layout, b"fuzz").text
-        M, F, _ = lagrange_matrices(layout)
+        text, model = _render(layout)
+        matrices = lagrange_matrices(layout)
+    M, F, _ = matrices
     assert (M - model.mass_matrix).applyfunc(sp.expand) == sp.zeros(*M.shape)
     assert (F - model.forcing).applyfunc(sp.expand) == sp.zeros(*F.shape)
     namespace = {}
@@ -175,7 +199,7 @@ def test_random_valid_layouts_derive_and_agree(parts, seed):
     for key, value in got.items():
         scale = np.abs(expected[key]).max(initial=1.0)
         np.testing.assert_allclose(value, expected[key], rtol=1e-9, atol=1e-11 * scale, err_msg=key)
-    A_lagrange, B1_lagrange, _ = state_space_lagrange(layout, params)
+    A_lagrange, B1_lagrange, _ = state_space_lagrange(layout, params, matrices)
     np.testing.assert_allclose(A_lagrange, expected["A"], rtol=1e-9, atol=1e-11 * np.abs(expected["A"]).max())
     np.testing.assert_allclose(B1_lagrange, expected["B1"], rtol=1e-9, atol=1e-11)
 
@@ -183,8 +207,8 @@ def test_random_valid_layouts_derive_and_agree(parts, seed):
 def _check_nodes_layout(layout, seed):
     """Generalised matrices equal Lagrange's; the module's response equals Newton's law with node balances."""
     with watchdog():
-        text = render_model(layout, b"fuzz").text
-        ours, theirs = generalised_matrices(layout), generalised_lagrange(layout)
+        text, model = _render(layout)
+        ours, theirs = model.generalised, generalised_lagrange(layout)
     for key in ours:
         assert (ours[key] - theirs[key]).applyfunc(sp.expand) == sp.zeros(*ours[key].shape), key
     namespace = {}
