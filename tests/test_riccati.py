@@ -422,3 +422,85 @@ def test_option_values_are_checked():
         av.solve_care(*args, rtol=-1.0)
     with pytest.raises(TypeError, match=r"return_residual must be True or False; got str 'yes'"):
         av.solve_care(*args, return_residual="yes")
+
+
+@pytest.fixture(scope="module")
+def varied_absorbers():
+    """40 absorber designs with weights over the paper's decades: (A, B2, Q, R, N)."""
+    rng = np.random.default_rng(17)
+    weights = dict(rho1=10 ** rng.uniform(2, 5, 40), rho2=10 ** rng.uniform(1, 4, 40),
+                   rho3=10 ** rng.uniform(-7, -2, 40))
+    A, B1, B2, Q, N, R = plant("absorber", random_absorbers(40, seed=23), weights)
+    return A, B2, Q, R, N
+
+
+def test_a_small_batch_is_solved_in_schur_form_as_accurately_as_the_batched_path(varied_absorbers, monkeypatch):
+    """Batches of at most care._SMALL members: the ordered Schur form, no batched doubling, same answers.
+
+    One design at a time (the path a user's single design takes) against the
+    same designs as one batch of 40 (the doubling) and against SciPy; the
+    ordinary designs never need the batched path (that is what makes a single
+    design cheap), and lqr's gain comes from the same P.
+    """
+    A, B, Q, R, N = varied_absorbers
+    batched, res_batched = av.solve_care(A, B, Q, R, N, return_residual=True)
+    calls = []
+    original = care._solve_flat
+    monkeypatch.setattr(care, "_solve_flat", lambda *a: calls.append(a[0].shape[0]) or original(*a))
+    single = np.array([av.solve_care(A[i], B[i], Q[i], R[i], N[i], return_residual=True) for i in range(40)],
+                      dtype=object)
+    P, res = np.stack(single[:, 0]), single[:, 1].astype(float)
+    assert calls == []
+    assert res.max() <= 1e-13 and res_batched.max() <= 1e-12
+    np.testing.assert_allclose(P, batched, rtol=1e-9, atol=1e-10 * np.abs(batched).max())
+    np.testing.assert_allclose(P, scipy_care(A, B, Q, R, N), rtol=1e-8, atol=1e-9 * np.abs(P).max())
+    few = av.lqr(A[:care._SMALL], B[:care._SMALL], Q[:care._SMALL], R[:care._SMALL], N[:care._SMALL])
+    np.testing.assert_allclose(few.G, np.linalg.solve(R[:care._SMALL], np.transpose(B[:care._SMALL], (0, 2, 1))
+                                                      @ batched[:care._SMALL] + np.transpose(N[:care._SMALL], (0, 2, 1))),
+                               rtol=1e-8)
+    assert calls == []
+
+
+def test_the_small_path_hands_what_it_cannot_prove_to_the_batched_path(varied_absorbers, monkeypatch):
+    """Nothing is accepted on the Schur form's word: members without a proved Hurwitz closed loop, or
+    whose Schur form does not split, are solved and diagnosed by the batched path (same P, same verdicts)."""
+    A, B, Q, R, N = (M[:5] for M in varied_absorbers)
+    expected = av.solve_care(A, B, Q, R, N)
+    monkeypatch.setattr(care, "_cayley_certified", lambda M, g: np.zeros(M.shape[0], dtype=bool))
+    np.testing.assert_allclose(av.solve_care(A, B, Q, R, N), expected, rtol=1e-9)
+    monkeypatch.undo()
+    original = care._schur_care
+
+    def no_split(Ah, G, H):
+        P, d, g, ok = original(Ah, G, H)
+        ok[1::2] = False
+        P[1::2] = np.nan
+        return P, d, g, ok
+
+    monkeypatch.setattr(care, "_schur_care", no_split)
+    np.testing.assert_allclose(av.solve_care(A, B, Q, R, N), expected, rtol=1e-9)
+
+
+def test_small_and_batched_paths_give_the_same_verdicts_on_failing_members():
+    """The cases of test_errors_nan_solves_the_others_and_names_the_failed and hidden axis modes (no
+    stabilising solution, in units 1e-4..1e4): as one small batch and repeated into a batched one."""
+    from test_review_numerics import _hidden_axis_modes
+
+    params = random_absorbers(4, seed=2)
+    A, B1, B2, Q, N, R = plant("absorber", params, WEIGHTS_ACTIVE)
+    A, B2, R = A.copy(), B2.copy(), R.copy()
+    A[1], B2[1] = np.diag([1.0, 2, 3, 4, 5, 6]), np.eye(6)[:, :1]  # an unstable mode the input misses
+    R[2] = -1.0
+    Ah, Bh, Qh, Rh = _hidden_axis_modes(seed=3, size=4)
+    stack = lambda a, b: np.concatenate([a, b])
+    small = tuple(stack(a, b) for a, b in ((A, Ah), (B2, Bh), (Q, Qh), (R, Rh), (N, np.zeros(Bh.shape))))
+    assert small[0].shape[0] <= care._SMALL
+    big = tuple(np.concatenate([M, M]) for M in small)
+    assert big[0].shape[0] > care._SMALL
+    with pytest.warns(numerics.BatchMemberWarning):
+        P1, o1 = av.solve_care(*small, errors="nan", return_outcome=True)
+    with pytest.warns(numerics.BatchMemberWarning):
+        P2, o2 = av.solve_care(*big, errors="nan", return_outcome=True)
+    assert o1.indices == [(1,), (2,), (4,), (5,), (6,), (7,)]
+    assert {k: v for k, v in o2.reasons.items() if k[0] < 8} == o1.reasons
+    np.testing.assert_allclose(P1, P2[:8], rtol=1e-9, atol=0.0)

@@ -118,14 +118,28 @@ def _flag(name: str, value: object) -> bool:
 
 
 def _broadcast(named: dict, cores: dict) -> tuple:
-    """Broadcast the batch axes of named arrays; return (arrays, batch shape)."""
+    """Broadcast the batch axes of named arrays; return (arrays, batch shape).
+
+    The arrays come back as read-only views (broadcast where needed; where
+    every batch shape is already the same, plain views: ``np.broadcast_to``
+    costs a few microseconds each, much of a single small solve).
+    """
+    shapes = [a.shape[: a.ndim - cores[k]] for k, a in named.items()]
+    if all(s == shapes[0] for s in shapes):
+        return {k: _readonly(a) for k, a in named.items()}, shapes[0]
     try:
-        shape = np.broadcast_shapes(*(a.shape[: a.ndim - cores[k]] for k, a in named.items()))
+        shape = np.broadcast_shapes(*shapes)
     except ValueError:
         desc = ", ".join(f"{k} {a.shape}" for k, a in named.items())
         raise ValueError(f"batch shapes do not broadcast: {desc}") from None
     out = {k: np.broadcast_to(a, shape + a.shape[a.ndim - cores[k]:]) for k, a in named.items()}
     return out, shape
+
+
+def _readonly(a: np.ndarray) -> np.ndarray:
+    view = a.view()
+    view.flags.writeable = False
+    return view
 
 
 def _square(name: str, a: np.ndarray, n: int | None = None) -> int:

@@ -137,6 +137,42 @@ def _hurwitz(M: np.ndarray, squarings: int = 24) -> tuple:
     return out, certified
 
 
+def _cayley_certified(M: np.ndarray, g: np.ndarray, squarings: int = 24) -> np.ndarray:
+    """True where the Cayley certificate of :func:`_hurwitz` proves M Hurwitz; no eigenvalue fallback.
+
+    The same proof (||C^(2^j)||_F <= 1/2 while cond_F(M - gI) and every
+    earlier ||C^(2^i)||_F stay below 1e6), for the few members of the
+    small-batch path, with the shift ``g`` (shape (b,), positive) given: any
+    g > 0 makes the proof valid, the caller's estimate of the geometric mean
+    of |eig(M)| makes it short.  No compaction of the stack and no
+    eigenvalues: a few numpy calls per squaring.  False means "not proved",
+    not "unstable": the caller hands such members to the batched path,
+    which decides them with :func:`_stabilising`.
+    """
+    b, n = M.shape[0], M.shape[-1]
+    with np.errstate(all="ignore"):
+        gI = g[:, None, None] * np.eye(n)
+        S = M - gI
+        Si, alive = _inv(S)
+        alive &= _fro(S) * _fro(Si) < 1e6
+        C = (Si @ (M + gI)).reshape(b, n, n)
+        proved = np.zeros(b, dtype=bool)
+        live = np.flatnonzero(alive)
+        if live.size < b:
+            C = C[live]
+        for _ in range(squarings + 1):
+            if live.size == 0:
+                break
+            size = np.vecdot(C.reshape(live.size, -1), C.reshape(live.size, -1))
+            done = size <= 0.25
+            open_ = ~done & (size < 1e12)
+            if np.count_nonzero(open_) < live.size:  # a member decided: the stack shrinks
+                proved[live[done]] = True
+                live, C = live[open_], C[open_]
+            C = C @ C
+    return proved
+
+
 def _error_estimate(A, B, Q, R, N, P) -> np.ndarray:
     from .care import _care_error_estimate  # care builds on this module
 

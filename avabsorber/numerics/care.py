@@ -35,7 +35,8 @@ import numpy as np
 from ._balance import _input_scaling, _scale, _state_scaling, _unscale_P
 from ._checks import (_array, _asymmetric, _broadcast, _flag, _fro, _input_matrix, _nonfinite,
                       _real_option, _square, _transpose)
-from ._refine import _refine, _residual_matrix, _rsolve, _scipy, _stabilising
+from ._refine import _cayley_certified, _refine, _residual_matrix, _rsolve, _scipy, _stabilising
+from ._schur import _schur_care
 from ._sda import _sda
 from ._stabilisability import _diagnose
 from .lyapunov import _solve_stable
@@ -58,6 +59,10 @@ _TARGET = 1e-13
 # Members left above this (or above rtol) after the fast path are solved again in balanced
 # coordinates and by SciPy, keeping the best: at least SciPy's accuracy.
 _GOOD = 1e-12
+# Batches of at most this many members are solved member by member in Schur form first (_solve_small):
+# below it one Schur factorisation costs less than the batched doubling's Python overhead per member
+# (absorber model, per member: 85 us against 97 us at 8 members, 71 us against 60 us at 16).
+_SMALL = 12
 # Newton steps at most for the members of the balanced path (strongly non-normal closed loops, where
 # the Lyapunov corrections are inexact and each step gains less than its quadratic rate).
 _HARD_STEPS = 8
@@ -69,10 +74,17 @@ def _natural_scale(A, Q, P, KRK) -> np.ndarray:
     Under x -> T x (T diagonal), u -> S u and J -> c J, D Res D is unchanged:
     measuring in these units makes the residual independent of the user's.
     """
-    den = (np.abs(np.diagonal(Q, axis1=-2, axis2=-1)) + 2 * np.einsum("...ki,...ki->...i", np.abs(A), np.abs(P))
-           + np.abs(np.diagonal(KRK, axis1=-2, axis2=-1)))
-    floor = np.maximum(den.max(axis=-1, keepdims=True), np.finfo(float).tiny) * 1e-300
+    den = np.abs(_diagonal(Q)) + 2 * np.vecdot(np.abs(A), np.abs(P), axis=-2) + np.abs(_diagonal(KRK))
+    floor = np.maximum(np.maximum.reduce(den, axis=-1, keepdims=True), np.finfo(float).tiny) * 1e-300
     return 1.0 / np.sqrt(np.maximum(den, floor))
+
+
+def _diagonal(M: np.ndarray) -> np.ndarray:
+    """The diagonals of a stack (a strided view of a C-contiguous stack; np.diagonal costs ten times more)."""
+    n = M.shape[-1]
+    if M.flags.c_contiguous:
+        return M.reshape(M.shape[:-2] + (n * n,))[..., :: n + 1]
+    return np.diagonal(M, axis1=-2, axis2=-1)
 
 
 def _dscaled(M: np.ndarray, d: np.ndarray) -> np.ndarray:
@@ -118,12 +130,32 @@ def _care_residual(A, B, Q, R, N, P) -> np.ndarray:
 
     in the Frobenius norm.  It does not change when states, inputs or the cost
     are rescaled by diagonal matrices, so neither does any verdict taken on it.
+    The four norms are taken together, from one stack (a few numpy calls
+    whatever the batch: this measure is most of the small-batch path's cost).
     """
     with np.errstate(all="ignore"):
-        res, KRK, PA = _residual_matrix(A, B, Q, R, N, P)
-        d = _natural_scale(A, Q, P, KRK)
-        scale = _fro(_dscaled(Q, d)) + 2 * _fro(_dscaled(PA, d)) + _fro(_dscaled(KRK, d))
-        return _fro(_dscaled(res, d)) / np.maximum(scale, np.finfo(float).tiny)
+        terms = _residual_terms(A, B, Q, R, N, P)
+        res, Qb, PA, KRK = terms
+        d = _natural_scale(A, Qb, P, KRK)
+        terms *= d[..., :, None] * d[..., None, :]
+        flat = terms.reshape(terms.shape[:-2] + (terms.shape[-1] ** 2,))
+        r, q, pa, krk = np.sqrt(np.vecdot(flat, flat))
+        return r / np.maximum(q + 2 * pa + krk, np.finfo(float).tiny)
+
+
+def _residual_terms(A, B, Q, R, N, P) -> np.ndarray:
+    """One stack (4, *batch, n, n) of Res(P), Q, P A and K R^-1 K^T (eq. 15): the terms the residual weighs."""
+    PB = P @ B
+    terms = np.empty((4,) + np.broadcast_shapes(PB.shape[:-2], A.shape[:-2], Q.shape[:-2]) + A.shape[-2:])
+    res, Qb, PA, KRK = terms
+    Qb[...] = Q
+    np.matmul(P, A, out=PA)
+    K = np.add(PB, N, out=PB)
+    np.matmul(K, _rsolve(R, _transpose(K)), out=KRK)
+    np.add(_transpose(PA), PA, out=res)
+    res -= KRK
+    res += Q
+    return terms
 
 
 def care_error_estimate(A, B, Q, R, N, P) -> np.ndarray:
@@ -249,13 +281,14 @@ def _checked(A, B, Q, R, N, lqr: bool) -> tuple:
     b = A.shape[0]
     code = np.zeros(b, dtype=np.int8)
     detail = np.full(b, np.nan)
-    for k, M in enumerate((A, B, Q, R, N)):
-        code[(code == 0) & _nonfinite(M, 2)] = _FINITE + k
-    code[(code == 0) & _asymmetric(Q)] = _QSYM
-    code[(code == 0) & _asymmetric(R)] = _RSYM
+    if not _plainly_valid(A, B, Q, R, N):  # a member fails or is symmetric only to a tolerance: member by member
+        for k, M in enumerate((A, B, Q, R, N)):
+            code[(code == 0) & _nonfinite(M, 2)] = _FINITE + k
+        code[(code == 0) & _asymmetric(Q)] = _QSYM
+        code[(code == 0) & _asymmetric(R)] = _RSYM
     live = np.flatnonzero(code == 0)
     if live.size:
-        Rl = R[live]
+        Rl = R if live.size == b else R[live]
         smallest = Rl[:, 0, 0] if Rl.shape[-1] == 1 else np.linalg.eigvalsh(Rl)[:, 0]
         bad = ~(smallest > 0)
         code[live[bad]], detail[live[bad]] = _RPD, smallest[bad]
@@ -266,6 +299,17 @@ def _checked(A, B, Q, R, N, lqr: bool) -> tuple:
             bad = np.isfinite(low)
             code[live[bad]], detail[live[bad]] = _COST, low[bad]
     return code, detail
+
+
+def _plainly_valid(A, B, Q, R, N) -> bool:
+    """Every member finite, with Q and R exactly symmetric: then no member fails these checks.
+
+    One test of the whole block (a handful of numpy calls, not a few per check
+    and member); when it fails, :func:`_checked` runs the per-member checks,
+    so the verdicts are the same either way.
+    """
+    return (all(np.isfinite(M).all() for M in (A, B, Q, R, N))
+            and bool((Q == _transpose(Q)).all()) and bool((R == _transpose(R)).all()))
 
 
 def _cost_low(Q, R, N) -> np.ndarray:
@@ -293,12 +337,14 @@ def _cost_low(Q, R, N) -> np.ndarray:
     return out
 
 
-def _care_chunk(A, B, Q, R, N, rtol: float, lqr: bool) -> tuple:
+def _care_chunk(A, B, Q, R, N, rtol: float, lqr: bool, small: bool = False) -> tuple:
     """One block of a batch, start to end: (P, residual, code, detail, G or None).
 
     Checks values, solves the members that pass and diagnoses those it
     cannot solve (codes of ``_KINDS``); NaN where a member failed.  A
     module-level function of arrays only, so worker processes can run it.
+    ``small``: the whole batch is small (:data:`_SMALL`), so the members
+    are first solved by :func:`_solve_small`.
     """
     b, n, m = B.shape
     A, B, Q, R, N = (np.ascontiguousarray(M) for M in (A, B, Q, R, N))
@@ -307,7 +353,8 @@ def _care_chunk(A, B, Q, R, N, rtol: float, lqr: bool) -> tuple:
     res = np.full(b, np.nan)
     idx = np.flatnonzero(code == 0)
     if idx.size:
-        Pm, rm, codes, details = _solve_flat(A[idx], B[idx], Q[idx], R[idx], N[idx], rtol)
+        sub = (A, B, Q, R, N) if idx.size == b else (A[idx], B[idx], Q[idx], R[idx], N[idx])
+        Pm, rm, codes, details = (_solve_small if small else _solve_flat)(*sub, rtol)
         code[idx], detail[idx] = codes, details
         keep = codes == 0
         P[idx[keep]], res[idx[keep]] = Pm[keep], rm[keep]
@@ -327,8 +374,11 @@ def _run(A, B, Q, R, N, shape: tuple, rtol: float, lqr: bool, workers) -> tuple:
     G = np.empty((b, m, n)) if lqr else None
     named = (A, B, Q, R, N)
 
+    # the path is chosen from the whole batch, never per chunk: the same results for any number of workers
+    small = b <= _SMALL
+
     def inputs(part: slice) -> tuple:
-        return tuple(_block(M, shape, part) for M in named) + (rtol, lqr)
+        return tuple(_block(M, shape, part) for M in named) + (rtol, lqr, small)
 
     def write(part: slice, out: tuple) -> None:
         P[part], res[part], code[part], detail[part] = out[:4]
@@ -449,6 +499,42 @@ def _solve_flat(A, B, Q, R, N, rtol) -> tuple:
     if hard.size:
         P[hard], res[hard], code[hard], detail[hard] = _solve_balanced(
             A[hard], B[hard], Q[hard], R[hard], N[hard], P[hard], res[hard], rtol)
+    return P, res, code, detail
+
+
+def _solve_small(A, B, Q, R, N, rtol) -> tuple:
+    """(P, residual, code, detail) as :func:`_solve_flat`, for the members of a small batch.
+
+    The ordered Schur form of the balanced Hamiltonian (:mod:`._schur`), one
+    member at a time.  A member is kept when its units-free residual is at
+    most min(rtol, 1e-12) (Newton steps, :func:`._refine._refine`, above
+    1e-13, as on the batched path) and its closed loop is proved Hurwitz in
+    the balanced coordinates (:func:`._refine._cayley_certified`); every
+    other member is solved by :func:`_solve_flat`, which also diagnoses it.
+    """
+    b, n, m = B.shape
+    with np.errstate(all="ignore"):
+        Ah, G, H = _hamiltonian(A, B, Q, R, N)
+        P, d, g, ok = _schur_care(Ah, G, H)
+        res = np.full(b, np.inf)
+        good = np.zeros(b, dtype=bool)
+        idx = np.flatnonzero(ok)
+        if idx.size:
+            sub = (A, B, Q, R, N) if idx.size == b else (A[idx], B[idx], Q[idx], R[idx], N[idx])
+            Pi, di, gi = (P, d, g) if idx.size == b else (P[idx], d[idx], g[idx])
+            res[idx] = _care_residual(*sub, Pi)
+            # the closed loop in the balanced coordinates, D^-1 Acl D
+            Acl = sub[0] - sub[1] @ _rsolve(sub[3], _transpose(Pi @ sub[1] + sub[4]))
+            good[idx] = _cayley_certified(Acl * (di[:, None, :] / di[:, :, None]), gi)
+    refine = np.flatnonzero(good & ~(res <= _TARGET))
+    if refine.size:
+        Pr, rr = P[refine], res[refine]
+        _refine(A[refine], B[refine], Q[refine], R[refine], N[refine], Pr, rr, _TARGET, _care_residual)
+        P[refine], res[refine] = Pr, rr
+    code, detail = np.zeros(b, dtype=np.int8), np.full(b, np.nan)
+    rest = np.flatnonzero(~(good & (res <= min(rtol, _GOOD))))
+    if rest.size:
+        P[rest], res[rest], code[rest], detail[rest] = _solve_flat(A[rest], B[rest], Q[rest], R[rest], N[rest], rtol)
     return P, res, code, detail
 
 
