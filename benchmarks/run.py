@@ -7,7 +7,11 @@ Usage::
 
 Each section prints rows of: routine, batch size, time, the ratio baseline /
 ours and the baseline's time.  Times are the best of a few repeats, on this
-machine, now; the README quotes a run of this script.
+machine, now; the README quotes a run of this script.  In the riccati,
+lyapunov, scaling and cars sections ours and the baselines are timed in
+alternating rounds (best of k each, calls repeated to about 2 ms per sample),
+so a change of load on a shared machine moves both sides of a ratio alike;
+the header prints the load average and the BLAS thread setting.
 
 Baselines are loops of one solve per design.  Each runs at its best setting,
 BLAS/OpenMP threads pinned to 1 (threadpoolctl: for 6x6 matrices threads only
@@ -50,9 +54,9 @@ def best(fn, repeat: int = 3) -> float:
 
 def row(section, routine, batch, ours, baseline=None, baseline_name="", extra=""):
     ROWS.append((section, routine, batch, ours, baseline, baseline_name, extra))
-    ratio = f"{baseline / ours:9.1f}x" if baseline else "         "
-    base = f"{baseline * 1e3:10.1f} ms ({baseline_name})" if baseline else ""
-    print(f"{section:9s} {routine:38s} {batch:>8} {ours * 1e3:10.2f} ms {ratio} {base} {extra}", flush=True)
+    ratio = f"{baseline / ours:9.2f}x" if baseline else "          "
+    base = f"{baseline * 1e3:10.3f} ms ({baseline_name})" if baseline else ""
+    print(f"{section:9s} {routine:38s} {batch:>8} {ours * 1e3:10.3f} ms {ratio} {base} {extra}", flush=True)
 
 
 def _command(*args: str) -> None:
@@ -140,27 +144,65 @@ def _pinned():
     return threadpool_limits(limits=1)
 
 
-def _loop_time(fn, size: int, limit: int) -> float:
-    """Time of ``fn(i)`` for i < min(size, limit), scaled to ``size`` members."""
+def _calibrated(fn, target: float = 2e-3):
+    """``fn`` repeated often enough that one sample takes about ``target`` seconds; returns (sample, calls)."""
+    t0 = time.perf_counter()
+    fn()
+    calls = max(1, int(target / max(time.perf_counter() - t0, 1e-7)))
+
+    def sample() -> float:
+        fn()  # untimed: the switch from the previous sample (thread settings, caches) is not charged to this one
+        t0 = time.perf_counter()
+        for _ in range(calls):
+            fn()
+        return (time.perf_counter() - t0) / calls
+
+    return sample
+
+
+def _interleaved(ours: dict, baselines: dict, size: int, limit: int, repeat: int = 5) -> tuple:
+    """Best-of-``repeat`` times per call, ours and baselines alternating round by round.
+
+    ``ours``: {name: fn()} for the whole batch, at the default threads.
+    ``baselines``: {name: fn(i)} for one member; each is timed on a loop over
+    min(size, limit) members (scaled to ``size``) with BLAS/OpenMP pinned to
+    one thread, in the same rounds as ours, so a change of machine load moves
+    both sides of a ratio alike; then, in rounds of their own, at the default
+    threads (secondary figures).  Returns
+    ({name: ours time}, {name: (pinned, default)}).
+    """
+    from threadpoolctl import threadpool_limits
+
     n = min(size, limit)
-    return best(lambda: [fn(i) for i in range(n)], repeat=7 if n <= 100 else 1) * size / n
-
-
-def _baselines(fns: dict, size: int, limit: int) -> dict:
-    """{name: (pinned time, default-threads time)} of per-member loops."""
-    out = {}
-    for name, fn in fns.items():
-        with _pinned():
-            pinned = _loop_time(fn, size, limit)
-        out[name] = (pinned, _loop_time(fn, size, limit))
-    return out
+    scale = size / n
+    loops = {name: (lambda fn=fn: [fn(i) for i in range(n)]) for name, fn in baselines.items()}
+    with threadpool_limits(limits=1):
+        samples = {("pinned", k): _calibrated(fn) for k, fn in loops.items()}
+    samples |= {("ours", k): _calibrated(fn) for k, fn in ours.items()}
+    samples |= {("default", k): _calibrated(fn) for k, fn in loops.items()}
+    times = dict.fromkeys(samples, np.inf)
+    # ours and the pinned baselines alternate; the default-thread baselines run afterwards: their BLAS
+    # threads keep spinning for a while after a call and would slow whatever is timed next
+    for phase in (("ours", "pinned"), ("default",)):
+        for _ in range(repeat):
+            for key, sample in samples.items():
+                if key[0] not in phase:
+                    continue
+                if key[0] == "pinned":
+                    with threadpool_limits(limits=1):
+                        t = sample()
+                else:
+                    t = sample()
+                times[key] = min(times[key], t)
+    return ({k: times[("ours", k)] for k in ours},
+            {k: (times[("pinned", k)] * scale, times[("default", k)] * scale) for k in baselines})
 
 
 def _report_baselines(section: str, routine: str, size: int, ours: float, baselines: dict, extra: str) -> None:
     """One row per baseline at its best (pinned) setting; the default-threads ratio beside it."""
     for name, (pinned, default) in baselines.items():
         row(section, routine, size, ours, pinned, f"{name}, 1 BLAS thread",
-            f"default threads {default / ours:.1f}x ({default * 1e3:.0f} ms); {extra}")
+            f"default threads {default / ours:.1f}x ({default * 1e3:.2f} ms); {extra}")
 
 
 def _slycot_care(A, B, Q, R, N):
@@ -186,30 +228,28 @@ def section_riccati(args) -> None:
     for size in args.riccati_batches:
         A, B1, B2, Q, N, R = _absorber_plants(size)
         P, res = av.solve_care(A, B2, Q, R, N, return_residual=True)
-        t_ours = best(lambda: av.solve_care(A, B2, Q, R, N), repeat=7 if size <= 100 else 3)
-        t_one = best(lambda: av.solve_care(A, B2, Q, R, N, workers=1), repeat=7 if size <= 100 else 3)
-        row("riccati", "solve_care (SDA), workers=1", size, t_one, t_ours, "ours with default workers",
-            "ratio: default workers / one worker")
         check = range(0, size, max(1, size // 100))
         Ps = np.array([sl.solve_continuous_are(A[i], B2[i], Q[i], R[i], s=N[i]) for i in check])
         Pslicot = np.array([_slycot_care(A[i], B2[i], Q[i], R[i], N[i]) for i in check])
         err = _rel_err(P[list(check)], Ps)
         err_slicot = _rel_err(Pslicot, Ps)
-        baselines = _baselines({
+        ours, baselines = _interleaved({
+            "default": lambda: av.solve_care(A, B2, Q, R, N),
+            "one": lambda: av.solve_care(A, B2, Q, R, N, workers=1),
+            "lqr": lambda: av.lqr(A, B2, Q, R, N),
+        }, {
             "slycot sb02md loop (SLICOT)": lambda i: _slycot_care(A[i], B2[i], Q[i], R[i], N[i]),
             "scipy solve_continuous_are loop": lambda i: sl.solve_continuous_are(A[i], B2[i], Q[i], R[i], s=N[i]),
             "control.lqr loop (backend: slycot)": lambda i: control.lqr(A[i], B2[i], Q[i], R[i], N[i], method="slycot"),
-        }, size, args.loop_limit)
-        _report_baselines("riccati", "solve_care (SDA)", size, t_ours, baselines,
+        }, size, args.loop_limit, repeat=7 if size <= 100 else 3)
+        path = "Schur, batch <= 12" if size <= 12 else "SDA"
+        row("riccati", f"solve_care ({path}), workers=1", size, ours["one"], ours["default"],
+            "ours with default workers", "ratio: default workers / one worker")
+        _report_baselines("riccati", f"solve_care ({path})", size, ours["default"], baselines,
                           f"max residual {res.max():.1e}, max |P - P_scipy|/|P| {err:.1e} "
                           f"(slycot vs scipy {err_slicot:.1e})")
-    size = args.riccati_batches[-1]
-    A, B1, B2, Q, N, R = _absorber_plants(size)
-    t_lqr = best(lambda: av.lqr(A, B2, Q, R, N))
-    baselines = _baselines({"control.lqr loop (backend: slycot)":
-                            lambda i: control.lqr(A[i], B2[i], Q[i], R[i], N[i], method="slycot")},
-                           size, args.loop_limit)
-    _report_baselines("riccati", "lqr (P and G)", size, t_lqr, baselines, "")
+        _report_baselines("riccati", f"lqr, P and G ({path})", size, ours["lqr"],
+                          {k: v for k, v in baselines.items() if k.startswith("control")}, "")
 
 
 def section_lyapunov(args) -> None:
@@ -223,16 +263,18 @@ def section_lyapunov(args) -> None:
     X = av.state_covariance(A, B1)
     BBt = B1 @ np.transpose(B1, (0, 2, 1))
     res = av.lyapunov_residual(A, X, BBt)
-    t_ours = best(lambda: av.state_covariance(A, B1))
-    t_one = best(lambda: av.state_covariance(A, B1, workers=1))
-    row("lyapunov", "state_covariance, workers=1", size, t_one, t_ours, "ours with default workers",
-        "ratio: default workers / one worker")
     # sb03md solves op(A)^T X + X op(A) = scale C; trana="T" gives A X + X A^T = -B B^T
     # It returns (A, U, X, scale, sep, ferr, w); the check below compares X on a few members.
-    baselines = _baselines({
+    ours, baselines = _interleaved({
+        "default": lambda: av.state_covariance(A, B1),
+        "one": lambda: av.state_covariance(A, B1, workers=1),
+    }, {
         "slycot sb03md loop (SLICOT)": lambda i: sb03md57(A[i].copy(), C=-BBt[i], dico="C", trana="T")[2],
         "scipy solve_continuous_lyapunov loop": lambda i: sl.solve_continuous_lyapunov(A[i], -BBt[i]),
-    }, size, args.loop_limit)
+    }, size, args.loop_limit, repeat=3)
+    t_ours = ours["default"]
+    row("lyapunov", "state_covariance, workers=1", size, ours["one"], t_ours, "ours with default workers",
+        "ratio: default workers / one worker")
     Xs = np.array([sb03md57(A[i].copy(), C=-BBt[i], dico="C", trana="T")[2] for i in range(0, size, 997)])
     err = _rel_err(X[::997], Xs)
     _report_baselines("lyapunov", "state_covariance (Smith doubling)", size, t_ours, baselines,
@@ -259,17 +301,18 @@ def section_scaling(args) -> None:
         A, B, Q, R = _random_stabilisable(n, size)
         N = np.zeros(B.shape)
         P, res = av.solve_care(A, B, Q, R, return_residual=True)
-        t_ours = best(lambda: av.solve_care(A, B, Q, R), repeat=3)
-        t_one = best(lambda: av.solve_care(A, B, Q, R, workers=1), repeat=3)
         check = range(0, size, max(1, size // 20))
         Ps = np.array([sl.solve_continuous_are(A[i], B[i], Q[i], R[i]) for i in check])
         err = _rel_err(P[list(check)], Ps)
-        baselines = _baselines({
+        ours, baselines = _interleaved({
+            "default": lambda: av.solve_care(A, B, Q, R),
+            "one": lambda: av.solve_care(A, B, Q, R, workers=1),
+        }, {
             "slycot sb02md loop (SLICOT)": lambda i: _slycot_care(A[i], B[i], Q[i], R[i], N[i]),
             "scipy solve_continuous_are loop": lambda i: sl.solve_continuous_are(A[i], B[i], Q[i], R[i]),
-        }, size, min(args.loop_limit, 200))
-        _report_baselines("scaling", f"solve_care n={n}", size, t_ours, baselines,
-                          f"workers=1 {t_one * 1e3:.0f} ms; target >= 3x scipy (n <= 24); max residual "
+        }, size, min(args.loop_limit, 200), repeat=3)
+        _report_baselines("scaling", f"solve_care n={n}", size, ours["default"], baselines,
+                          f"workers=1 {ours['one'] * 1e3:.0f} ms; target >= 3x scipy (n <= 24); max residual "
                           f"{res.max():.1e}, max |P - P_scipy|/|P| {err:.1e}")
 
 
@@ -355,14 +398,14 @@ def section_cars(args) -> None:
     A, B1, B2 = (np.ascontiguousarray(x) for x in model.state_space(**values))
     Q, N, R = (np.ascontiguousarray(x) for x in model.cost(**values, **weights))
     design = av.lqr(A, B2, Q, R, N)
-    t_ours = best(lambda: av.lqr(A, B2, Q, R, N), repeat=2)
     check = range(0, size, max(1, size // 20))
     Ps = np.array([sl.solve_continuous_are(A[i], B2[i], Q[i], R[i], s=N[i]) for i in check])
     err = _rel_err(design.P[list(check)], Ps)
-    baselines = _baselines({
+    ours, baselines = _interleaved({"lqr": lambda: av.lqr(A, B2, Q, R, N)}, {
         "slycot sb02md loop (SLICOT)": lambda i: _slycot_care(A[i], B2[i], Q[i], R[i], N[i]),
         "scipy solve_continuous_are loop": lambda i: sl.solve_continuous_are(A[i], B2[i], Q[i], R[i], s=N[i]),
-    }, size, min(args.loop_limit, 500))
+    }, size, min(args.loop_limit, 500), repeat=2)
+    t_ours = ours["lqr"]
     _report_baselines("cars", f"lqr full_car_absorbers (n={A.shape[-1]}, m={B2.shape[-1]})", size, t_ours,
                       baselines, f"target >= 3x scipy; max |P - P_scipy|/|P| {err:.1e}")
 
@@ -375,7 +418,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("sections", nargs="*", default=[], help=f"any of {', '.join(SECTIONS)}")
     parser.add_argument("--size-codegen", type=int, default=100_000)
-    parser.add_argument("--riccati-batches", type=int, nargs="+", default=[1, 100, 10_000])
+    parser.add_argument("--riccati-batches", type=int, nargs="+", default=[1, 8, 100, 10_000])
     parser.add_argument("--size-lyapunov", type=int, default=10_000)
     parser.add_argument("--size-scaling", type=int, default=1000)
     parser.add_argument("--size-cars", type=int, default=10_000)
@@ -387,8 +430,13 @@ def main() -> None:
     args = parser.parse_args()
     import scipy
 
+    from threadpoolctl import threadpool_info
+
     print(f"python {sys.version.split()[0]}, numpy {np.__version__}, scipy {scipy.__version__}, "
-          f"{os.cpu_count()} cores")
+          f"{os.cpu_count()} cores, load average {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
+    blas = ", ".join(f"{i['internal_api']} {i['num_threads']} threads" for i in threadpool_info())
+    print(f"BLAS/OpenMP at the default setting: {blas or 'none found'}; baselines run pinned to 1 thread "
+          "(and at the default, in the same rounds); ours and the baselines alternate, best of k each")
     print(f"{'section':9s} {'routine':38s} {'batch':>8} {'time':>13} {'ratio':>10} baseline")
     for name in args.sections or SECTIONS:
         if name not in SECTIONS:
