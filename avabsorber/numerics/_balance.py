@@ -103,19 +103,20 @@ def _osborne(A: np.ndarray, sweeps: int = 12) -> np.ndarray:
     M = np.abs(np.moveaxis(A, 0, -1))  # (n, n, b), a copy
     idx = np.arange(n)
     M[idx, idx] = 0.0
-    logs = np.zeros((n, b))
+    logs = np.zeros((n, b), dtype=np.int32)
     with np.errstate(all="ignore"):
         for _ in range(sweeps):
             moved = False
             for i in range(n):
-                f = np.round(0.5 * np.log2(M[i].sum(axis=0) / M[:, i].sum(axis=0)))
-                f[~np.isfinite(f)] = 0.0  # an empty row or column (or NaN data): leave the state
-                if f.any():
+                # r / c = m 2^k with m in [1/2, 1): the power of two nearest sqrt(r / c) is 2^(k // 2), and
+                # frexp gives k = 0 for 0, inf and NaN (an empty row or column, or NaN data: the state stays)
+                f = np.frexp(M[i].sum(axis=0) / M[:, i].sum(axis=0))[1] >> 1
+                if np.count_nonzero(f):
                     moved = True
                     logs[i] += f
-                    e = np.exp2(f)
+                    e = np.ldexp(1.0, f)
                     M[:, i] *= e
                     M[i] /= e
             if not moved:
                 break
-    return np.exp2(logs.T)
+    return np.ldexp(1.0, logs.T)

@@ -341,12 +341,16 @@ def _covariance_chunk(A, B, W) -> tuple:
     for k, M in enumerate((A, B, W)):
         code[(code == 0) & _nonfinite(M, 2)] = k + 1
     code[(code == 0) & _asymmetric(W)] = 4
-    with np.errstate(invalid="ignore"):
-        vals, vecs = np.linalg.eigh(np.where(np.isfinite(W), W, 0.0))
+    Wf = np.where(np.isfinite(W), W, 0.0)
+    if W.shape[-1] == 1:  # one noise input: W is its own eigenvalue (no LAPACK call per member)
+        vals = Wf[..., 0]
+    else:
+        vals, vecs = np.linalg.eigh(Wf)
     scale = np.abs(vals).max(axis=-1, initial=0.0)
     code[(code == 0) & (vals.min(axis=-1, initial=0.0) < -1e-12 * scale)] = 5
     # Factor B W B^T = F F^T so the solver starts from a low-rank term.
-    F = B @ (vecs * np.sqrt(np.maximum(vals, 0.0))[..., None, :])
+    root = np.sqrt(np.maximum(vals, 0.0))[..., None, :]
+    F = B * root if W.shape[-1] == 1 else B @ (vecs * root)
     return _solve_members(A, code, 6, F=F), code
 
 
