@@ -40,6 +40,37 @@ def pytest_unconfigure(config):
         shutil.rmtree(folder, ignore_errors=True)
 
 
+# The suite's longest pieces, handed out first and longest first (CPU seconds measured on the
+# 2-core machine, in a comment): pyproject runs pytest-xdist with --dist loadgroup and
+# --no-loadscope-reorder, so work goes to the two workers in collection order, and with these at
+# the front the short tests fill in at the end and neither worker waits long for the other. A
+# group (xdist_group) is one piece, placed where its first test is. Only the order changes: a
+# test not listed, or listed by a name that no longer exists, runs in its place as before.
+FIRST = (
+    "tests/test_codegen.py::test_generated_folder_is_up_to_date",  # the catalogue render, 6 s, shared
+    "tests/test_packaging.py::",  # group "wheel": build, install, derive --check of the copy, 11 s
+    "tests/test_notebooks.py::test_notebook_executes_and_shows_its_figures",  # group "notebooks", 10 s
+    "tests/test_cli.py::",  # group "reproduction" (with test_reproduce.py), 8 s
+    "tests/test_layout_fuzz.py::test_random_valid_layouts_derive_and_agree",  # 6 s
+    "tests/test_design_sweep.py::test_sweep_on_a_local_dask_cluster",  # 3 s
+    "tests/test_user_layout.py::test_readme_example_runs",  # 3 s
+    "tests/test_codegen.py::test_every_template_field_is_escaped_or_refused",  # 2 s
+    "tests/test_readme.py::test_the_ride_example_runs_and_prints_finite_numbers",  # 2 s
+    "tests/test_review_vehicle.py::test_long_simulations_agree_with_the_stationary_variances_of_every_shipped_model[series_inerter",
+)
+
+
+def pytest_collection_modifyitems(config, items):
+    """The pieces of :data:`FIRST` first, in its order; every other test keeps its place (stable sort).
+
+    Each worker collects, and they must agree: the order depends on the node ids only.
+    """
+    def rank(item):
+        return next((i for i, prefix in enumerate(FIRST) if item.nodeid.startswith(prefix)), len(FIRST))
+
+    items[:] = sorted(items, key=rank)
+
+
 @pytest.fixture
 def root() -> Path:
     return ROOT

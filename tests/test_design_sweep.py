@@ -53,7 +53,9 @@ def test_sweep_grid_shapes_and_chunking_agree():
                  **p, rho1=5e4, rho2=5e3, rho3=rho3)
     b = av.sweep("absorber", active=True, W=1.0, chunk_size=1000, **p, rho1=5e4, rho2=5e3, rho3=rho3)
     assert a.J.shape == (9, 4)
-    np.testing.assert_array_equal(a.J, b.J)
+    # Not bit for bit: solve_care takes the Schur path for batches of at most 12 members and the
+    # batched path above, so chunks of 5 and one chunk of 36 differ by rounding (2.7e-15 seen).
+    np.testing.assert_allclose(a.J, b.J, rtol=1e-13, atol=0)
     assert calls[-1] == (8, 8) and len(calls) == 8
 
 
