@@ -233,16 +233,19 @@ def section_riccati(args) -> None:
         Pslicot = np.array([_slycot_care(A[i], B2[i], Q[i], R[i], N[i]) for i in check])
         err = _rel_err(P[list(check)], Ps)
         err_slicot = _rel_err(Pslicot, Ps)
+        # batch 1: one design without batch axes, as a user passes it (the Schur path); a batch of one
+        # member takes the doubling like any batch
+        mine = (A[0], B2[0], Q[0], R[0], N[0]) if size == 1 else (A, B2, Q, R, N)
         ours, baselines = _interleaved({
-            "default": lambda: av.solve_care(A, B2, Q, R, N),
-            "one": lambda: av.solve_care(A, B2, Q, R, N, workers=1),
-            "lqr": lambda: av.lqr(A, B2, Q, R, N),
+            "default": lambda: av.solve_care(*mine),
+            "one": lambda: av.solve_care(*mine, workers=1),
+            "lqr": lambda: av.lqr(*mine),
         }, {
             "slycot sb02md loop (SLICOT)": lambda i: _slycot_care(A[i], B2[i], Q[i], R[i], N[i]),
             "scipy solve_continuous_are loop": lambda i: sl.solve_continuous_are(A[i], B2[i], Q[i], R[i], s=N[i]),
             "control.lqr loop (backend: slycot)": lambda i: control.lqr(A[i], B2[i], Q[i], R[i], N[i], method="slycot"),
         }, size, args.loop_limit, repeat=7 if size <= 100 else 3)
-        path = "Schur, batch <= 12" if size <= 12 else "SDA"
+        path = "Schur, one design" if size == 1 else "SDA"
         row("riccati", f"solve_care ({path}), workers=1", size, ours["one"], ours["default"],
             "ours with default workers", "ratio: default workers / one worker")
         _report_baselines("riccati", f"solve_care ({path})", size, ours["default"], baselines,

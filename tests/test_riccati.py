@@ -434,37 +434,37 @@ def varied_absorbers():
     return A, B2, Q, R, N
 
 
-def test_a_small_batch_is_solved_in_schur_form_as_accurately_as_the_batched_path(varied_absorbers, monkeypatch):
-    """Batches of at most care._SMALL members: the ordered Schur form, no batched doubling, same answers.
+def test_a_single_design_is_solved_in_schur_form_as_accurately_as_the_batched_path(varied_absorbers, monkeypatch):
+    """A call without batch axes: the ordered Schur form, no batched doubling, the same answers.
 
-    One design at a time (the path a user's single design takes) against the
-    same designs as one batch of 40 (the doubling) and against SciPy; the
-    ordinary designs never need the batched path (that is what makes a single
-    design cheap), and lqr's gain comes from the same P.
+    One design at a time (as a user's single design) against the same designs
+    as one batch (the doubling) and against SciPy; the ordinary designs never
+    need the batched path (that is what makes a single design cheap), and
+    lqr's gain comes from the same P.  A batch, even of one member, takes the
+    doubling: a member's result never depends on how a caller splits a batch.
     """
     A, B, Q, R, N = varied_absorbers
     batched, res_batched = av.solve_care(A, B, Q, R, N, return_residual=True)
     calls = []
     original = care._solve_flat
     monkeypatch.setattr(care, "_solve_flat", lambda *a: calls.append(a[0].shape[0]) or original(*a))
-    single = np.array([av.solve_care(A[i], B[i], Q[i], R[i], N[i], return_residual=True) for i in range(40)],
-                      dtype=object)
-    P, res = np.stack(single[:, 0]), single[:, 1].astype(float)
+    single = [av.solve_care(A[i], B[i], Q[i], R[i], N[i], return_residual=True) for i in range(40)]
+    P, res = np.stack([s[0] for s in single]), np.array([s[1] for s in single])
+    gains = np.stack([av.lqr(A[i], B[i], Q[i], R[i], N[i]).G for i in range(0, 40, 8)])
     assert calls == []
     assert res.max() <= 1e-13 and res_batched.max() <= 1e-12
     np.testing.assert_allclose(P, batched, rtol=1e-9, atol=1e-10 * np.abs(batched).max())
     np.testing.assert_allclose(P, scipy_care(A, B, Q, R, N), rtol=1e-8, atol=1e-9 * np.abs(P).max())
-    few = av.lqr(A[:care._SMALL], B[:care._SMALL], Q[:care._SMALL], R[:care._SMALL], N[:care._SMALL])
-    np.testing.assert_allclose(few.G, np.linalg.solve(R[:care._SMALL], np.transpose(B[:care._SMALL], (0, 2, 1))
-                                                      @ batched[:care._SMALL] + np.transpose(N[:care._SMALL], (0, 2, 1))),
-                               rtol=1e-8)
-    assert calls == []
+    T = lambda M: np.transpose(M, (0, 2, 1))
+    np.testing.assert_allclose(gains, np.linalg.solve(R[::8], T(B[::8]) @ batched[::8] + T(N[::8])), rtol=1e-8)
+    np.testing.assert_array_equal(av.solve_care(A[:1], B[:1], Q[:1], R[:1], N[:1])[0], batched[0])
+    assert calls == [1]
 
 
-def test_the_small_path_hands_what_it_cannot_prove_to_the_batched_path(varied_absorbers, monkeypatch):
-    """Nothing is accepted on the Schur form's word: members without a proved Hurwitz closed loop, or
-    whose Schur form does not split, are solved and diagnosed by the batched path (same P, same verdicts)."""
-    A, B, Q, R, N = (M[:5] for M in varied_absorbers)
+def test_the_single_design_path_hands_what_it_cannot_prove_to_the_batched_path(varied_absorbers, monkeypatch):
+    """Nothing is accepted on the Schur form's word: a design without a proved Hurwitz closed loop, or
+    whose Schur form does not split, is solved and diagnosed by the batched path (same P)."""
+    A, B, Q, R, N = (M[3] for M in varied_absorbers)
     expected = av.solve_care(A, B, Q, R, N)
     monkeypatch.setattr(care, "_cayley_certified", lambda M, g: np.zeros(M.shape[0], dtype=bool))
     np.testing.assert_allclose(av.solve_care(A, B, Q, R, N), expected, rtol=1e-9)
@@ -473,17 +473,15 @@ def test_the_small_path_hands_what_it_cannot_prove_to_the_batched_path(varied_ab
 
     def no_split(Ah, G, H):
         P, d, g, ok = original(Ah, G, H)
-        ok[1::2] = False
-        P[1::2] = np.nan
-        return P, d, g, ok
+        return np.full_like(P, np.nan), d, g, np.zeros_like(ok)
 
     monkeypatch.setattr(care, "_schur_care", no_split)
     np.testing.assert_allclose(av.solve_care(A, B, Q, R, N), expected, rtol=1e-9)
 
 
-def test_small_and_batched_paths_give_the_same_verdicts_on_failing_members():
+def test_single_designs_and_batches_give_the_same_verdicts_on_failing_members():
     """The cases of test_errors_nan_solves_the_others_and_names_the_failed and hidden axis modes (no
-    stabilising solution, in units 1e-4..1e4): as one small batch and repeated into a batched one."""
+    stabilising solution, in units 1e-4..1e4): one by one (Schur form first) and as one batch (doubling)."""
     from test_review_numerics import _hidden_axis_modes
 
     params = random_absorbers(4, seed=2)
@@ -492,15 +490,15 @@ def test_small_and_batched_paths_give_the_same_verdicts_on_failing_members():
     A[1], B2[1] = np.diag([1.0, 2, 3, 4, 5, 6]), np.eye(6)[:, :1]  # an unstable mode the input misses
     R[2] = -1.0
     Ah, Bh, Qh, Rh = _hidden_axis_modes(seed=3, size=4)
-    stack = lambda a, b: np.concatenate([a, b])
-    small = tuple(stack(a, b) for a, b in ((A, Ah), (B2, Bh), (Q, Qh), (R, Rh), (N, np.zeros(Bh.shape))))
-    assert small[0].shape[0] <= care._SMALL
-    big = tuple(np.concatenate([M, M]) for M in small)
-    assert big[0].shape[0] > care._SMALL
+    batch = tuple(np.concatenate([a, b]) for a, b in ((A, Ah), (B2, Bh), (Q, Qh), (R, Rh), (N, np.zeros(Bh.shape))))
     with pytest.warns(numerics.BatchMemberWarning):
-        P1, o1 = av.solve_care(*small, errors="nan", return_outcome=True)
-    with pytest.warns(numerics.BatchMemberWarning):
-        P2, o2 = av.solve_care(*big, errors="nan", return_outcome=True)
-    assert o1.indices == [(1,), (2,), (4,), (5,), (6,), (7,)]
-    assert {k: v for k, v in o2.reasons.items() if k[0] < 8} == o1.reasons
-    np.testing.assert_allclose(P1, P2[:8], rtol=1e-9, atol=0.0)
+        P, outcome = av.solve_care(*batch, errors="nan", return_outcome=True)
+    assert outcome.indices == [(1,), (2,), (4,), (5,), (6,), (7,)]
+    for i in range(8):
+        member = tuple(M[i] for M in batch)
+        if (i,) in outcome.reasons:
+            with pytest.warns(numerics.BatchMemberWarning):
+                Pi, oi = av.solve_care(*member, errors="nan", return_outcome=True)
+            assert oi.reasons == {(): outcome.reasons[(i,)]} and np.isnan(Pi).all()
+        else:
+            np.testing.assert_allclose(av.solve_care(*member), P[i], rtol=1e-9)

@@ -10,7 +10,10 @@ symmetric (indefinite Q is allowed) and R symmetric positive definite; the
 LQR conditions (Q - N R^-1 N^T positive semidefinite) belong to
 :func:`~avabsorber.numerics.lqr.lqr`.
 
-Method, per member and all members together:
+Method for a single design (arguments without batch axes; :func:`_solve_small`):
+the ordered Schur form of the balanced Hamiltonian (:mod:`._schur`), kept when
+its units-free residual is small and its closed loop is proved Hurwitz; else,
+and for every batch, per member and all members together:
 
 1. the structure-preserving doubling algorithm (:mod:`._sda`) on the
    given coordinates (inputs equilibrated);
@@ -59,10 +62,11 @@ _TARGET = 1e-13
 # Members left above this (or above rtol) after the fast path are solved again in balanced
 # coordinates and by SciPy, keeping the best: at least SciPy's accuracy.
 _GOOD = 1e-12
-# Batches of at most this many members are solved member by member in Schur form first (_solve_small):
-# below it one Schur factorisation costs less than the batched doubling's Python overhead per member
-# (absorber model, per member: 85 us against 97 us at 8 members, 71 us against 60 us at 16).
-_SMALL = 12
+# A single design (arguments without batch axes) is solved in Schur form first (_solve_small): one Schur
+# factorisation costs less than the batched doubling's Python overhead (absorber, 250 us against 505 us).
+# Batched calls always take the doubling, even with few members (per member 158 / 111 / 85 us in Schur form
+# against 270 / 162 / 97 us at 2 / 4 / 8 members): then a member's result never depends on how a caller
+# (a sweep's chunks, workers) splits its batch, bit for bit.
 # Newton steps at most for the members of the balanced path (strongly non-normal closed loops, where
 # the Lyapunov corrections are inexact and each step gains less than its quadratic rate).
 _HARD_STEPS = 8
@@ -343,8 +347,8 @@ def _care_chunk(A, B, Q, R, N, rtol: float, lqr: bool, small: bool = False) -> t
     Checks values, solves the members that pass and diagnoses those it
     cannot solve (codes of ``_KINDS``); NaN where a member failed.  A
     module-level function of arrays only, so worker processes can run it.
-    ``small``: the whole batch is small (:data:`_SMALL`), so the members
-    are first solved by :func:`_solve_small`.
+    ``small``: the call is a single design (no batch axes), first solved by
+    :func:`_solve_small`.
     """
     b, n, m = B.shape
     A, B, Q, R, N = (np.ascontiguousarray(M) for M in (A, B, Q, R, N))
@@ -374,8 +378,8 @@ def _run(A, B, Q, R, N, shape: tuple, rtol: float, lqr: bool, workers) -> tuple:
     G = np.empty((b, m, n)) if lqr else None
     named = (A, B, Q, R, N)
 
-    # the path is chosen from the whole batch, never per chunk: the same results for any number of workers
-    small = b <= _SMALL
+    # the path is chosen from the call, never per chunk: the same results for any number of workers
+    small = shape == ()
 
     def inputs(part: slice) -> tuple:
         return tuple(_block(M, shape, part) for M in named) + (rtol, lqr, small)
@@ -503,7 +507,7 @@ def _solve_flat(A, B, Q, R, N, rtol) -> tuple:
 
 
 def _solve_small(A, B, Q, R, N, rtol) -> tuple:
-    """(P, residual, code, detail) as :func:`_solve_flat`, for the members of a small batch.
+    """(P, residual, code, detail) as :func:`_solve_flat`, for a single design (written for a few members).
 
     The ordered Schur form of the balanced Hamiltonian (:mod:`._schur`), one
     member at a time.  A member is kept when its units-free residual is at
