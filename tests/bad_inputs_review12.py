@@ -41,3 +41,21 @@ CASES = [
                  ValueError, r"J_gradient: the sensor noise intensities must broadcast to the values' batch shape "
                  r"\(3,\); got sensors\['sprung_acceleration'\] \(4,\)", id="review12-gradient-sensors-broadcast"),
 ]
+
+
+def _optimise(**kwargs):
+    from avabsorber.vehicle.optimisation import optimise
+
+    return optimise("conventional", ["c"], None, "J", maxiter=1, **kwargs,
+                    **dict(ms=454.5, mn=45.45, k=27625.0, kp=221000.0, c=2801.0, rho1=5e4, rho2=5e3))
+
+
+CASES += [
+    # numpy's "SeedSequence expects int or sequence of ints" and "expected non-negative integer"
+    pytest.param(lambda: _optimise(starts=3, seed="x"), TypeError, r"seed must be a nonnegative integer or None; got 'x'",
+                 id="review12-optimise-seed-str"),
+    pytest.param(lambda: _optimise(starts=3, seed=-1), ValueError, r"seed must be a nonnegative integer or None; got -1",
+                 id="review12-optimise-seed-negative"),
+    pytest.param(lambda: _optimise(starts=3, seed=1.5), TypeError, r"seed must be a nonnegative integer or None; got 1.5",
+                 id="review12-optimise-seed-float"),
+]

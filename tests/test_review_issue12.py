@@ -47,3 +47,33 @@ def test_no_start_reports_convergence_where_it_is_not_at_the_optimum_when_a_step
     for i in np.flatnonzero(r.converged):  # whatever is called converged is the optimum
         assert r.x[i, 0] == pytest.approx(c_star, rel=1e-5), (i, r.messages[i])
     assert r.converged.all(), r.messages  # and the infeasible trial point is backtracked from
+
+
+# ----------------------------------------------------------------------- the command's usage errors
+
+
+def _model_file():
+    """A generated file given by path (no comparison design: its values come from --set or --values)."""
+    from pathlib import Path
+
+    import avabsorber.generated
+
+    return Path(avabsorber.generated.__file__).parent / "conventional.py"
+
+
+@pytest.mark.parametrize(("args", "fragment"), [
+    # a model file without values: plot says so with status 2; optimise said "missing parameter" with 1
+    (["--vary", "c"], "missing values of conventional: 'ms', 'mn', 'k', 'kp' (give them with --set NAME=VALUE"),
+    (["--vary", "c", "--set", "ms=400", "mn=40", "k=2e4", "kp=2e5"],
+     "objective J needs the weights of conventional: 'rho1', 'rho2'"),
+    # bounds that are empty: a refusal of the option's value, as --starts 0 is
+    (["--vary", "c", "--bounds", "c=2000:1000"], "argument --bounds: must be NAME=LOW:HIGH with LOW < HIGH"),
+    # numpy's "expected non-negative integer", status 1
+    (["--vary", "c", "--seed", "-1"], "argument --seed: must be a nonnegative integer"),
+])
+def test_the_command_refuses_missing_values_and_bad_option_values_with_status_2(args, fragment, capsys):
+    from conftest import call_main
+
+    code, _, err = call_main("optimise", _model_file(), *args)
+    err = err + capsys.readouterr().err  # argparse writes to the real stderr
+    assert code == 2 and fragment in err, (code, err)

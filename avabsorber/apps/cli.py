@@ -274,6 +274,8 @@ def _bound(text: str) -> tuple:
         lo = hi = math.nan
     if not sep or not colon or not name.strip() or not (math.isfinite(lo) and math.isfinite(hi)):
         raise argparse.ArgumentTypeError(f"must be NAME=LOW:HIGH (finite numbers); got {text!r}")
+    if not lo < hi:
+        raise argparse.ArgumentTypeError(f"must be NAME=LOW:HIGH with LOW < HIGH; got {text!r}")
     return name.strip(), (lo, hi)
 
 
@@ -305,6 +307,16 @@ def _noise_arg(text: str):
             raise argparse.ArgumentTypeError("must name a channel; got ''")
         return text.strip()
     return _weighted_names(text, "channel")
+
+
+def _nonnegative_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = -1
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be a nonnegative integer; got {text!r}")
+    return value
 
 
 def _positive_int(text: str) -> int:
@@ -348,7 +360,7 @@ def _add_optimise(sub) -> None:
                    help="bounds of varied names (default value/10 .. value*10)")
     p.add_argument("--starts", type=_positive_int, default=None, metavar="N",
                    help="number of starts (the given values and N-1 seeded points within the bounds)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the drawn starts (default 0)")
+    p.add_argument("--seed", type=_nonnegative_int, default=0, help="seed of the drawn starts (default 0)")
     p.add_argument("--intensity", type=_speed, default=1.0, metavar="W",
                    help="noise intensity W (default 1; the optimum does not depend on it)")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
@@ -383,8 +395,10 @@ def _run_optimise(args: argparse.Namespace) -> int:
     bounds = dict(args.bounds)
     if len(bounds) != len(args.bounds):
         raise ValuesError("--bounds names a parameter twice")
+    values = _optimise_values(args)
+    _check_optimise_values(args, model, values)
     result = optimise(model, args.vary, bounds or None, args.objective, noise=args.noise, design=args.design,
-                      starts=args.starts, W=args.intensity, seed=args.seed, **_optimise_values(args))
+                      starts=args.starts, W=args.intensity, seed=args.seed, **values)
     if args.json:
         print(dumps(result.to_dict()))
     else:
@@ -418,6 +432,21 @@ def _check_optimise_names(args: argparse.Namespace, model) -> None:
     if noise is not None and noise != "road":
         refuse("--noise", [noise] if isinstance(noise, str) else noise, model.disturbances + model.controls,
                "an input channel")
+
+
+def _check_optimise_values(args: argparse.Namespace, model, values: dict) -> None:
+    """Values the command needs and was not given are usage errors (exit 2), as for plot: every
+    parameter not varied, and the weights of the cost for --objective J or --design lqr."""
+    from .values import ValuesError
+
+    how = "give them with --set NAME=VALUE or --values FILE.json"
+    missing = [p for p in model.parameters if p not in values and p not in args.vary]
+    if missing:
+        raise ValuesError(f"missing values of {model.name}: {', '.join(map(repr, missing))} ({how})")
+    need = "--design lqr" if args.design == "lqr" else "objective J" if args.objective == "J" else None
+    absent = [w for w in model.weights if w not in values]
+    if need and absent:
+        raise ValuesError(f"{need} needs the weights of {model.name}: {', '.join(map(repr, absent))} ({how})")
 
 
 def _print_optimum(result) -> None:

@@ -594,7 +594,7 @@ def _starts(problem: _Problem, starts, given: dict, seed) -> np.ndarray:
 
 
 def optimise(model, vary: Sequence, bounds: Mapping | None = None, objective="J", *, noise=None,
-             design: str = "passive", starts=None, W: float = 1.0, seed: int = 0, gtol: float = 1e-10,
+             design: str = "passive", starts=None, W: float = 1.0, seed: int | None = 0, gtol: float = 1e-10,
              ftol: float = 1e-15, maxiter: int = 500, **fixed) -> OptimisationResult:
     """Minimise an H2 objective over some parameters of a model, from one or many starts at once.
 
@@ -627,8 +627,8 @@ def optimise(model, vary: Sequence, bounds: Mapping | None = None, objective="J"
     W : float
         Intensity of the white noise (two-sided; m^2/s for road velocity,
         N^2 s for a force); the optimum does not depend on it.
-    seed : int
-        Seed of the drawn starts.
+    seed : int or None
+        Seed of the drawn starts (nonnegative; None: unseeded).
     gtol, ftol, maxiter : float, float, int
         L-BFGS-B's tolerances (on F relative to its start value) and its
         iteration limit.
@@ -654,6 +654,9 @@ def optimise(model, vary: Sequence, bounds: Mapping | None = None, objective="J"
             raise ValueError(f"{name} must be positive; got {value!r}")
     if isinstance(maxiter, bool) or not isinstance(maxiter, numbers.Integral) or maxiter < 1:
         raise ValueError(f"maxiter must be a positive integer; got {maxiter!r}")
+    if seed is not None and (isinstance(seed, bool) or not isinstance(seed, numbers.Integral) or seed < 0):
+        error = ValueError if isinstance(seed, numbers.Integral) and not isinstance(seed, bool) else TypeError
+        raise error(f"seed must be a nonnegative integer or None; got {seed!r}")
     given = {k: float(v) for k, v in fixed.items()}
     X0 = _starts(problem, starts, given, seed)
     z0 = problem.to_z(X0)
