@@ -59,3 +59,36 @@ CASES += [
     pytest.param(lambda: _optimise(starts=3, seed=1.5), TypeError, r"seed must be a nonnegative integer or None; got 1.5",
                  id="review12-optimise-seed-float"),
 ]
+
+
+def _pareto(**kwargs):
+    from avabsorber.apps.pareto import pareto_front
+
+    from helpers import paper_absorber
+
+    return pareto_front("absorber", **({"W": 1.0} | kwargs), **paper_absorber())
+
+
+def _nondominated(points):
+    from avabsorber.apps.pareto import nondominated
+
+    return nondominated(points)
+
+
+CASES += [
+    # numpy's "could not convert string to float: 'abc'"
+    pytest.param(lambda: _pareto(weights="abc"), ValueError, r"weights must be nonnegative and finite, of shape \(M, 3\)",
+                 id="review12-pareto-weights-str"),
+    # a str was read as its characters: "absorber: no output 's'"
+    pytest.param(lambda: _pareto(outputs="sprung_acceleration"), TypeError,
+                 r"outputs must be a sequence of at least two output names of absorber; got str", id="review12-pareto-outputs-str"),
+    # the docstring promised an IntensityMatrix; optimise's "W must be a finite real number" came after the
+    # reference designs were built
+    pytest.param(lambda: _pareto(W=None), TypeError, r"pareto_front: W \(road-velocity intensity, m\^2/s\) is required",
+                 id="review12-pareto-W-none"),
+    # a NaN row was "on the front"; a 1-D array raised numpy's IndexError
+    pytest.param(lambda: _nondominated(np.array([[1.0, 2.0], [np.nan, 1.0]])), ValueError,
+                 r"points must be a finite array of shape \(M, k\); got NaN or inf in row 1", id="review12-nondominated-nan"),
+    pytest.param(lambda: _nondominated(np.array([1.0, 2.0])), ValueError,
+                 r"points must be a finite array of shape \(M, k\); got shape \(2,\)", id="review12-nondominated-1d"),
+]

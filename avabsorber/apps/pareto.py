@@ -86,6 +86,11 @@ def nondominated(points: np.ndarray) -> np.ndarray:
     """Mask of the rows of ``points`` (M, k), all minimised, that no other row dominates
     (no worse in every column and better in one)."""
     P = np.asarray(points, dtype=float)
+    if P.ndim != 2:
+        raise ValueError(f"points must be a finite array of shape (M, k); got shape {P.shape}")
+    bad = ~np.isfinite(P).all(axis=1)
+    if bad.any():  # NaN compares false both ways: such a row would be on the front
+        raise ValueError(f"points must be a finite array of shape (M, k); got NaN or inf in row {int(np.argmax(bad))}")
     no_worse = (P[None, :, :] <= P[:, None, :]).all(axis=-1)  # [i, j]: j no worse than i everywhere
     better = (P[None, :, :] < P[:, None, :]).any(axis=-1)
     return ~(no_worse & better).any(axis=1)
@@ -105,25 +110,36 @@ def pareto_front(model="absorber", vary=("kd", "cd", "c"), outputs=OUTPUTS, weig
     weights : array_like (M, k), optional
         Nonnegative weightings, one row per point (normalised to sum 1); by default
         :func:`weight_grid` of k outputs (15 interior points for k = 3).
-    W : float or IntensityMatrix
-        Road-velocity intensity [m^2/s] (required: the r.m.s. values scale with
-        sqrt(W), the optima do not), e.g. ``road.road_intensity(("iso", "C"), 25.0)``.
+    W : float
+        Road-velocity intensity [m^2/s] on every road (required: the r.m.s. values
+        scale with sqrt(W), the optima do not), e.g. ``road.road_intensity(("iso", "C"), 25.0)``;
+        the optimiser takes a scalar intensity.
     bounds, design
         As in :func:`~avabsorber.vehicle.optimisation.optimise` (noise through the roads).
     **values
         Every parameter (and weight for ``design="lqr"``) of the model.
     """
     model = load_model(model)
+    if W is None:
+        raise TypeError("pareto_front: W (road-velocity intensity, m^2/s) is required: the r.m.s. values scale "
+                        "with it; e.g. road.road_intensity(('iso', 'C'), 25.0)")
+    if isinstance(outputs, str):
+        raise TypeError(f"outputs must be a sequence of at least two output names of {model.name}; got str "
+                        f"{outputs!r}")
     outputs = tuple(outputs)
     for name in outputs:
         model.output_index(name)  # a KeyError naming the model's outputs
     if len(outputs) < 2 or len(set(outputs)) != len(outputs):
         raise ValueError(f"outputs must be at least two distinct outputs of {model.name}; got {list(outputs)}")
-    w = weight_grid(len(outputs)) if weights is None else np.array(weights, dtype=float)
+    expected = (f"weights must be nonnegative and finite, of shape (M, {len(outputs)}), each row with a "
+                "positive weight")
+    try:
+        w = weight_grid(len(outputs)) if weights is None else np.array(weights, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{expected}; got {type(weights).__name__} {weights!r:.60}") from None
     if w.ndim != 2 or w.shape[1] != len(outputs) or not np.isfinite(w).all() or (w < 0).any() \
             or not (w.sum(axis=1) > 0).all():
-        raise ValueError(f"weights must be nonnegative and finite, of shape (M, {len(outputs)}), each row with a "
-                         f"positive weight; got shape {w.shape}")
+        raise ValueError(f"{expected}; got shape {w.shape}")
     w = w / w.sum(axis=1, keepdims=True)
     reference = _variances(model, outputs, design, W, values)
     rms, params, converged = [], [], []
