@@ -47,7 +47,7 @@ def _optimise(**kwargs):
     from avabsorber.vehicle.optimisation import optimise
 
     return optimise("conventional", ["c"], None, "J", maxiter=1, **kwargs,
-                    **dict(ms=454.5, mn=45.45, k=27625.0, kp=221000.0, c=2801.0, rho1=5e4, rho2=5e3))
+                    **{"ms": 454.5, "mn": 45.45, "k": 27625.0, "kp": 221000.0, "c": 2801.0, "rho1": 5e4, "rho2": 5e3})
 
 
 CASES += [
@@ -62,9 +62,9 @@ CASES += [
 
 
 def _pareto(**kwargs):
-    from avabsorber.apps.pareto import pareto_front
-
     from helpers import paper_absorber
+
+    from avabsorber.apps.pareto import pareto_front
 
     return pareto_front("absorber", **({"W": 1.0} | kwargs), **paper_absorber())
 

@@ -15,7 +15,7 @@ from scipy.optimize import minimize_scalar
 import avabsorber as av
 from avabsorber.vehicle.optimisation import optimise
 
-QUARTER = dict(ms=454.5, mn=45.45, k=27625.0, kp=221000.0, c=2801.0, rho1=5e4, rho2=5e3)
+QUARTER = {"ms": 454.5, "mn": 45.45, "k": 27625.0, "kp": 221000.0, "c": 2801.0, "rho1": 5e4, "rho2": 5e3}
 
 
 def scipy_J(model, values, W=1.0):
@@ -29,7 +29,7 @@ def scipy_J(model, values, W=1.0):
     return float(w @ np.diag(C @ X @ C.T))
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def quarter_car_optimal_c() -> float:
     """The least-J suspension damping of the quarter car, by SciPy's bounded Brent search on scipy_J."""
     J = lambda c: scipy_J("conventional", QUARTER | {"c": c})
