@@ -46,8 +46,8 @@ CASES = [
 def _optimise(**kwargs):
     from avabsorber.vehicle.optimisation import optimise
 
-    return optimise("conventional", ["c"], None, "J", maxiter=1, **kwargs,
-                    **{"ms": 454.5, "mn": 45.45, "k": 27625.0, "kp": 221000.0, "c": 2801.0, "rho1": 5e4, "rho2": 5e3})
+    return optimise("conventional", ["c"], None, "J", maxiter=1, ms=454.5, mn=45.45, k=27625.0, kp=221000.0,
+                    c=2801.0, rho1=5e4, rho2=5e3, **kwargs)
 
 
 CASES += [
