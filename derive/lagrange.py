@@ -266,9 +266,9 @@ def state_space_lagrange(layout: Layout, values: dict | None = None, matrices: t
     ``matrices`` is ``lagrange_matrices(layout)`` if the caller has formed it
     already (it is not formed again).
     """
-    M, F, K = lagrange_matrices(layout) if matrices is None else matrices
     nb = len(layout.bodies)
     n, nd = 2 * nb, len(layout.roads)
+    M, F, K = lagrange_matrices(layout) if matrices is None else _checked_matrices(layout, matrices)
     if values is None:
         G = M.LUsolve(F).applyfunc(sp.cancel)
         rows = sp.zeros(n, F.cols)
@@ -283,3 +283,14 @@ def state_space_lagrange(layout: Layout, values: dict | None = None, matrices: t
         rows[2 * i, :] = K[i, :]
         rows[2 * i + 1, :] = G[i, :]
     return rows[:, :n], rows[:, n:n + nd], rows[:, n + nd:]
+
+
+def _checked_matrices(layout: Layout, matrices) -> tuple:
+    """``matrices`` if it has the form of ``lagrange_matrices(layout)``, else a ValueError saying so."""
+    nb = len(layout.bodies)
+    cols = 2 * nb + len(layout.roads) + len(layout.actuators)
+    shapes = [getattr(m, "shape", None) for m in matrices] if isinstance(matrices, (tuple, list)) else None
+    if shapes != [(nb, nb), (nb, cols), (nb, cols)]:
+        raise ValueError(f"matrices must be lagrange_matrices(layout) of layout {layout.name!r}: (M, F, K) of "
+                         f"shapes ({nb}, {nb}), ({nb}, {cols}), ({nb}, {cols}); got shapes {shapes}")
+    return tuple(matrices)
