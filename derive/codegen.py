@@ -87,6 +87,9 @@ _DERIVE_DIR = Path(__file__).parent
 # cli.py and regenerate.py only check, document or drive, so they are not inputs).
 _SHAPING_MODULES = ("layout.py", "equations.py", "printer.py", "codegen.py")
 TOOLS = {"sympy": sp.__version__, "jinja2": jinja2.__version__}
+# The packages whose entry points take a model's values as **values beside their own
+# arguments (``contract.runtime_keywords``): the vehicle layer and the applications.
+_RUNTIME_PACKAGES = ("avabsorber.vehicle", "avabsorber.apps")
 
 _IDENTIFIER = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
 _CODE = re.compile(r"[A-Za-z0-9_ .,()*/+\-\[\]]*\Z")
@@ -484,7 +487,7 @@ def _check_reserved(layout: Layout) -> None:
             f"layout {layout.name!r}: {', '.join(map(repr, clash))} "
             "is a name the generated code uses; rename it"
         )
-    keywords = contract.runtime_keywords()
+    keywords = contract.runtime_keywords(_RUNTIME_PACKAGES)
     clash = [s for s in layout.parameters() + layout.weights() if s in keywords]
     if clash:
         raise LayoutError(

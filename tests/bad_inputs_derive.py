@@ -232,6 +232,12 @@ CASES = [
                  id="derive-weight-named-errors"),
     pytest.param(lambda: _derive(_qc_with_weight("model")), ValueError, r"'model' \(an argument of avabsorber\.",
                  id="derive-weight-named-model"),
+    # The applications' entry points too (pareto_front(model, ..., weights, **values)).
+    pytest.param(lambda: _derive(_qc_with_weight("weights")), ValueError,
+                 r"'weights' \(an argument of avabsorber\.apps\.pareto\.pareto_front\)",
+                 id="derive-weight-named-weights"),
+    pytest.param(lambda: _derive(_qc_with_weight("vary")), ValueError,
+                 r"'vary' \(an argument of avabsorber\.vehicle\.", id="derive-weight-named-vary"),
     # layouts
     pytest.param(lambda: _qc(cost=(("acc", float("inf")),)), ValueError, r"cost term 'acc': weight must be .*finite", id="derive-weight-inf"),
     pytest.param(lambda: _qc(cost=(("acc", float("nan")),)), ValueError, r"cost term 'acc': weight must be", id="derive-weight-nan"),

@@ -370,20 +370,27 @@ def template_names(source: str) -> frozenset:
     return frozenset(names)
 
 
-def runtime_keywords() -> dict:
+def runtime_keywords(packages: tuple = ("avabsorber.vehicle",)) -> dict:
     """Names the runtime's entry points take beside a model's values: {name: where}.
 
     ``passive_design(model, *, errors, **values)``, ``sweep(model, *, active, W,
-    ...)`` and every other public function or method of :mod:`avabsorber.vehicle`
-    that takes a model's parameters and weights as ``**values`` also has named
-    arguments of its own; a layout parameter or weight of the same name could
-    never be passed.  The set is read from their signatures (never kept by
-    hand), so ``avabsorber derive`` refuses such names as it refuses the
-    templates' own.
-    """
-    import inspect
+    ...)`` and every other public function or method that takes a model's
+    parameters and weights as ``**values`` also has named arguments of its own;
+    a layout parameter or weight of the same name could never be passed.  The
+    set is read from their signatures (never kept by hand), so ``avabsorber
+    derive`` refuses such names as it refuses the templates' own.
 
-    import avabsorber.vehicle as vehicle  # here, not at import: the vehicle layer imports this module
+    Parameters
+    ----------
+    packages : tuple of str
+        The packages whose public functions and classes (their ``__all__`` and
+        that of every module in them) are read.  The vehicle layer by default;
+        ``avabsorber derive`` adds the applications (``pareto_front(model, ...,
+        weights, **values)``), which this layer must not import itself.
+    """
+    import importlib
+    import inspect
+    import pkgutil
 
     found: dict = {}
 
@@ -396,13 +403,19 @@ def runtime_keywords() -> dict:
             return
         for p in parameters:
             if p.kind not in (p.VAR_KEYWORD, p.VAR_POSITIONAL) and p.name != "self":
-                found.setdefault(p.name, f"avabsorber.{where}")
+                found.setdefault(p.name, where)
 
-    for name in sorted(vehicle.__all__):
-        value = getattr(vehicle, name)
-        if inspect.isclass(value):
-            for method, function in inspect.getmembers(value, inspect.isfunction):
-                visit(function, f"{name}.{method}")
-        elif callable(value):
-            visit(value, name)
+    for package in packages:
+        # Imported here, not at import: the vehicle layer imports this module.
+        root = importlib.import_module(package)
+        modules = [root] + [importlib.import_module(m.name)
+                            for m in pkgutil.walk_packages(getattr(root, "__path__", []), package + ".")]
+        for module in modules:
+            for name in sorted(getattr(module, "__all__", ())):
+                value = getattr(module, name, None)
+                if inspect.isclass(value):
+                    for method, function in inspect.getmembers(value, inspect.isfunction):
+                        visit(function, f"{module.__name__}.{name}.{method}")
+                elif callable(value):
+                    visit(value, f"{module.__name__}.{name}")
     return found
