@@ -70,6 +70,9 @@ def _model_file():
     (["--vary", "c", "--bounds", "c=2000:1000"], "argument --bounds: must be NAME=LOW:HIGH with LOW < HIGH"),
     # numpy's "expected non-negative integer", status 1
     (["--vary", "c", "--seed", "-1"], "argument --seed: must be a nonnegative integer"),
+    # a start outside the given bounds: the options contradict each other
+    (["--vary", "c", "--set", "ms=400", "mn=40", "k=2e4", "kp=2e5", "rho1=1", "rho2=1", "c=5000",
+      "--bounds", "c=100:1000"], "--bounds c=100:1000 does not contain its start c = 5000"),
 ])
 def test_the_command_refuses_missing_values_and_bad_option_values_with_status_2(args, fragment, capsys):
     from conftest import call_main

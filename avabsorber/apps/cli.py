@@ -447,6 +447,11 @@ def _check_optimise_values(args: argparse.Namespace, model, values: dict) -> Non
     absent = [w for w in model.weights if w not in values]
     if need and absent:
         raise ValuesError(f"{need} needs the weights of {model.name}: {', '.join(map(repr, absent))} ({how})")
+    for name, (low, high) in args.bounds:
+        start = values.get(name)
+        if isinstance(start, (int, float)) and not low <= start <= high:
+            raise ValuesError(f"--bounds {name}={low:g}:{high:g} does not contain its start {name} = {start:g} "
+                              "(from --set or --values); widen the bounds or move the start")
 
 
 def _print_optimum(result) -> None:
