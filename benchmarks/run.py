@@ -438,8 +438,8 @@ def main() -> None:
     print(f"python {sys.version.split()[0]}, numpy {np.__version__}, scipy {scipy.__version__}, "
           f"{os.cpu_count()} cores, load average {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
     blas = ", ".join(f"{i['internal_api']} {i['num_threads']} threads" for i in threadpool_info())
-    print(f"BLAS/OpenMP at the default setting: {blas or 'none found'}; baselines run pinned to 1 thread "
-          "(and at the default, in the same rounds); ours and the baselines alternate, best of k each")
+    print(f"BLAS/OpenMP at the default setting: {blas or 'none found'}; baselines run pinned to 1 thread, alternating "
+          "with ours, best of k each (at the default threads in rounds of their own, afterwards)")
     print(f"{'section':9s} {'routine':38s} {'batch':>8} {'time':>13} {'ratio':>10} baseline")
     for name in args.sections or SECTIONS:
         if name not in SECTIONS:
