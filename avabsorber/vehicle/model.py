@@ -210,17 +210,7 @@ def load_model(model: str | os.PathLike | ModuleType | Model) -> Model:
     names = catalogue()
     if isinstance(model, str) and model in names:
         origin = _catalogue_file(model)
-        where = f"model {model!r} ({origin})"
-        header = _read_checked(origin, where)
-        if header.source != model:
-            raise contract.ContractError(
-                f"{where}: generated from {header.source!r}, not from the shipped layout {model!r}; "
-                "regenerate the catalogue with avabsorber derive --force")
-        module = importlib.import_module(f"avabsorber.generated.{model}")
-        contract.check_module(module, where, header)
-        if module.NAME != model:
-            raise contract.ContractError(f"{where}: its NAME is {module.NAME!r}, not {model!r}")
-        return Model(module, source=model)
+        return _cached(("catalogue", model), origin, lambda: _load_shipped(model, origin))
     path = Path(model)
     if path.suffix != ".py" or not path.is_file():
         what = "a folder" if path.is_dir() else "not a .py file" if path.exists() else "no such file"
@@ -228,6 +218,48 @@ def load_model(model: str | os.PathLike | ModuleType | Model) -> Model:
             f"model must be one of {', '.join(names)} or the path of a generated .py file; "
             f"got {str(model)!r} ({what})"
         )
+    return _cached(("file", str(path.resolve())), path, lambda: _load_file(path))
+
+
+# Models already checked and loaded, by what was asked and the file's identity then.
+_LOADED: dict = {}
+
+
+def _cached(key: tuple, path: Path, load) -> Model:
+    """The Model of ``key`` if its file is unchanged since it was checked, else ``load()``'d again.
+
+    The check (header, content hash, attributes) is of the file whose module is
+    in memory; an unchanged file (same inode, size and modification time) need
+    not be read and hashed again on every call, and a user file is not
+    imported again.  A changed file is checked (and imported) anew.
+    """
+    st = path.stat()
+    stamp = (st.st_ino, st.st_size, st.st_mtime_ns)
+    hit = _LOADED.get(key)
+    if hit is not None and hit[0] == stamp:
+        return hit[1]
+    model = load()
+    _LOADED[key] = (stamp, model)
+    return model
+
+
+def _load_shipped(model: str, origin: Path) -> Model:
+    """Check the shipped file ``origin`` of ``model`` (it must say it is that model) and import it."""
+    where = f"model {model!r} ({origin})"
+    header = _read_checked(origin, where)
+    if header.source != model:
+        raise contract.ContractError(
+            f"{where}: generated from {header.source!r}, not from the shipped layout {model!r}; "
+            "regenerate the catalogue with avabsorber derive --force")
+    module = importlib.import_module(f"avabsorber.generated.{model}")
+    contract.check_module(module, where, header)
+    if module.NAME != model:
+        raise contract.ContractError(f"{where}: its NAME is {module.NAME!r}, not {model!r}")
+    return Model(module, source=model)
+
+
+def _load_file(path: Path) -> Model:
+    """Check the generated file ``path`` and import it as a module of its own."""
     header = _read_checked(path, f"model {str(path)!r}")
     name = f"avabsorber_user_model_{hashlib.sha256(str(path.resolve()).encode()).hexdigest()[:12]}"
     spec = importlib.util.spec_from_file_location(name, path)
