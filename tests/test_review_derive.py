@@ -264,7 +264,7 @@ def test_hostile_text_changes_no_statement_and_no_name(plain, tmp_path):
     builtins = _names(plain.text) - allowed - top - {"wrt"}
     assert builtins <= {"tuple", "int", "float", "isinstance", "type", "zip", "sorted", "abs", "bool", "complex",
                         "str", "bytes", "list", "object", "TypeError", "ValueError", "OverflowError",
-                        "range", "len", "dict", "set", "frozenset", "repr", "hasattr", "map"}, builtins
+                        "range", "len", "dict", "set", "frozenset", "repr", "hasattr", "map", "all"}, builtins
     ns = _run(f.text)
     assert ns["__doc__"].startswith("'#{{ a }}") and text in ns["__doc__"]
     regenerate([f], tmp_path)
