@@ -5,7 +5,7 @@ import functools
 import pytest
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _values():
     from avabsorber.apps.paper import data as paper
 
@@ -23,6 +23,12 @@ def _opt(vary=("kd", "cd"), bounds=None, objective="J", **kwargs):
     kwargs.setdefault("maxiter", 2)
     return optimise("absorber", vary if isinstance(vary, str) else list(vary), bounds, objective, **kwargs,
                     **values)
+
+
+def _rows(n, value):
+    import numpy as np
+
+    return np.full((n, 2), value)
 
 
 def _cli(*args):
@@ -67,6 +73,12 @@ CASES = [
     pytest.param(lambda: _opt(starts=[[1.0, 2.0, 3.0]]), ValueError, r"starts must be finite, of shape \(N, 2\)", id="opt-starts-shape"),
     pytest.param(lambda: _opt(starts="many"), TypeError, "starts must be None, a number of starts or an array", id="opt-starts-type"),
     pytest.param(lambda: _opt(drop=("kd",), bounds={"kd": (100.0, 1e4)}), ValueError, "give the start of 'kd'", id="opt-no-start"),
+    # 10**7 starts ran for more than 10 minutes; refused before any is drawn
+    pytest.param(lambda: _opt(starts=10**7), ValueError,
+                 r"starts: 10000000 starts are more than the \d+ that one batched evaluation of absorber varying 2 "
+                 r"parameters holds in 1 GiB \(about \d+ GiB needed\); give at most \d+ starts", id="opt-starts-too-many"),
+    pytest.param(lambda: _opt(starts=_rows(10**5, 1e3)), ValueError,
+                 r"starts: 100000 starts are more than the \d+", id="opt-starts-array-too-many"),
     pytest.param(lambda: _opt(drop=("ms",)), TypeError, "missing parameter 'ms'", id="opt-missing-parameter"),
     pytest.param(lambda: _opt(values={"mass": 1.0}), TypeError, "unknown parameter or weight 'mass'", id="opt-unknown-value"),
     pytest.param(lambda: _opt(values={"ms": "heavy"}), TypeError, "ms must be a finite real number", id="opt-value-str"),

@@ -15,10 +15,10 @@ import json
 
 import numpy as np
 import pytest
+from conftest import ROOT, call_main
 
 import avabsorber as av
 from avabsorber.vehicle.optimisation import optimise
-from conftest import ROOT, call_main
 
 MASS_RATIOS = (0.01, 0.05, 0.2, 0.5)
 
@@ -36,7 +36,7 @@ def classical(tmp_path_factory):
 # ----------------------------------------------------------------------- a second derivation (SymPy)
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def symbolic_h2():
     """H2 norms^2 of the undamped primary (M = K = 1) with an absorber (m = mu, kd = mu f^2,
     cd = 2 zeta mu f), from the Lyapunov equation solved symbolically:
@@ -228,7 +228,7 @@ def test_the_optimum_is_a_local_minimum_that_a_gradient_free_search_cannot_impro
 
 
 def test_batched_starts_reach_what_each_start_reaches_alone(classical):
-    """The lockstep batch changes nothing but rounding: each start's path is its own."""
+    """The batch changes nothing but rounding: each start's path is its own."""
     mu = 0.2
     kd0, cd0 = _kd_cd(mu, 1.0, 0.1)
     bounds = {"kd": (kd0 / 10, 10 * kd0), "cd": (cd0 / 100, 100 * cd0)}
@@ -356,3 +356,228 @@ def test_den_hartog_against_the_h2_optimal_absorber_in_the_report(paper_car):
     assert dh["tuning_ratio"] == pytest.approx(1 / (1 + p["md"] / p["ms"]), rel=1e-12)
     text = "\n".join(_h2_markdown(h2))
     assert "beyond the paper" in text and "BEYOND THE PAPER" in text and f"{h2['improvement_percent']:.3f} %" in text
+
+
+# ----------------------------------------------------------------------- the driver (projected BFGS across starts)
+
+
+def _paper_values(design="passive"):
+    from avabsorber.apps.paper import data as paper
+
+    p = paper.reference_parameters()
+    weights = paper.WEIGHTS_PASSIVE if design == "passive" else paper.WEIGHTS_ACTIVE
+    return {k: p[k] for k in ("ms", "mn", "md", "k", "kp", "kd", "cd")} | {"c": p["copt"]} | dict(weights)
+
+
+def test_many_starts_reach_what_each_start_reaches_alone_or_in_other_batches():
+    """200 starts of the paper's passive absorber (kd, cd, c), which has optima at the bounds as well as
+    inside: each start's path is its own, so 10 of them alone, and the rest split in two other batches in
+    reverse order, reach the same points, values and verdicts as in one batch of 200."""
+    values = _paper_values()
+    run = lambda starts: optimise("absorber", ["kd", "cd", "c"], None, "J", starts=starts, **values)
+    together = run(200)
+    assert together.converged.all(), set(together.messages)
+    assert len(np.unique(np.round(together.fun / together.fun.min(), 6))) > 1  # several optima: a real test
+    alone = np.random.default_rng(5).choice(200, size=10, replace=False)
+    rest = np.setdiff1d(np.arange(200), alone)[::-1]
+    for part in [[i] for i in alone] + [rest[:63], rest[63:]]:
+        r = run(together.x0[part])
+        np.testing.assert_allclose(r.x, together.x[part], rtol=1e-7)
+        np.testing.assert_allclose(r.fun, together.fun[part], rtol=1e-10)
+        assert (r.converged == together.converged[part]).all()
+    # one batched evaluation per round for every start: far fewer than the starts' own evaluations
+    assert together.evaluations <= 2 * together.iterations.max() + 2
+
+
+def _scipy_variance(model, values, output, noise_column):
+    """An output's variance under unit white noise through one column of [B1 B2], by SciPy's Lyapunov."""
+    import scipy.linalg as sl
+
+    params = {p: values[p] for p in model.parameters}
+    A, B1, B2 = model.state_space(**params)
+    C, _ = model.output_matrices(**params)
+    B = np.hstack([B1, B2])[:, [noise_column]]
+    X = sl.solve_continuous_lyapunov(A, -B @ B.T)
+    c = C[model.output_index(output)]
+    return float(c @ X @ c)
+
+
+def test_starts_at_a_bound_reach_the_bounded_optimum(classical):
+    """Warburton's force problem with kd bounded below its optimum: the optimum is kd at its bound and the
+    cd that SciPy's Brent search finds on SciPy's variance there.  Starts at that bound, at corners and
+    inside all reach it, kd exactly at the bound, and its gradient there points out of the box."""
+    from scipy.optimize import minimize_scalar
+
+    from avabsorber.vehicle import optimisation as module
+
+    mu = 0.2
+    model = classical["absorber_force"]
+    fo, zo = warburton("force", mu)
+    kd_opt, cd_opt = _kd_cd(mu, fo, zo)
+    (kd_lo, kd_hi), (cd_lo, cd_hi) = (kd_opt / 10, 0.8 * kd_opt), (cd_opt / 100, 100 * cd_opt)
+    fixed = {"M": 1.0, "K": 1.0, "m": mu}
+    column = (model.disturbances + model.controls).index("f")
+    var = lambda cd: _scipy_variance(model, fixed | {"kd": kd_hi, "cd": cd}, "primary_displacement", column)
+    cd_star = minimize_scalar(var, bounds=(cd_lo, cd_hi), method="bounded", options={"xatol": 1e-12}).x
+    starts = [[kd_hi, cd_lo], [kd_hi, cd_opt], [kd_hi, cd_hi], [kd_lo, cd_lo], [kd_lo, cd_hi], [0.5 * kd_hi, cd_opt]]
+    r = optimise(model, ["kd", "cd"], {"kd": (kd_lo, kd_hi), "cd": (cd_lo, cd_hi)}, "var:primary_displacement",
+                 noise="f", starts=starts, **fixed)
+    assert r.converged.all(), r.messages
+    assert (r.x[:, 0] == kd_hi).all()
+    np.testing.assert_allclose(r.x[:, 1], cd_star, rtol=1e-6)
+    np.testing.assert_allclose(r.fun, var(cd_star), rtol=1e-10)
+    problem = module._problem(model, ["kd", "cd"], {"kd": (kd_lo, kd_hi), "cd": (cd_lo, cd_hi)},
+                              "var:primary_displacement", "f", "passive", 1.0, fixed)
+    _, g = module._evaluate(problem, problem.to_z(r.x))
+    assert (g[:, 0] < 0).all()  # F still falls beyond the bound: a bounded optimum, not a stationary point
+
+
+def _shipped_values(name):
+    """The parameters of the paper's absorber car or of the half car (with its absorbers)."""
+    from avabsorber.vehicle import cars
+
+    pool = dict(cars.HALF_CAR, **cars.ABSORBERS) if name.startswith("half_car") else _paper_values()
+    return {p: pool[p] for p in av.load_model(name).parameters}
+
+
+def test_a_parameter_the_objective_does_not_depend_on_stays_where_it_starts():
+    """The half car's driver position ld enters the seat's acceleration only: for heave and front tyre
+    deflection its gradient is exactly zero, so it stays at each start while cf, kf reach the optimum
+    that SciPy's Nelder-Mead finds on SciPy's variances without it."""
+    import scipy.linalg as sl
+    from scipy.optimize import minimize
+
+    values = _shipped_values("half_car")
+    objective = {"heave_acceleration": 1.0, "tyre_front": 1e4}
+    r = optimise("half_car", ["cf", "kf", "ld"], None, objective, starts=4, seed=2, **values)
+    assert r.converged.all(), r.messages
+    np.testing.assert_array_equal(r.x[:, 2], r.x0[:, 2])
+    assert len(np.unique(r.x0[:, 2])) == 4
+    model = av.load_model("half_car")
+    rows = [model.output_index(o) for o in objective]
+
+    def F(log_x):
+        params = values | dict(zip(("cf", "kf"), np.exp(log_x)))
+        A, B1, _ = model.state_space(**params)
+        C, _ = model.output_matrices(**params)
+        Y = C @ sl.solve_continuous_lyapunov(A, -B1 @ B1.T) @ C.T
+        return float(sum(w * Y[i, i] for w, i in zip(objective.values(), rows)))
+
+    nm = minimize(F, np.log(r.x[0, :2] * 1.1), method="Nelder-Mead", options={"xatol": 1e-10, "fatol": 1e-12})
+    np.testing.assert_allclose(r.x[:, :2], np.exp(nm.x)[None, :].repeat(4, 0), rtol=1e-5)
+    assert r.fun.max() <= nm.fun * (1 + 1e-10)
+
+
+def test_the_iteration_limit_is_reported_not_converged(classical):
+    mu = 0.2
+    kd0, cd0 = _kd_cd(mu, 1.0, 0.1)
+    args = {"objective": "var:primary_displacement", "noise": "f", "starts": 3, "seed": 1, "M": 1.0, "K": 1.0,
+            "m": mu, "kd": kd0, "cd": cd0}
+    short = optimise(classical["absorber_force"], ["kd", "cd"], None, maxiter=2, **args)
+    assert not short.converged.any() and (short.iterations == 2).all()
+    assert all("maxiter = 2 was reached" in m for m in short.messages)
+    assert (short.fun < short.fun0).all()  # it did move
+    full = optimise(classical["absorber_force"], ["kd", "cd"], None, **args)
+    assert full.converged.all() and (full.iterations > 2).all()
+
+
+def _drive(fun, z0, lo, hi, **options):
+    """The driver on a batched synthetic problem fun(i, Z) -> (F, dF/dz), normalised as optimise does."""
+    from avabsorber.vehicle import optimisation as module
+
+    options = {"gtol": 1e-10, "ftol": 1e-15, "maxiter": 500} | options
+    F0, G0 = fun(np.arange(len(z0)), z0)
+    z, _, g, nit, stop, _ = module._minimise(lambda i, Z: (fun(i, Z)[0] / F0[i], fun(i, Z)[1] / F0[i, None]),
+                                                 z0, G0 / F0[:, None], lo, hi, **options)
+    converged, messages = module._verdicts(stop, module._projected_gradient(z, g, lo, hi), options["maxiter"])
+    return z, converged, messages, nit
+
+
+@pytest.mark.parametrize("V", [1, 3, 6])
+def test_the_driver_solves_bounded_least_squares_as_scipys_lsq_linear(V):
+    """40 random problems at once, one per start, F = |A z - b|^2 / 2 + 1 within random boxes (some
+    bounds active at the solution, some not): the unique minimiser is SciPy's bounded least squares."""
+    from scipy.optimize import lsq_linear
+
+    rng = np.random.default_rng(V)
+    N = 40
+    A = rng.normal(size=(N, V + 3, V)) * rng.uniform(0.3, 3.0, size=(N, 1, V))  # differently scaled columns
+    b = rng.normal(size=(N, V + 3)) * 3
+    lo = rng.uniform(-2, 0, size=V)
+    hi = lo + rng.uniform(0.5, 3, size=V)
+    fun = lambda i, Z: (0.5 * ((np.einsum("kij,kj->ki", A[i], Z) - b[i]) ** 2).sum(-1) + 1,
+                        np.einsum("kij,ki->kj", A[i], np.einsum("kij,kj->ki", A[i], Z) - b[i]))
+    z0 = lo + (hi - lo) * rng.random((N, V))
+    z, converged, messages, _ = _drive(fun, z0, lo, hi)
+    assert converged.all(), set(messages)
+    exact = np.array([lsq_linear(A[k], b[k], bounds=(lo, hi), method="bvls", tol=1e-14).x for k in range(N)])
+    np.testing.assert_allclose(z, exact, atol=1e-8)
+    at_bound = np.isclose(exact, lo) | np.isclose(exact, hi)
+    assert at_bound.any() and not at_bound.all()  # the solutions have bounded and free coordinates
+
+
+def _rosenbrock(decimals=None, noise=0.0):
+    """Rosenbrock's F + 1 (rounded to ``decimals``), its gradient exact or with a deterministic error."""
+    def fun(i, Z):
+        x, y = Z[:, 0], Z[:, 1]
+        F = 1 + (1 - x) ** 2 + 100 * (y - x**2) ** 2
+        g = np.stack([-2 * (1 - x) - 400 * x * (y - x**2), 200 * (y - x**2)], axis=-1)
+        return (F if decimals is None else np.round(F, decimals)), g + noise * np.sin(1e7 * Z)
+    return fun
+
+
+@pytest.mark.parametrize(("high", "optimum"), [((2.0, 3.0), (1.0, 1.0)), ((0.5, 3.0), (0.5, 0.25))])
+def test_the_driver_finds_rosenbrocks_minimum_in_a_box(high, optimum):
+    """A curved valley, nonconvex away from it, from 50 starts: (1, 1) inside the box, and (0.5, 0.25)
+    when the box ends at x = 0.5 (F's derivative in x is -1 there, pointing out)."""
+    lo, hi = np.array([-2.0, -1.0]), np.array(high)
+    z0 = lo + (hi - lo) * np.random.default_rng(0).random((50, 2))
+    z, converged, messages, _ = _drive(_rosenbrock(), z0, lo, hi)
+    assert converged.all(), set(messages)
+    np.testing.assert_allclose(z, np.broadcast_to(optimum, z.shape), atol=1e-7)
+
+
+def test_a_rounded_objective_does_not_stall_the_search_but_a_wrong_gradient_does_and_is_not_convergence():
+    """Rosenbrock's F rounded to 1e-13 (as a Lyapunov solution's J is) or even 1e-6: where F no longer
+    changes, the exact gradients judge the steps, and every start reaches gtol.  With gradients 1e-3 wrong
+    the searches stall away from the minimum, and no start that stalls is called converged."""
+    lo, hi = np.array([-2.0, -1.0]), np.array([2.0, 3.0])
+    z0 = lo + (hi - lo) * np.random.default_rng(1).random((20, 2))
+    for decimals in (13, 6):
+        z, converged, messages, _ = _drive(_rosenbrock(decimals), z0, lo, hi)
+        assert converged.all() and all("<= gtol" in m for m in messages), messages
+        np.testing.assert_allclose(z, 1.0, atol=1e-8)
+    z, converged, messages, _ = _drive(_rosenbrock(6, noise=1e-3), z0, lo, hi)
+    far = np.abs(z - 1).max(-1) > 1e-5
+    assert far.any() and not converged[far].any(), messages
+    assert all("not a stationary point" in m or "maxiter" in m for m, f in zip(messages, far) if f)
+
+
+@pytest.mark.parametrize(("model", "design", "objective", "V"), [
+    ("absorber", "lqr", {"sprung_acceleration": 1.0, "tyre_deflection": 1e4}, 4),
+    ("absorber", "passive", "J", 1),
+    ("half_car_absorbers", "passive", {"heave_acceleration": 1.0, "stroke_front": 1.0, "tyre_rear": 1.0}, 4),
+])
+def test_the_memory_estimate_that_limits_the_starts_bounds_an_evaluations_peak(model, design, objective, V):
+    """tracemalloc's peak of one batched evaluation of 256 designs is below the estimate per design that
+    refuses too many starts (the costliest paths: variances of several outputs, of an LQR loop)."""
+    import tracemalloc
+
+    from avabsorber.vehicle import optimisation as module
+
+    m = av.load_model(model)
+    weights = {"rho0": 1.0, "rho1": 5e4, "rho2": 5e3, "rho3": 1e-5}
+    values = _shipped_values(model) | {w: v for w, v in weights.items() if w in m.weights}
+    vary = [p for p in m.parameters if module._kinds(m)[p] in ("stiffness", "damping")][:V]
+    problem = module._problem(model, vary, None, objective, None, design, 1.0, values)
+    lo, hi = np.array(problem.z_bounds()).T
+    Z = lo + (hi - lo) * np.random.default_rng(0).uniform(0.3, 0.7, (256, V))
+    module._evaluate(problem, Z[:2])  # imports and caches outside the measurement
+    tracemalloc.start()
+    try:
+        module._evaluate(problem, Z)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert peak <= 256 * module._design_bytes(problem), (peak / 256, module._design_bytes(problem))
+    assert module._max_starts(problem) * module._design_bytes(problem) <= module._MEMORY_BUDGET

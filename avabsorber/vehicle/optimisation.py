@@ -19,19 +19,25 @@ the absorber, relative to the base).  So the classical absorber problems
 are ordinary layout files (``examples/layouts/``).  ``design="lqr"`` closes
 the loop with the LQR gain of the model's cost at every step (eqs. 12-16).
 
-Method: one L-BFGS-B minimisation (:func:`scipy.optimize.minimize`) per
-start, all starts in lockstep: each start runs in its own thread and their
-requests for F and its gradient meet, so that every iteration evaluates all
-pending starts in one batched call of the model (the generated functions,
-Lyapunov and Riccati solvers are batched).  Positive parameters (bounds
-above zero) vary as log(theta), so that a stiffness and a damping are
-equally scaled; a parameter whose lower bound is 0 (a damping) varies as
+Method: a projected BFGS method (Bertsekas 1982, with Powell's damped BFGS
+update), vectorised across the starts in numpy: every start has its own
+point, Hessian approximation, active set of bounds, backtracking line search
+and verdict, and every round of the method evaluates one trial point of
+every still-running start in one batched call of the model (the generated
+functions, Lyapunov and Riccati solvers are batched), so that a thousand
+starts cost about as many calls as one.  Positive parameters (bounds above
+zero) vary as log(theta), so that a stiffness and a damping are equally
+scaled; a parameter whose lower bound is 0 (a damping) varies as
 theta / upper bound.  F is divided by its value at the start, so the
-tolerances are relative and free of the units.  Where the design fails (an
-undamped mode at a damping bound of 0, no LQR solution) L-BFGS-B is told a
-finite value above the start's, so that its line search backtracks; and a
-start is reported converged only where F is finite and its projected
-gradient is small, whatever scipy's flag says.
+tolerances are relative and free of the units.  A trial point where the
+design fails (an undamped mode at a damping bound of 0, no LQR solution) is
+rejected and the line search backtracks from it; where F changes by no more
+than its rounding, a step is judged by the exact gradients (the trapezoid of
+the chord), so that a start converges to the gradient's accuracy, not F's.
+A start is reported converged only where its projected gradient is small
+(see :func:`_verdicts`); a stalled line search elsewhere is not convergence.
+The starts must fit one batched evaluation in memory (``_MEMORY_BUDGET``,
+estimated per design from the model's size): more are refused, by name.
 
 The gradient is exact: :mod:`.gradient`'s (one adjoint Lyapunov solve
 for a passive J, none for an LQR J, the gain's derivative for variances of
@@ -44,10 +50,9 @@ from __future__ import annotations
 
 import math
 import numbers
-import threading
 import warnings
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Mapping, Sequence
 
 import numpy as np
 
@@ -56,7 +61,7 @@ from .gradient import J_gradient, h2_cost_gradient, variance_gradient
 from .model import Model, load_model
 from .road import intensity_matrix
 
-__all__ = ["OptimisationResult", "optimise", "DESIGNS"]
+__all__ = ["DESIGNS", "OptimisationResult", "optimise"]
 
 DESIGNS = ("passive", "lqr")
 _NONNEGATIVE_KINDS = ("damping", "inertance")  # the layout's parameter kinds that may be zero
@@ -64,13 +69,27 @@ _DEFAULT_SPAN = 10.0  # default bounds: value / 10 to value * 10
 # A line search that can no longer decrease F where the projected gradient (of F / F(start), in the
 # optimiser's coordinates) is below this has converged to the rounding level of F, not failed.
 _ROUNDING_GRADIENT = 1e-7
-# A stop that scipy calls convergence is one only where that projected gradient is below this (a line
-# search that met an undamped or unstable trial point can stop with "relative reduction" anywhere).
+# A stop by ftol's relative reduction of F is convergence only where that projected gradient is below
+# this (a step that met an undamped or unstable trial point can be short anywhere).
 _STATIONARY_GRADIENT = 1e-5
-# F / F(start) reported to L-BFGS-B where the design fails (an undamped mode, no LQR solution): finite
-# and above 1, the value every accepted iterate is below, so the line search backtracks from it
-# (an infinite value ends the search with a false "relative reduction" convergence).
-_INFEASIBLE = 10.0
+_SUFFICIENT = 1e-4  # Armijo's sigma: the fraction of the predicted decrease a step must achieve
+# Bertsekas' epsilon: a coordinate within this (in z, a log or a fraction of the upper bound) of a
+# bound that its gradient pushes out of the box is held, moved by the gradient only, so that the
+# projected quasi-Newton step is a descent direction.
+_ACTIVE_MARGIN = 1e-3
+# |F_t - F| / |F| within which a change of F is its rounding (the Lyapunov and Riccati solutions are
+# accurate to ~1e-13 relative): below it a step is judged by the gradients, not by F.
+_ROUNDING_F = 1e-11
+_MAX_STEP = 1.0  # the longest first trial step of a line search in z (a factor e of a log-varied parameter)
+_TRIALS = 30  # rejected trials of one line search (steps down to ~1e-10 of the first) before it fails
+_FLAT_STEPS = 10  # consecutive steps that change F by its rounding only: no progress left to measure
+# One batched evaluation needs at most about _BYTES_PER_DESIGN (n + p)^2 (8 V + 24) bytes per design (n
+# states, p outputs, V varied: the matrices, their V derivatives, the Lyapunov and Riccati solutions,
+# the gains' derivatives for variances of an LQR loop, the solvers' work; measured up to 0.55 of it
+# for the full car with absorbers, and tests/test_optimise.py checks it bounds the measured peak);
+# the starts of one call must fit _MEMORY_BUDGET.
+_BYTES_PER_DESIGN = 8
+_MEMORY_BUDGET = 2**30
 
 
 @dataclass(frozen=True)
@@ -89,12 +108,14 @@ class OptimisationResult:
     fun0, fun : ndarray, shape (N,)
         The objective at each start and at its optimum.
     converged : ndarray of bool, shape (N,)
-        scipy's success flag per start (its convergence test was met).
+        Whether each start reached a stationary point (a small projected gradient; see the module).
     messages : tuple of str
-        scipy's message per start (or why the start failed).
+        Why each start stopped (or why it failed), with its projected gradient.
     iterations : ndarray of int, shape (N,)
+        Accepted steps per start.
     evaluations : int
-        Batched evaluations of the model (each covers every pending start).
+        Batched evaluations of the model (each covers every still-running start), the one at the
+        starts included.
     fixed : dict
         The values of the parameters and weights that were not varied.
     bounds : dict
@@ -179,7 +200,10 @@ class _Problem:
         return np.where(self.log, np.log(np.where(self.log, theta, 1.0)), theta / self.high)
 
     def to_theta(self, z: np.ndarray) -> np.ndarray:
-        return np.where(self.log, np.exp(np.where(self.log, z, 0.0)), z * self.high)
+        """theta of z; a z at a bound is exactly that bound (exp(log(high)) need not be high)."""
+        theta = np.where(self.log, np.exp(np.where(self.log, z, 0.0)), z * self.high)
+        zlo, zhi = self.to_z(self.low), self.to_z(self.high)
+        return np.where(z <= zlo, self.low, np.where(z >= zhi, self.high, theta))
 
     def z_bounds(self) -> list:
         return list(zip(self.to_z(self.low), self.to_z(self.high)))
@@ -412,149 +436,260 @@ def _objective_gradient(problem: _Problem, theta: np.ndarray) -> tuple:
     return np.broadcast_to(F, theta.shape[:1]), np.broadcast_to(dF, theta.shape)
 
 
-def _objective_values(problem: _Problem, theta: np.ndarray) -> np.ndarray:
-    """F at each row of ``theta`` (K, V)."""
-    return _objective_gradient(problem, theta)[0]
+def _evaluate_theta(problem: _Problem, theta: np.ndarray) -> tuple:
+    """F and its gradient in the optimiser's coordinates z at each row of ``theta`` (K, V):
+    dF/dz = dF/dtheta dtheta/dz, dtheta/dz = theta (log) or the upper bound (linear)."""
+    F, dF = _objective_gradient(problem, theta)
+    return F, dF * np.where(problem.log, theta, problem.high)
 
 
 def _evaluate(problem: _Problem, Z: np.ndarray) -> tuple:
     """F and its gradient in the optimiser's coordinates z at each row of Z (K, V)."""
-    theta = problem.to_theta(Z)
-    F, dF = _objective_gradient(problem, theta)
-    return F, dF * np.where(problem.log, theta, problem.high)  # d theta / dz: theta (log), high (linear)
+    return _evaluate_theta(problem, problem.to_theta(Z))
 
 
-# --------------------------------------------------------------------------- lockstep L-BFGS-B
+# --------------------------------------------------------------------------- the driver: projected BFGS across starts
 
 
-class _Aborted(Exception):
-    """Another start's evaluation raised; every minimisation stops."""
+@dataclass
+class _Run:
+    """The state of every start (arrays over the N starts; row k is start k's own method)."""
+
+    z: np.ndarray  # (N, V) the current point
+    f: np.ndarray  # (N,) F / F(start) there
+    g: np.ndarray  # (N, V) its gradient in z
+    B: np.ndarray  # (N, V, V) the BFGS approximation of the Hessian of F / F(start)
+    fresh: np.ndarray  # (N,) bool: B is still the scaled identity (no update since its last reset)
+    d: np.ndarray  # (N, V) the search direction
+    slope: np.ndarray  # (N,) g . d over the free coordinates (< 0)
+    held: np.ndarray  # (N, V) bool: coordinates at (within epsilon of) a bound that the gradient pushes out
+    alpha: np.ndarray  # (N,) the step of the next trial
+    trials: np.ndarray  # (N,) int: rejected trials of the current line search
+    flat: np.ndarray  # (N,) int: consecutive steps accepted at F's rounding level
+    nit: np.ndarray  # (N,) int: accepted steps
+    stop: np.ndarray  # (N,) int: 0 while running, else why it stopped (_GTOL ...)
 
 
-class _Lockstep:
-    """Meets the function calls of several minimisations (one per thread) into batched evaluations.
+_RUNNING, _GTOL, _FTOL, _LINE_SEARCH, _FLAT, _MAXITER = range(6)
 
-    A thread asking for F(z) waits until every still-running minimisation
-    has asked too (or finished); the last one evaluates them all at once.
+
+def _projected_gradient(z: np.ndarray, g: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """max_i |P(z - g)_i - z_i| per row, P the projection on the box (L-BFGS-B's measure, its pgtol)."""
+    return np.abs(np.clip(z - g, lo, hi) - z).max(axis=-1)
+
+
+def _directions(run: _Run, i: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> None:
+    """New search directions of the starts ``i`` (Bertsekas 1982, projected Newton with BFGS's B).
+
+    Coordinates within eps = min(margin, |P(z - g) - z|) of a bound whose
+    gradient pushes out of the box are held: they move by -g_j / B_jj, cut
+    at the bound; the free ones by the quasi-Newton step d_F = -B_FF^-1 g_F
+    (B_FF a principal block of a positive definite B, so g_F . d_F < 0).
     """
-
-    def __init__(self, evaluate, n: int) -> None:
-        self._evaluate = evaluate
-        self._cond = threading.Condition()
-        self._active = n
-        self._pending: dict = {}
-        self._results: dict = {}
-        self.error: BaseException | None = None
-        self.calls = 0
-
-    def ask(self, i: int, z: np.ndarray) -> tuple:
-        with self._cond:
-            if self.error is not None:
-                raise _Aborted
-            self._pending[i] = np.array(z, dtype=float)
-            self._run_if_ready()
-            while i not in self._results and self.error is None:
-                self._cond.wait()
-            if self.error is not None:
-                raise _Aborted
-            return self._results.pop(i)
-
-    def done(self) -> None:
-        with self._cond:
-            self._active -= 1
-            self._run_if_ready()
-
-    def abort(self, exc: BaseException) -> None:
-        with self._cond:
-            self.error = self.error or exc
-            self._cond.notify_all()
-
-    def _run_if_ready(self) -> None:
-        if not self._pending or len(self._pending) < self._active or self.error is not None:
-            return
-        order = sorted(self._pending)
-        Z = np.stack([self._pending.pop(i) for i in order])
-        try:
-            f, g = self._evaluate(np.array(order), Z)
-        except BaseException as exc:  # noqa: BLE001 -- re-raised in the caller's thread
-            self.error = exc
-        else:
-            self.calls += 1
-            for k, i in enumerate(order):
-                self._results[i] = (float(f[k]), np.array(g[k]))
-        self._cond.notify_all()
+    if not i.size:
+        return
+    z, g, B = run.z[i], run.g[i], run.B[i]
+    eps = np.minimum(_ACTIVE_MARGIN, np.abs(np.clip(z - g, lo, hi) - z).max(axis=-1, keepdims=True))
+    held = ((z <= lo + eps) & (g > 0)) | ((z >= hi - eps) & (g < 0))
+    free = ~held
+    diag = np.diagonal(B, axis1=-2, axis2=-1)
+    M = np.where(free[:, :, None] & free[:, None, :], B, 0.0) + np.eye(z.shape[1]) * (held * diag)[:, None, :]
+    d = -np.linalg.solve(M, g[..., None])[..., 0]
+    run.d[i], run.held[i] = d, held
+    run.slope[i] = np.where(free, g * d, 0.0).sum(axis=-1)
+    # The first trial moves no free coordinate by more than _MAX_STEP: where F is not convex (a
+    # direction of negative curvature), BFGS's positive definite B is nearly singular there and
+    # its step, projected on the box, would land in a far corner.  (A held coordinate moves at
+    # most eps, to its bound.)
+    longest = np.abs(np.where(free, d, 0.0)).max(axis=-1)
+    run.alpha[i] = np.minimum(1.0, _MAX_STEP / np.where(longest > 0, longest, 1.0))
+    run.trials[i] = 0
 
 
-def _minimise_all(problem: _Problem, z0: np.ndarray, scale: np.ndarray, options: dict) -> tuple:
-    """One L-BFGS-B per start, in lockstep; returns (z, messages, success, iterations, calls)."""
-    # Here, not at import: scipy.optimize costs ~0.1 s, and ``import avabsorber`` imports this module.
-    from scipy.optimize import minimize
-
-    N = z0.shape[0]
-
-    def evaluate(idx, Z):
-        F, g = _evaluate(problem, Z)
-        F, g = F / scale[idx], g / scale[idx, None]
-        bad = ~np.isfinite(F)
-        return np.where(bad, _INFEASIBLE, F), np.where(bad[:, None], 0.0, g)
-
-    lock = _Lockstep(evaluate, N)
-    out: list = [None] * N
-    bounds = problem.z_bounds()
-
-    def run(i):
-        try:
-            out[i] = minimize(lambda z: lock.ask(i, z), z0[i], jac=True, method="L-BFGS-B", bounds=bounds,
-                              options=options)
-        except _Aborted:
-            pass
-        except BaseException as exc:  # noqa: BLE001 -- re-raised by the main thread
-            lock.abort(exc)
-        finally:
-            lock.done()
-
-    threads = [threading.Thread(target=run, args=(i,), daemon=True) for i in range(N)]
-    for t in threads:
-        t.start()
-    try:
-        for t in threads:
-            while t.is_alive():
-                t.join(0.05)
-    except BaseException as exc:  # Ctrl-C: stop the others, then let it through
-        lock.abort(exc)
-        raise
-    if lock.error is not None:
-        raise lock.error
-    z = np.stack([r.x for r in out])
-    return (z, tuple(str(r.message) for r in out), np.array([bool(r.success) for r in out]),
-            np.array([int(r.nit) for r in out]), lock.calls)
+def _reset(run: _Run, i: np.ndarray) -> None:
+    """B of the starts ``i`` back to |g| I: a first step of length one in z along -g."""
+    if not i.size:
+        return
+    norm = np.linalg.norm(run.g[i], axis=-1)
+    run.B[i] = np.eye(run.z.shape[1]) * np.where(norm > 0, norm, 1.0)[:, None, None]
+    run.fresh[i] = True
 
 
-def _verdict(message: str, success: bool, F: float, g: np.ndarray, z: np.ndarray, bounds: list) -> tuple:
-    """(converged, message) of one L-BFGS-B run from F and g = dF/dz / F(start) at the point z it reached.
+def _bfgs_update(B: np.ndarray, s: np.ndarray, y: np.ndarray, fresh: np.ndarray) -> np.ndarray:
+    """Powell's damped BFGS update of B (K, V, V) by the steps s and gradient changes y (K, V).
 
-    Convergence is judged here, not taken from scipy's flag: the point must be
-    feasible and its projected gradient small (a stop by "relative reduction"
-    after a line search that met an infeasible trial point is neither); a line
-    search stalled at the gradient's rounding level is convergence, said so.
+    A fresh B (the scaled identity) is first rescaled to (y.y / s.y) I (Nocedal and Wright eq. 6.20).
+    Where s.y < 0.2 s.B.s (a bound cut the step, or negative curvature), y becomes
+    r = t y + (1 - t) B s with t = 0.8 s.B.s / (s.B.s - s.y), so that s.r = 0.2 s.B.s > 0 and
+    B stays positive definite.  Rows with a negligible step keep their B.
     """
-    if not math.isfinite(F):
-        return False, f"{message}; the objective is not finite at the point reached"
-    lo, hi = np.array(bounds).T
-    g = np.where(((z <= lo) & (g > 0)) | ((z >= hi) & (g < 0)), 0.0, g)  # pushing against a bound
-    norm = float(np.abs(g).max())
-    if success and norm <= _STATIONARY_GRADIENT:
-        return True, message
-    if success:
-        return False, (f"{message}, but the projected gradient {norm:.1e} of F / F(start) is not small: "
-                       "not a stationary point")
-    if message.startswith("ABNORMAL") and norm <= _ROUNDING_GRADIENT:
-        return True, (f"CONVERGENCE: the line search cannot decrease F further; the projected gradient "
-                      f"{norm:.1e} is at its rounding level")
-    return False, message
+    sy = (s * y).sum(-1)
+    rescale = fresh & (sy > 0)
+    scale = np.where(rescale, (y * y).sum(-1) / np.where(rescale, sy, 1.0), 1.0)
+    B = np.where(rescale[:, None, None], np.eye(B.shape[-1]) * scale[:, None, None], B)
+    Bs = (B @ s[..., None])[..., 0]
+    sBs = (s * Bs).sum(-1)
+    ok = sBs > 1e-300
+    damp = sy < 0.2 * sBs
+    t = np.where(damp, 0.8 * sBs / np.where(damp & ok, sBs - sy, 1.0), 1.0)
+    r = t[:, None] * y + (1 - t[:, None]) * Bs
+    sr = (s * r).sum(-1)
+    ok &= sr > 0
+    sBs, sr = np.where(ok, sBs, 1.0), np.where(ok, sr, 1.0)
+    new = B - Bs[:, :, None] * Bs[:, None, :] / sBs[:, None, None] + r[:, :, None] * r[:, None, :] / sr[:, None, None]
+    ok &= np.isfinite(new).all(axis=(-2, -1))
+    return np.where(ok[:, None, None], new, B)
+
+
+def _accepted(run: _Run, i, zt, ft, gt) -> tuple:
+    """(accepted, by Armijo, predicted decrease, feasible) of the trials zt of the starts ``i``.
+
+    ft, gt are F / F(start) and its gradient at the trials.
+
+    Armijo along the projected path (Bertsekas' form): F_t <= F + sigma (alpha g_F . d_F + g_H . s_H),
+    s = z_t - z.  Where F_t - F is at F's rounding level, the decrease is the trapezoid
+    (g + g_t) . s / 2 of the chord, which the exact gradients give far more accurately
+    (Hager and Zhang's approximate Wolfe condition): so a start near its optimum keeps
+    converging instead of stalling at the rounding of F.  A trial where the design fails
+    (F or its gradient not finite) is rejected: the line search backtracks from it.
+    """
+    s = zt - run.z[i]
+    f = run.f[i]
+    pred = run.alpha[i] * run.slope[i] + np.where(run.held[i], run.g[i] * s, 0.0).sum(-1)
+    ok = np.isfinite(ft) & np.isfinite(gt).all(-1)
+    with np.errstate(invalid="ignore"):
+        # At the rounding level F + sigma pred can round to F itself: Armijo's test says nothing there.
+        rounding = np.abs(ft - f) <= _ROUNDING_F * np.abs(f)
+        armijo = ok & ~rounding & (ft <= f + _SUFFICIENT * pred)
+        chord = 0.5 * ((run.g[i] + gt) * s).sum(-1) <= _SUFFICIENT * pred
+    moved = (s != 0).any(-1)
+    return armijo | (ok & rounding & chord & moved), armijo, pred, ok
+
+
+def _backtrack(run: _Run, i, ft, pred, ok) -> None:
+    """The next trial steps of rejected starts: the minimum of the quadratic through F, its slope and
+    F_t, kept within [0.1, 0.5] of the step; half the step where the design failed."""
+    alpha, f = run.alpha[i], run.f[i]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        quad = -pred * alpha / (2 * (ft - f - pred))
+    quad = np.where(ok & np.isfinite(quad), np.clip(quad, 0.1 * alpha, 0.5 * alpha), 0.5 * alpha)
+    run.alpha[i] = quad
+    run.trials[i] += 1
+
+
+def _minimise(evaluate, z0: np.ndarray, g0: np.ndarray, lo: np.ndarray, hi: np.ndarray, gtol: float,
+              ftol: float, maxiter: int) -> tuple:
+    """Minimise F / F(start) from every row of z0 within lo <= z <= hi, all starts at once.
+
+    ``evaluate(i, Z)`` returns F / F(start) and its gradient at the rows of Z for the starts i
+    (one batched call of the model); F / F(start) is 1 at z0, whose gradients are g0.  Each
+    start has its own point, BFGS matrix, line search and verdict; each round evaluates one
+    trial of every still-running start in one call.  Returns (z, f, g, iterations, stop codes,
+    calls).
+    """
+    N, V = z0.shape
+    run = _Run(z=z0.copy(), f=np.ones(N), g=np.array(g0, dtype=float), B=np.empty((N, V, V)),
+               fresh=np.ones(N, dtype=bool), d=np.zeros((N, V)), slope=np.zeros(N), held=np.zeros((N, V), bool),
+               alpha=np.ones(N), trials=np.zeros(N, dtype=int), flat=np.zeros(N, dtype=int),
+               nit=np.zeros(N, dtype=int), stop=np.zeros(N, dtype=int))
+    everyone = np.arange(N)
+    _reset(run, everyone)
+    run.stop[_projected_gradient(run.z, run.g, lo, hi) <= gtol] = _GTOL
+    _directions(run, everyone, lo, hi)
+    calls = 0
+    while (i := np.flatnonzero(run.stop == _RUNNING)).size:
+        zt = np.clip(run.z[i] + run.alpha[i, None] * run.d[i], lo, hi)
+        ft, gt = evaluate(i, zt)
+        calls += 1
+        accept, armijo, pred, ok = _accepted(run, i, zt, ft, gt)
+        _advance(run, i[accept], zt[accept], ft[accept], gt[accept], armijo[accept], lo, hi, gtol, ftol, maxiter)
+        reject = ~accept
+        _backtrack(run, i[reject], ft[reject], pred[reject], ok[reject])
+        _give_up(run, i[reject], lo, hi)
+    return run.z, run.f, run.g, run.nit, run.stop, calls
+
+
+def _advance(run: _Run, i, zt, ft, gt, armijo, lo, hi, gtol, ftol, maxiter) -> None:
+    """Move the starts ``i`` to their accepted trials, update B, judge convergence, set new directions."""
+    s, y, f = zt - run.z[i], gt - run.g[i], run.f[i]
+    run.B[i] = _bfgs_update(run.B[i], s, y, run.fresh[i])
+    run.fresh[i] = False
+    run.z[i], run.f[i], run.g[i] = zt, ft, gt
+    run.nit[i] += 1
+    run.flat[i] = np.where(armijo, 0, run.flat[i] + 1)
+    pg = _projected_gradient(zt, gt, lo, hi)
+    small = (f - ft) <= ftol * np.maximum(np.maximum(np.abs(f), np.abs(ft)), 1.0)
+    stop = np.select([pg <= gtol, armijo & small & (pg <= _STATIONARY_GRADIENT), run.flat[i] >= _FLAT_STEPS,
+                      run.nit[i] >= maxiter], [_GTOL, _FTOL, _FLAT, _MAXITER], _RUNNING)
+    run.stop[i] = stop
+    going = i[stop == _RUNNING]
+    _directions(run, going, lo, hi)
+    # B too ill-conditioned to give a descent direction along a nonzero free gradient
+    pushed = np.where(run.held[going], 0.0, run.g[going]).any(-1)
+    broken = going[~(run.slope[going] < 0) & pushed]
+    _reset(run, broken)
+    _directions(run, broken, lo, hi)
+
+
+def _give_up(run: _Run, i, lo, hi) -> None:
+    """Line searches that ran out of trials: from a BFGS matrix, start again along -g; from -g, stop."""
+    out = i[run.trials[i] > _TRIALS]
+    tired = run.fresh[out]
+    run.stop[out[tired]] = _LINE_SEARCH
+    again = out[~tired]
+    _reset(run, again)
+    _directions(run, again, lo, hi)
+
+
+def _verdicts(stop: np.ndarray, pg: np.ndarray, maxiter: int) -> tuple:
+    """(converged, message) per start from why it stopped and its projected gradient pg of F / F(start).
+
+    Convergence needs a small projected gradient: gtol's test, or the relative reduction of F below
+    ftol where pg <= 1e-5; a line search that cannot decrease F (or steps that no longer change F)
+    are convergence only where pg is at its rounding level (<= 1e-7), never at a stall elsewhere.
+    """
+    converged, messages = [], []
+    for code, norm in zip(stop, pg):
+        at = f"the projected gradient of F / F(start) is {norm:.1e}"
+        rounding = norm <= _ROUNDING_GRADIENT
+        converged.append(bool(code in (_GTOL, _FTOL) or (code in (_LINE_SEARCH, _FLAT) and rounding)))
+        messages.append({
+            _GTOL: f"CONVERGENCE: {at} <= gtol",
+            _FTOL: f"CONVERGENCE: the relative reduction of F <= ftol and {at}",
+            _LINE_SEARCH: ("CONVERGENCE: the line search cannot decrease F further; " if rounding else
+                           "STOP: the line search cannot decrease F, but ") + at
+                          + (", its rounding level" if rounding else ": not a stationary point"),
+            _FLAT: ("CONVERGENCE: F no longer changes above its rounding level; " if rounding else
+                    "STOP: F no longer changes above its rounding level, but ") + at
+                   + ("" if rounding else ": not a stationary point"),
+            _MAXITER: f"STOP: the iteration limit maxiter = {maxiter} was reached; {at}",
+        }[int(code)])
+    return np.array(converged, dtype=bool), tuple(messages)
 
 
 # --------------------------------------------------------------------------- starts
+
+
+def _design_bytes(problem: _Problem) -> int:
+    """The working memory of one design in a batched evaluation, an upper estimate (see _BYTES_PER_DESIGN)."""
+    size = problem.model.n + len(problem.model.outputs)
+    return _BYTES_PER_DESIGN * size**2 * (8 * len(problem.vary) + 24)
+
+
+def _max_starts(problem: _Problem) -> int:
+    """The most starts whose one batched evaluation fits _MEMORY_BUDGET."""
+    return max(1, _MEMORY_BUDGET // _design_bytes(problem))
+
+
+def _check_batch(problem: _Problem, N: int) -> None:
+    """Refuse more starts than one batched evaluation can hold in memory (before drawing any)."""
+    limit = _max_starts(problem)
+    if N > limit:
+        need = N * _design_bytes(problem) / 2**30
+        raise ValueError(f"starts: {N} starts are more than the {limit} that one batched evaluation of "
+                         f"{problem.model.name} varying {len(problem.vary)} parameters holds in "
+                         f"{_MEMORY_BUDGET / 2**30:g} GiB (about {need:.3g} GiB needed); give at most {limit} "
+                         "starts, or split them over several calls")
 
 
 def _starts(problem: _Problem, starts, given: dict, seed) -> np.ndarray:
@@ -570,6 +705,7 @@ def _starts(problem: _Problem, starts, given: dict, seed) -> np.ndarray:
     elif isinstance(starts, numbers.Integral) and not isinstance(starts, bool):
         if starts < 1:
             raise ValueError(f"starts must be a positive number of starting points; got {starts}")
+        _check_batch(problem, int(starts))
         rng = np.random.default_rng(seed)
         u = rng.random((int(starts) - first.shape[0], len(vary)))
         zlo, zhi = np.array(problem.z_bounds()).T
@@ -585,6 +721,7 @@ def _starts(problem: _Problem, starts, given: dict, seed) -> np.ndarray:
         if X0.ndim != 2 or X0.shape[1] != len(vary) or X0.shape[0] == 0 or not np.isfinite(X0).all():
             raise ValueError(f"starts must be finite, of shape (N, {len(vary)}) (one column per varied name "
                              f"{', '.join(vary)}); got shape {X0.shape}")
+        _check_batch(problem, X0.shape[0])
     outside = (X0 < problem.low) | (X0 > problem.high)
     if outside.any():
         i, j = np.argwhere(outside)[0]
@@ -630,8 +767,16 @@ def optimise(model, vary: Sequence, bounds: Mapping | None = None, objective="J"
     seed : int or None
         Seed of the drawn starts (nonnegative; None: unseeded).
     gtol, ftol, maxiter : float, float, int
-        L-BFGS-B's tolerances (on F relative to its start value) and its
-        iteration limit.
+        The driver's tolerances, on F / F(start) in the optimiser's
+        coordinates: a start has converged where its projected gradient
+        max_i |P(z - g)_i - z_i| is at most ``gtol`` (P the projection on
+        the bounds, as L-BFGS-B's pgtol), or where a step that decreases F
+        measurably (by more than its rounding) decreases it by at most
+        ``ftol`` max(|F|, F(start)) and that projected gradient is at most
+        1e-5 (with the default ftol, below F's rounding, only gtol stops a
+        start: the exact gradients carry it on where F no longer changes);
+        ``maxiter`` limits the accepted steps of each start (a start stopped
+        by it is not converged).
     **fixed
         Every parameter not varied (and the weights for ``"J"`` or
         ``design="lqr"``); a varied name's value is its start.
@@ -646,7 +791,9 @@ def optimise(model, vary: Sequence, bounds: Mapping | None = None, objective="J"
         Unknown or missing names, bounds that are empty, not positive for a
         positive parameter or do not contain a start, an unknown objective,
         design or noise channel, an objective output the noise reaches
-        directly, a design that fails at every start.
+        directly, a design that fails at every start, more starts than one
+        batched evaluation holds in memory (``_MEMORY_BUDGET``, 1 GiB: about
+        19 000 starts of the paper's absorber varying three parameters).
     """
     problem = _problem(model, vary, bounds, objective, noise, design, W, fixed)
     for name, value in (("gtol", gtol), ("ftol", ftol)):
@@ -659,26 +806,32 @@ def optimise(model, vary: Sequence, bounds: Mapping | None = None, objective="J"
         raise error(f"seed must be a nonnegative integer or None; got {seed!r}")
     given = {k: float(v) for k, v in fixed.items()}
     X0 = _starts(problem, starts, given, seed)
-    z0 = problem.to_z(X0)
-    F0 = _objective_values(problem, X0)
-    ok = np.isfinite(F0) & (F0 > 0)
+    N = X0.shape[0]
+    F0, G0 = _evaluate_theta(problem, X0)  # at X0 itself: fun0 is F at the start as given
+    ok = np.isfinite(F0) & (F0 > 0) & np.isfinite(G0).all(axis=-1)
     if not ok.any():
         raise ValueError(f"the objective is not finite and positive at any start (the {design} design fails: "
                          "an undamped mode, or no output that the noise reaches)")
-    z = z0.copy()
-    messages = ["the design fails at this start (not finite)"] * len(F0)
-    success, nit = np.zeros(len(F0), dtype=bool), np.zeros(len(F0), dtype=int)
     idx = np.flatnonzero(ok)
-    z[idx], msg, stopped, nit[idx], calls = _minimise_all(
-        problem, z0[idx], F0[idx], {"gtol": float(gtol), "ftol": float(ftol), "maxiter": int(maxiter)})
-    X = problem.to_theta(z)
-    F = np.full(len(F0), np.nan)
-    F[idx], G = _evaluate(problem, z[idx])  # F and dF/dz at the points reached: the verdicts' evidence
-    bounds = problem.z_bounds()
+    scale = F0[idx]
+    lo, hi = (np.array(b) for b in zip(*problem.z_bounds()))
+
+    def evaluate(i, Z):
+        F, G = _evaluate(problem, Z)
+        return F / scale[i], G / scale[i, None]
+
+    z, f, g, iterations, stop, calls = _minimise(evaluate, problem.to_z(X0[idx]), G0[idx] / scale[:, None], lo, hi,
+                                                 float(gtol), float(ftol), int(maxiter))
+    X, F = problem.to_theta(problem.to_z(X0)), np.full(N, np.nan)
+    X[idx], F[idx] = problem.to_theta(z), f * scale
+    converged, nit = np.zeros(N, dtype=bool), np.zeros(N, dtype=int)
+    messages = ["the design fails at this start (not finite)"] * N
+    converged[idx], verdicts = _verdicts(stop, _projected_gradient(z, g, lo, hi), int(maxiter))
+    nit[idx] = iterations
     for k, i in enumerate(idx):
-        success[i], messages[i] = _verdict(msg[k], stopped[k], F[i], G[k] / F0[i], z[i], bounds)
+        messages[i] = verdicts[k]
     return OptimisationResult(
         model=problem.model, vary=problem.vary, design=design, objective=problem.texts[0], noise=problem.texts[1],
-        x0=X0, x=X, fun0=F0, fun=F, converged=success, messages=tuple(messages), iterations=nit,
-        evaluations=calls, fixed=dict(problem.fixed), bounds={n: (float(lo), float(hi)) for n, lo, hi in
+        x0=X0, x=X, fun0=F0, fun=F, converged=converged, messages=tuple(messages), iterations=nit,
+        evaluations=calls + 1, fixed=dict(problem.fixed), bounds={n: (float(lo), float(hi)) for n, lo, hi in
                                                               zip(problem.vary, problem.low, problem.high)})
