@@ -2,23 +2,41 @@
 
 Usage::
 
-    python benchmarks/optimise.py           # passive and active absorber
-    python benchmarks/optimise.py --starts 4
+    python benchmarks/optimise.py                # both tables, the old driver beside ours
+    python benchmarks/optimise.py --starts 4     # starts of the first table (default 1)
+    python benchmarks/optimise.py --no-old       # without the old driver (its 1000 starts take ~40 s)
 
-Rows: the problem, ours (``avabsorber.vehicle.optimisation``: L-BFGS-B with exact
-gradients, the starts batched), its time, the J reached, evaluations; beside
-it, in the same run and on the same problem (same start, same bounds, same
-log coordinates), scipy's gradient-free Nelder-Mead and Powell on the same J
-(one design per call, ``passive_design``/``lqr_design(...).J``), their times,
-the J they reach and the ratio of times.  Targets (issue 12): passive <= 1 s,
-active (an LQR design at every step) <= 3 s.  Times are the best of three,
-BLAS threads pinned to 1 (6x6 matrices gain nothing from threads).
+First table, one row per problem (passive and active absorber; targets of
+issue 12: passive <= 1 s, active, an LQR design at every step, <= 3 s): ours
+(``avabsorber.vehicle.optimisation``: projected BFGS vectorised across the
+starts, exact gradients), its time, the J reached, the batched evaluations;
+beside it, in the same run and on the same problem (same start, same
+bounds, same log coordinates), the old driver (one SciPy L-BFGS-B per start,
+in lockstep threads) and SciPy's gradient-free Nelder-Mead and Powell on the
+same J (one design per call, ``passive_design``/``lqr_design(...).J``), their
+times, the J they reach and the ratio of their time to ours.
+
+Second table: 1, 10, 100 and 1000 starts (drawn with the same seed, so the
+same starts for both drivers) of each problem: the time of each driver, the
+ratio, how many starts converged and how many reached the best optimum (J
+within 1e-9 relative of the least J either driver found).
+
+The old driver is the module as it was at commit ``OLD_COMMIT``, read from
+git and loaded beside the current one (it imports the same gradients); without
+git or that commit its rows are left out and the script says so.  Times are
+the best of three (of one for runs over 2 s), BLAS threads pinned to 1
+(6x6 matrices gain nothing from threads).
 """
 
 from __future__ import annotations
 
 import argparse
+import importlib.util
+import subprocess
+import sys
+import tempfile
 import time
+from pathlib import Path
 
 import numpy as np
 from scipy.optimize import minimize
@@ -28,18 +46,42 @@ from avabsorber.apps.paper import data as paper
 from avabsorber.vehicle.design import lqr_design, passive_design
 from avabsorber.vehicle.optimisation import optimise
 
+ROOT = Path(__file__).resolve().parents[1]
+OLD_COMMIT = "7ad7d90"  # the last commit with the lockstep L-BFGS-B driver (e5f1d9b replaced it)
 VARY = ("kd", "cd", "c")
 TARGETS = {"passive": 1.0, "lqr": 3.0}
+COUNTS = (1, 10, 100, 1000)
+SAME = 1e-9  # relative difference of J within which two optima are the same
 
 
 def best(fn, repeat: int = 3) -> tuple:
-    """(best wall time over ``repeat`` calls, the last result)."""
+    """(best wall time over ``repeat`` calls, the last result); one call when the first takes over 2 s."""
     times, out = [], None
     for _ in range(repeat):
         t0 = time.perf_counter()
         out = fn()
         times.append(time.perf_counter() - t0)
+        if times[0] > 2.0:
+            break
     return min(times), out
+
+
+def old_driver():
+    """``optimise`` of the module at OLD_COMMIT, or None (with the reason printed)."""
+    try:
+        source = subprocess.run(["git", "show", f"{OLD_COMMIT}:avabsorber/vehicle/optimisation.py"], cwd=ROOT,
+                                capture_output=True, text=True, check=True).stdout
+    except (OSError, subprocess.CalledProcessError) as exc:
+        print(f"(the old driver is left out: git show {OLD_COMMIT} failed: {exc})")
+        return None
+    path = Path(tempfile.mkdtemp()) / "old_optimisation.py"
+    path.write_text(source)
+    name = "avabsorber.vehicle._old_optimisation"  # inside the package: its relative imports resolve
+    spec = importlib.util.spec_from_file_location(name, path)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module
+    spec.loader.exec_module(module)
+    return module.optimise
 
 
 def problem(design: str) -> tuple:
@@ -49,9 +91,9 @@ def problem(design: str) -> tuple:
     return values, weights
 
 
-def ours(design: str, starts: int) -> object:
+def run(driver, design: str, starts: int) -> object:
     values, weights = problem(design)
-    return optimise("absorber", list(VARY), None, "J", design=design, starts=starts, **values, **weights)
+    return driver("absorber", list(VARY), None, "J", design=design, starts=starts, **values, **weights)
 
 
 def gradient_free(design: str, method: str) -> tuple:
@@ -70,23 +112,49 @@ def gradient_free(design: str, method: str) -> tuple:
     return res.fun, res.nfev
 
 
+def first_table(starts: int, old) -> None:
+    print(f"{'problem':34s} {'routine':30s} {'time':>10s} {'J reached':>14s} {'evals':>7s} {'ratio':>8s}")
+    for design in ("passive", "lqr"):
+        name = f"absorber {design} (kd, cd, c) for J"
+        t, r = best(lambda design=design: run(optimise, design, starts))
+        met = "met" if t <= TARGETS[design] else "NOT met"
+        J0 = r.fun[r.best]
+        print(f"{name:34s} {'optimise (projected BFGS)':30s} {t * 1e3:8.1f} ms {J0:14.8g} {r.evaluations:7d} "
+              f"{'':>8s}  target <= {TARGETS[design]:g} s: {met}; {r.improvement[r.best]:.3f} % below the start")
+        others = [("old driver (L-BFGS-B, lockstep)", lambda design=design: run(old, design, starts), 3)] if old else []
+        others += [(f"scipy {m}", lambda design=design, m=m: gradient_free(design, m), 1) for m in ("Nelder-Mead", "Powell")]
+        for label, call, repeat in others:
+            tb, out = best(call, repeat=repeat)
+            J, nfev = (out.fun[out.best], out.evaluations) if hasattr(out, "best") else out
+            print(f"{'':34s} {label:30s} {tb * 1e3:8.1f} ms {J:14.8g} {nfev:7d} {tb / t:7.1f}x"
+                  f"  (J {100 * (J / J0 - 1):+.2e} % from ours)")
+
+
+def second_table(old) -> None:
+    print(f"\n{'problem':22s} {'starts':>6s} {'ours':>10s} {'old':>10s} {'old/ours':>9s} "
+          f"{'converged ours/old':>19s} {'at the best ours/old':>21s} {'evals ours/old':>15s}")
+    for design in ("passive", "lqr"):
+        for n in COUNTS:
+            t, r = best(lambda design=design, n=n: run(optimise, design, n))
+            to, ro = best(lambda design=design, n=n: run(old, design, n)) if old else (float("nan"), None)
+            least = min(r.fun.min(), ro.fun.min() if ro else np.inf)
+            at = lambda res, least=least: int((np.abs(res.fun / least - 1) <= SAME).sum()) if res else -1
+            conv = lambda res: int(res.converged.sum()) if res else -1
+            evals = lambda res: res.evaluations if res else -1
+            print(f"{'absorber ' + design:22s} {n:6d} {t * 1e3:8.1f} ms {to * 1e3:8.1f} ms {to / t:8.1f}x "
+                  f"{f'{conv(r)}/{conv(ro)}':>19s} {f'{at(r)}/{at(ro)}':>21s} {f'{evals(r)}/{evals(ro)}':>15s}",
+                  flush=True)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--starts", type=int, default=1, help="starts of our optimiser (default 1)")
+    parser.add_argument("--starts", type=int, default=1, help="starts of the first table (default 1)")
+    parser.add_argument("--no-old", action="store_true", help="leave the old driver out")
     args = parser.parse_args()
-    print(f"{'problem':34s} {'routine':26s} {'time':>10s} {'J reached':>14s} {'evals':>7s} {'ratio':>8s}")
+    old = None if args.no_old else old_driver()
     with threadpool_limits(limits=1):
-        for design in ("passive", "lqr"):
-            name = f"absorber {design} (kd, cd, c) for J"
-            t, r = best(lambda design=design: ours(design, args.starts))
-            met = "met" if t <= TARGETS[design] else "NOT met"
-            print(f"{name:34s} {'optimise (L-BFGS-B, exact)':26s} {t * 1e3:8.1f} ms {r.fun[r.best]:14.8g} "
-                  f"{r.evaluations:7d} {'':>8s}  target <= {TARGETS[design]:g} s: {met}; "
-                  f"{r.improvement[r.best]:.3f} % below the start")
-            for method in ("Nelder-Mead", "Powell"):
-                tb, (J, nfev) = best(lambda design=design, method=method: gradient_free(design, method), repeat=1)
-                print(f"{'':34s} {'scipy ' + method:26s} {tb * 1e3:8.1f} ms {J:14.8g} {nfev:7d} {tb / t:7.1f}x"
-                      f"  (J {100 * (J / r.fun[r.best] - 1):+.2e} % from ours)")
+        first_table(args.starts, old)
+        second_table(old)
 
 
 if __name__ == "__main__":

@@ -24,8 +24,9 @@ update), vectorised across the starts in numpy: every start has its own
 point, Hessian approximation, active set of bounds, backtracking line search
 and verdict, and every round of the method evaluates one trial point of
 every still-running start in one batched call of the model (the generated
-functions, Lyapunov and Riccati solvers are batched), so that a thousand
-starts cost about as many calls as one.  Positive parameters (bounds above
+functions, Lyapunov and Riccati solvers are batched): the calls are those
+of the start that needs the most, not their sum (benchmarks/optimise.py:
+46 for 1000 starts of the paper's absorber, 24 for one).  Positive parameters (bounds above
 zero) vary as log(theta), so that a stiffness and a damping are equally
 scaled; a parameter whose lower bound is 0 (a damping) varies as
 theta / upper bound.  F is divided by its value at the start, so the
