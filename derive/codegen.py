@@ -269,10 +269,43 @@ def _partial(e: sp.Expr, p: sp.Symbol, dg: dict) -> sp.Expr:
     free = e.free_symbols
     if p not in free and not free & dg.keys():
         return sp.S.Zero  # most entries: no diff machinery for them
-    out = sp.diff(e, p)
-    for g in free & dg.keys():
-        out += sp.diff(e, g) * dg[g]
+    out = _diff(e, p, free)
+    for g in sorted(free & dg.keys(), key=str):
+        out += _diff(e, g, free) * dg[g]
     return out
+
+
+def _diff(e: sp.Expr, s: sp.Symbol, free: set) -> sp.Expr:
+    """d e / d s, termwise: a monomial c * s**k * rest gives k * c * s**(k - 1) * rest directly.
+
+    The entries are sums of such monomials in the parameters (negative powers
+    too), where SymPy's general ``diff`` (a Derivative object per term) cost
+    most of a render; a term where ``s`` sits in a sum or an exponent is left
+    to ``diff``.
+    """
+    if s not in free:
+        return sp.S.Zero
+    out = []
+    for term in (e.args if e.is_Add else (e,)):
+        if s not in term.free_symbols:
+            continue
+        factors = term.args if term.is_Mul else (term,)
+        k, rest = None, []
+        for f in factors:
+            base, exp = f.as_base_exp()
+            if base == s and exp.is_number:
+                k = exp
+            elif s in f.free_symbols:
+                k = None
+                break
+            else:
+                rest.append(f)
+        else:
+            if k is not None:
+                out.append(sp.Mul(k, s ** (k - 1), *rest))
+                continue
+        out.append(sp.diff(term, s))
+    return sp.Add(*out)
 
 
 def _derivative_body(model: SymbolicModel, matrices: list, printer: BatchPrinter, function: str,
