@@ -117,18 +117,13 @@ class Gradient(NamedTuple):
 # ------------------------------------------------------------------------------------------- checks
 
 
-def _wrt(model: Model, wrt, where: str) -> tuple:
-    """The names to differentiate by, checked: known, each once, at least one."""
-    allowed = model.parameters + model.weights
-    if wrt is None:
-        return allowed
-    expected = (f"{where}: wrt must be a sequence of parameter or weight names of {model.name} "
-                f"({', '.join(allowed)})")
-    if isinstance(wrt, str):
-        wrt = (wrt,)
-    if isinstance(wrt, (bytes, Mapping, set, frozenset)) or not hasattr(wrt, "__iter__"):
-        raise TypeError(f"{expected}; got {type(wrt).__name__} {wrt!r:.60}")
-    names = tuple(wrt)
+def _sequence(value, allowed: tuple, expected: str) -> tuple:
+    """``value`` as a tuple of names from ``allowed``: a str is one name; each name once, at least one."""
+    if isinstance(value, str):
+        value = (value,)
+    if isinstance(value, (bytes, Mapping, set, frozenset)) or not hasattr(value, "__iter__"):
+        raise TypeError(f"{expected}; got {type(value).__name__} {value!r:.60}")
+    names = tuple(value)
     if not names:
         raise ValueError(f"{expected}; got none")
     for name in names:
@@ -141,6 +136,15 @@ def _wrt(model: Model, wrt, where: str) -> tuple:
     if twice:
         raise ValueError(f"{expected}, each once; got {', '.join(map(repr, twice))} more than once")
     return names
+
+
+def _wrt(model: Model, wrt, where: str) -> tuple:
+    """The names to differentiate by, checked: known, each once, at least one."""
+    allowed = model.parameters + model.weights
+    if wrt is None:
+        return allowed
+    return _sequence(wrt, allowed, f"{where}: wrt must be a sequence of parameter or weight names of "
+                                   f"{model.name} ({', '.join(allowed)})")
 
 
 def _design(design, sensors, where: str) -> str:
@@ -158,20 +162,8 @@ def _outputs(model: Model, outputs, where: str) -> tuple:
     """Row indices of the named outputs (all by default)."""
     if outputs is None:
         return tuple(range(len(model.outputs)))
-    expected = f"{where}: outputs must be a sequence of output names of {model.name} ({', '.join(model.outputs)})"
-    if isinstance(outputs, str):
-        outputs = (outputs,)
-    if isinstance(outputs, (bytes, Mapping, set, frozenset)) or not hasattr(outputs, "__iter__"):
-        raise TypeError(f"{expected}; got {type(outputs).__name__} {outputs!r:.60}")
-    names = tuple(outputs)
-    if not names:
-        raise ValueError(f"{expected}; got none")
-    bad = [n for n in names if not isinstance(n, str) or n not in model.outputs]
-    if bad:
-        raise ValueError(f"{expected}; got {', '.join(map(repr, bad))}, not among them")
-    twice = sorted({n for n in names if names.count(n) > 1})
-    if twice:
-        raise ValueError(f"{expected}, each once; got {', '.join(map(repr, twice))} more than once")
+    names = _sequence(outputs, model.outputs, f"{where}: outputs must be a sequence of output names of "
+                                              f"{model.name} ({', '.join(model.outputs)})")
     return tuple(model.output_index(n) for n in names)
 
 
