@@ -516,11 +516,13 @@ def test_the_driver_solves_bounded_least_squares_as_scipys_lsq_linear(V):
     assert at_bound.any() and not at_bound.all()  # the solutions have bounded and free coordinates
 
 
-def _rosenbrock(decimals=None, noise=0.0):
-    """Rosenbrock's F + 1 (rounded to ``decimals``), its gradient exact or with a deterministic error."""
+def _rosenbrock(decimals=None, noise=0.0, f_noise=0.0):
+    """Rosenbrock's F + 1 (rounded to ``decimals``, with a relative deterministic error ``f_noise``), its
+    gradient exact or with a deterministic error ``noise``."""
     def fun(i, Z):
         x, y = Z[:, 0], Z[:, 1]
-        F = 1 + (1 - x) ** 2 + 100 * (y - x**2) ** 2
+        hashed = np.modf(np.sin(12.9898e6 * x + 78.233e6 * y) * 43758.5453)[0]  # "random" in (-1, 1)
+        F = (1 + (1 - x) ** 2 + 100 * (y - x**2) ** 2) * (1 + f_noise * hashed)
         g = np.stack([-2 * (1 - x) - 400 * x * (y - x**2), 200 * (y - x**2)], axis=-1)
         return (F if decimals is None else np.round(F, decimals)), g + noise * np.sin(1e7 * Z)
     return fun
@@ -538,13 +540,14 @@ def test_the_driver_finds_rosenbrocks_minimum_in_a_box(high, optimum):
 
 
 def test_a_rounded_objective_does_not_stall_the_search_but_a_wrong_gradient_does_and_is_not_convergence():
-    """Rosenbrock's F rounded to 1e-13 (as a Lyapunov solution's J is) or even 1e-6: where F no longer
-    changes, the exact gradients judge the steps, and every start reaches gtol.  With gradients 1e-3 wrong
+    """Rosenbrock's F rounded to 1e-13 (as a Lyapunov solution's J is) or even 1e-6, or with an error of
+    1e-9 of itself (as the full car's J with 21 parameters varied has): where F changes by no more than its
+    noise, the exact gradients judge the steps, and every start reaches gtol.  With gradients 1e-3 wrong
     the searches stall away from the minimum, and no start that stalls is called converged."""
     lo, hi = np.array([-2.0, -1.0]), np.array([2.0, 3.0])
     z0 = lo + (hi - lo) * np.random.default_rng(1).random((20, 2))
-    for decimals in (13, 6):
-        z, converged, messages, _ = _drive(_rosenbrock(decimals), z0, lo, hi)
+    for fun in (_rosenbrock(13), _rosenbrock(6), _rosenbrock(f_noise=1e-9)):
+        z, converged, messages, _ = _drive(fun, z0, lo, hi)
         assert converged.all() and all("<= gtol" in m for m in messages), messages
         np.testing.assert_allclose(z, 1.0, atol=1e-8)
     z, converged, messages, _ = _drive(_rosenbrock(6, noise=1e-3), z0, lo, hi)

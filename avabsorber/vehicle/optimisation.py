@@ -79,8 +79,13 @@ _SUFFICIENT = 1e-4  # Armijo's sigma: the fraction of the predicted decrease a s
 # projected quasi-Newton step is a descent direction.
 _ACTIVE_MARGIN = 1e-3
 # |F_t - F| / |F| within which a change of F is its rounding (the Lyapunov and Riccati solutions are
-# accurate to ~1e-13 relative): below it a step is judged by the gradients, not by F.
+# accurate to ~1e-13 relative): Armijo's test on F says nothing below it, and steps that change F by
+# no more than it count towards _FLAT_STEPS.
 _ROUNDING_F = 1e-11
+# |F_t - F| / |F| within which F may be noise (measured ~3e-10 for the full car with absorbers and 21
+# parameters varied): a step may there be judged by the gradients, the trapezoid of the chord.
+_NOISE_F = 1e-8
+_ANGLE = 1e-8  # the least cosine between the quasi-Newton step and -g (free coordinates) before B is reset
 _MAX_STEP = 1.0  # the longest first trial step of a line search in z (a factor e of a log-varied parameter)
 _TRIALS = 30  # rejected trials of one line search (steps down to ~1e-10 of the first) before it fails
 _FLAT_STEPS = 10  # consecutive steps that change F by its rounding only: no progress left to measure
@@ -543,13 +548,13 @@ def _bfgs_update(B: np.ndarray, s: np.ndarray, y: np.ndarray, fresh: np.ndarray)
 
 
 def _accepted(run: _Run, i, zt, ft, gt) -> tuple:
-    """(accepted, by Armijo, predicted decrease, feasible) of the trials zt of the starts ``i``.
+    """(accepted, by Armijo, predicted decrease, feasible, moved) of the trials zt of the starts ``i``.
 
     ft, gt are F / F(start) and its gradient at the trials.
 
     Armijo along the projected path (Bertsekas' form): F_t <= F + sigma (alpha g_F . d_F + g_H . s_H),
-    s = z_t - z.  Where F_t - F is at F's rounding level, the decrease is the trapezoid
-    (g + g_t) . s / 2 of the chord, which the exact gradients give far more accurately
+    s = z_t - z.  Where |F_t - F| is within F's noise (_NOISE_F), the decrease may instead be the
+    trapezoid (g + g_t) . s / 2 of the chord, which the exact gradients give far more accurately
     (Hager and Zhang's approximate Wolfe condition): so a start near its optimum keeps
     converging instead of stalling at the rounding of F.  A trial where the design fails
     (F or its gradient not finite) is rejected: the line search backtracks from it.
@@ -559,12 +564,12 @@ def _accepted(run: _Run, i, zt, ft, gt) -> tuple:
     pred = run.alpha[i] * run.slope[i] + np.where(run.held[i], run.g[i] * s, 0.0).sum(-1)
     ok = np.isfinite(ft) & np.isfinite(gt).all(-1)
     with np.errstate(invalid="ignore"):
+        change = np.abs(ft - f)
         # At the rounding level F + sigma pred can round to F itself: Armijo's test says nothing there.
-        rounding = np.abs(ft - f) <= _ROUNDING_F * np.abs(f)
-        armijo = ok & ~rounding & (ft <= f + _SUFFICIENT * pred)
-        chord = 0.5 * ((run.g[i] + gt) * s).sum(-1) <= _SUFFICIENT * pred
+        armijo = ok & (change > _ROUNDING_F * np.abs(f)) & (ft <= f + _SUFFICIENT * pred)
+        chord = (change <= _NOISE_F * np.abs(f)) & (0.5 * ((run.g[i] + gt) * s).sum(-1) <= _SUFFICIENT * pred)
     moved = (s != 0).any(-1)
-    return armijo | (ok & rounding & chord & moved), armijo, pred, ok
+    return armijo | (ok & chord & moved), armijo, pred, ok, moved
 
 
 def _backtrack(run: _Run, i, ft, pred, ok) -> None:
@@ -602,11 +607,11 @@ def _minimise(evaluate, z0: np.ndarray, g0: np.ndarray, lo: np.ndarray, hi: np.n
         zt = np.clip(run.z[i] + run.alpha[i, None] * run.d[i], lo, hi)
         ft, gt = evaluate(i, zt)
         calls += 1
-        accept, armijo, pred, ok = _accepted(run, i, zt, ft, gt)
+        accept, armijo, pred, ok, moved = _accepted(run, i, zt, ft, gt)
         _advance(run, i[accept], zt[accept], ft[accept], gt[accept], armijo[accept], lo, hi, gtol, ftol, maxiter)
         reject = ~accept
         _backtrack(run, i[reject], ft[reject], pred[reject], ok[reject])
-        _give_up(run, i[reject], lo, hi)
+        _give_up(run, i[reject], moved[reject], lo, hi)
     return run.z, run.f, run.g, run.nit, run.stop, calls
 
 
@@ -617,7 +622,7 @@ def _advance(run: _Run, i, zt, ft, gt, armijo, lo, hi, gtol, ftol, maxiter) -> N
     run.fresh[i] = False
     run.z[i], run.f[i], run.g[i] = zt, ft, gt
     run.nit[i] += 1
-    run.flat[i] = np.where(armijo, 0, run.flat[i] + 1)
+    run.flat[i] = np.where(np.abs(ft - f) <= _ROUNDING_F * np.abs(f), run.flat[i] + 1, 0)
     pg = _projected_gradient(zt, gt, lo, hi)
     small = (f - ft) <= ftol * np.maximum(np.maximum(np.abs(f), np.abs(ft)), 1.0)
     stop = np.select([pg <= gtol, armijo & small & (pg <= _STATIONARY_GRADIENT), run.flat[i] >= _FLAT_STEPS,
@@ -625,16 +630,20 @@ def _advance(run: _Run, i, zt, ft, gt, armijo, lo, hi, gtol, ftol, maxiter) -> N
     run.stop[i] = stop
     going = i[stop == _RUNNING]
     _directions(run, going, lo, hi)
-    # B too ill-conditioned to give a descent direction along a nonzero free gradient
-    pushed = np.where(run.held[going], 0.0, run.g[going]).any(-1)
-    broken = going[~(run.slope[going] < 0) & pushed]
+    # B too ill-conditioned to give a descent direction along a nonzero free gradient (the cosine of
+    # the angle between d_F and -g_F below _ANGLE): start again from the scaled identity
+    free_g = np.where(run.held[going], 0.0, run.g[going])
+    free_d = np.where(run.held[going], 0.0, run.d[going])
+    scale = np.linalg.norm(free_g, axis=-1) * np.linalg.norm(free_d, axis=-1)
+    broken = going[~(run.slope[going] < -_ANGLE * scale) & (scale > 0)]
     _reset(run, broken)
     _directions(run, broken, lo, hi)
 
 
-def _give_up(run: _Run, i, lo, hi) -> None:
-    """Line searches that ran out of trials: from a BFGS matrix, start again along -g; from -g, stop."""
-    out = i[run.trials[i] > _TRIALS]
+def _give_up(run: _Run, i, moved, lo, hi) -> None:
+    """Line searches that ran out of trials (or whose trial no longer moves z at all): from a BFGS
+    matrix, start again along -g; from -g, stop."""
+    out = i[(run.trials[i] > _TRIALS) | ~moved]
     tired = run.fresh[out]
     run.stop[out[tired]] = _LINE_SEARCH
     again = out[~tired]
