@@ -336,7 +336,7 @@ def _add_optimise(sub) -> None:
             "Vary the parameters named by --vary within bounds and minimise J (eq. 12), the variance of an "
             "output or a weighted sum of variances under white noise through the road or an actuator "
             "(used as a white force, loop open), for the passive design or the LQR design at every step. "
-            "L-BFGS-B from each start with exact gradients, all starts evaluated in one batch.\n\n"
+            "Method: a projected BFGS method with exact gradients, vectorised across the starts (all of them evaluated in one batch per step).\n\n"
             "Values: a shipped model of the equal-terms comparison starts from its design there "
             "(avabsorber compare); any model takes --values FILE.json (see avabsorber compare --help) "
             "and --set NAME=VALUE (which wins).  A varied name's value is the first start; its bounds "

@@ -141,7 +141,7 @@ def _h2_markdown(h2: dict | None) -> list:
         return []
     rows = [("Den Hartog (eq. 17) at the least-J xi", h2["den_hartog"]), ("H2-optimal (kd, cd, c)", h2["h2_optimal"])]
     out = ["### Den Hartog against H2-optimal (beyond the paper)", "", h2["label"] +
-           f"; J per unit road intensity; the optimum is the best of {h2['starts']} L-BFGS-B starts "
+           f"; J per unit road intensity; the optimum is the best of {h2['starts']} projected-BFGS starts "
            f"({'converged' if h2['converged'] else 'NOT converged'}).", "",
            "| absorber | kd [N/m] | cd [N s/m] | c [N s/m] | xi | tuning ratio | absorber damping ratio | J |",
            "|---|---|---|---|---|---|---|---|"]
