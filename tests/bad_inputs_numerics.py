@@ -5,6 +5,7 @@ import pytest
 
 import avabsorber as av
 from avabsorber import numerics
+from helpers import paper_absorber
 
 A2 = np.array([[0.0, 1.0], [-1.0, -0.5]])
 B2 = np.array([[0.0], [1.0]])
@@ -38,6 +39,10 @@ CASES = [
     pytest.param(care(Q=np.array([[1.0, 2.0], [0.0, 1.0]])), ValueError, r"Q must be symmetric", id="care-Q-asymmetric"),
     pytest.param(care(A=np.diag([1.0, -1.0])), av.NotStabilisableError, r"\(A, B\) must be stabilisable", id="care-not-stabilisable"),
     pytest.param(care(Q=np.zeros((2, 2)), A=np.array([[0.0, 1], [-1, 0]])), av.RiccatiError, r"imaginary axis", id="care-axis-mode"),
+    # the cost sees the absorber stroke only through rounding: no stabilising solution to working precision
+    pytest.param(lambda: av.lqr_design("absorber", **paper_absorber(), rho1=5e4, rho2=5e3, rho3=0.0), av.RiccatiError,
+                 r"imaginary axis, or within rounding of it .* a state the cost sees only through rounding errors",
+                 id="lqr-stroke-seen-through-rounding"),
     pytest.param(care(R=np.array([[1e-300]])), av.RiccatiError, r"R is numerically zero relative to the state cost", id="care-R-tiny"),
     pytest.param(care(A=np.stack([A2] * 3), Q=np.stack([I2] * 4)), ValueError, r"batch shapes do not broadcast", id="care-broadcast"),
     pytest.param(care(rtol="x"), TypeError, r"rtol must be a real number; got str 'x'", id="care-rtol-string"),

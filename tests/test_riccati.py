@@ -472,8 +472,8 @@ def test_the_single_design_path_hands_what_it_cannot_prove_to_the_batched_path(v
     original = care._schur_care
 
     def no_split(Ah, G, H):
-        P, d, g, ok = original(Ah, G, H)
-        return np.full_like(P, np.nan), d, g, np.zeros_like(ok)
+        P, d, g, ok, lam = original(Ah, G, H)
+        return np.full_like(P, np.nan), d, g, np.zeros_like(ok), np.full_like(lam, np.nan)
 
     monkeypatch.setattr(care, "_schur_care", no_split)
     np.testing.assert_allclose(av.solve_care(A, B, Q, R, N), expected, rtol=1e-9)

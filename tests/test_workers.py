@@ -39,6 +39,22 @@ def test_riccati_lqr_and_covariance_are_identical_for_any_number_of_workers(batc
     assert ow.indices == o1.indices and (2999,) in o1.indices and (7,) in o1.indices
 
 
+def test_members_without_a_stabilising_solution_to_working_precision_are_the_same_for_any_split():
+    """Absorbers without a stroke weight (rho3 = 0, every 97th member, across the blocks) are refused by the
+    rounding test of slow closed loops; which members, why, and every other P, bit for bit, for 1 and 2 workers."""
+    size = 2500
+    rho3 = np.where(np.arange(size) % 97 == 0, 0.0, WEIGHTS_ACTIVE["rho3"])
+    A, B1, B2, Q, N, R = plant("absorber", random_absorbers(size, seed=11), dict(WEIGHTS_ACTIVE, rho3=rho3))
+    results = []
+    for workers in (1, 2):
+        with pytest.warns(av.BatchMemberWarning):
+            results.append(av.solve_care(A, B2, Q, R, N, errors="nan", return_outcome=True, workers=workers))
+    (P1, o1), (P2, o2) = results
+    np.testing.assert_array_equal(P1, P2)
+    assert o1.reasons == o2.reasons and o1.indices == [(i,) for i in range(0, size, 97)]
+    assert all("within rounding of it" in r for r in o1.reasons.values())
+
+
 def test_the_raised_error_does_not_depend_on_the_split(batch):
     A, B1, B2, Q, N, R = batch
     messages = []

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ._axis import _SLOW, _slow, _within_rounding
 from ._checks import _eigen_scale, _fro, _transpose
 from ._iterate import _inv
 from .lyapunov import _solve_stable
@@ -62,18 +63,37 @@ _KNOWN = 1e-2
 def _stabilising(A, B, Q, R, N, P) -> np.ndarray:
     """True where A - B R^-1 (B^T P + N^T) is Hurwitz (:func:`_hurwitz`) and P means something.
 
-    Where the closed loop is judged Hurwitz by its eigenvalues only (a mode
-    within about 1e-7 of the axis, relative to the shift), rounding can put
-    a mode that is on the axis an ulp to its left.  Such members count only
-    if P's own first-order error estimate (:func:`_error_estimate`) is below
-    ``_KNOWN`` (P known to two digits).  This catches the SDA's false
-    convergence along a hidden axis mode (P ~ 1e21): the estimate of such a
-    P is of order one and, being garbage, depends on the coordinates (0.67
-    in balanced ones and 2.2 in the user's for one member of the tests),
-    while a genuine solution with a mode 5e-13 from the axis (CAREX 14) has 1e-4.
+    Two doubts, each settled only for the few members that raise it:
+
+    - a slow closed loop (the Cayley certificate of :func:`_hurwitz` did not
+      show it quick, or did not prove it at all; among those, the ones whose
+      spectrum is slow, :func:`._axis._slow`) counts only if no
+      eigenvalue of the Hamiltonian is within rounding of the imaginary axis
+      (:func:`._axis._within_rounding`): else the problem has no stabilising
+      solution to working precision, and the closed-loop mode that looks
+      stable is one that rounding put an ulp to the left (the rho3 = 0
+      absorber: a mode at -8.8e-5 at one float of kd, none at the next,
+      whatever P's residual or error estimate).  The test is a property of
+      the problem, not of P, so every path reaches the same verdict: each
+      sees the slowness of the same spectrum, whatever its coordinates;
+    - where the closed loop is judged Hurwitz by its eigenvalues only (a mode
+      within about 1e-7 of the axis, relative to the shift), rounding can put
+      a mode that is on the axis an ulp to its left.  Such members count only
+      if P's own first-order error estimate (:func:`_error_estimate`) is below
+      ``_KNOWN`` (P known to two digits).  This catches the SDA's false
+      convergence along a hidden axis mode (P ~ 1e21): the estimate of such a
+      P is of order one and, being garbage, depends on the coordinates (0.67
+      in balanced ones and 2.2 in the user's for one member of the tests),
+      while a genuine solution with a mode 5e-13 from the axis (CAREX 14) has 1e-4.
     """
     with np.errstate(all="ignore"):
-        ok, certified = _hurwitz(A - B @ _rsolve(R, _transpose(P @ B + N)))
+        Acl = A - B @ _rsolve(R, _transpose(P @ B + N))
+        ok, certified, quick = _hurwitz(Acl)
+        asked = np.flatnonzero(ok & ~quick)
+        if asked.size:
+            asked = asked[_slow(np.linalg.eigvals(Acl[asked]))]
+        if asked.size:
+            ok[asked[_within_rounding(A[asked], B[asked], Q[asked], R[asked], N[asked])]] = False
         doubt = np.flatnonzero(ok & ~certified)
         if doubt.size:
             est = _error_estimate(A[doubt], B[doubt], Q[doubt], R[doubt], N[doubt], P[doubt])
@@ -88,7 +108,7 @@ _MARGIN = 1e-13
 
 
 def _hurwitz(M: np.ndarray, squarings: int = 24) -> tuple:
-    """(Hurwitz, certified): masks over the flat stack M.
+    """(Hurwitz, certified, quick): masks over the flat stack M.
 
     A certificate first, eigenvalues only for the members it leaves open.
     With g > 0, Re(lambda) < 0 exactly when |(lambda + g) / (lambda - g)| < 1,
@@ -100,13 +120,20 @@ def _hurwitz(M: np.ndarray, squarings: int = 24) -> tuple:
     are within about 1e-3 of the exact ones.  g is the geometric mean of
     |eig(M)|.  The members left are Hurwitz when every eigenvalue has
     Re < -1e-13 |lambda| (``_MARGIN``).
+
+    ``quick``: the same powers also prove that M is not slow
+    (:func:`._axis._slow`, rho(C)^(2^s) <= 1/2 with s = ``_axis._SLOW`` - 1/2):
+    ||C^(2^j)||_F <= 2^(-2^(j - s)) for some j.  A certified member that has
+    not shown it yet takes a few more squarings; the ordinary ones show it
+    within a few, whatever their non-normality adds to the proof.
     """
     b, n = M.shape[0], M.shape[-1]
     out = np.zeros(b, dtype=bool)
+    quick = np.zeros(b, dtype=bool)
     finite = np.isfinite(M).all(axis=(-1, -2))
     live = np.flatnonzero(finite)
     if live.size == 0:
-        return out, out.copy()
+        return out, out.copy(), quick
     eye = np.eye(n)
     with np.errstate(all="ignore"):
         g = _eigen_scale(M[live])[:, None, None]
@@ -116,14 +143,17 @@ def _hurwitz(M: np.ndarray, squarings: int = 24) -> tuple:
         C = Si @ (M[live] + g * eye)
         if not tame.all():
             live, C = live[tame], C[tame]
-        for _ in range(squarings + 1):
+        for j in range(squarings + 1):
             if live.size == 0:
                 break
-            size = np.einsum("bij,bij->b", C, C)
+            size = np.einsum("bij,bij->b", C, C)  # ||C^(2^j)||_F^2
             proved = size <= 0.25
-            gone = proved | ~(size < 1e12)
+            out[live[proved]] = True
+            fast = size <= _QUICK_SIZE[j]
+            # beyond _QUICK_LAST the bound would underflow: a member proved Hurwitz stays "not shown quick"
+            gone = fast | ~(size < 1e12) | (proved & (j >= _QUICK_LAST))
             if gone.any():  # the stack shrinks only when a member is decided
-                out[live[proved]] = True
+                quick[live[fast]] = True
                 keep = ~gone
                 live, C = live[keep], C[keep]
                 if live.size == 0:
@@ -134,7 +164,17 @@ def _hurwitz(M: np.ndarray, squarings: int = 24) -> tuple:
     if rest.size:
         lam = np.linalg.eigvals(M[rest])
         out[rest] = (lam.real < -_MARGIN * np.abs(lam)).all(axis=-1)
-    return out, certified
+    return out, certified, quick
+
+
+# The bound on ||C^(2^j)||_F^2 that proves "not slow" at squaring j: 2^(-2^(j - s + 1)), and 1/4 (the proof of
+# Hurwitz itself) while j <= s, with s = _SLOW - 1/2 (half a squaring's margin: the shift differs by rounding
+# from the spectrum's geometric mean that _slow uses).
+_QUICK_SIZE = np.exp2(-np.exp2(np.maximum(np.arange(64) - (_SLOW - 0.5), 0.0) + 1))
+# the last squaring whose bound is a normal number well above underflow (so a computed size cannot reach it by
+# underflowing: the powers before it would have been below their own bounds)
+_QUICK_LAST = int(np.flatnonzero(_QUICK_SIZE >= 1e-290)[-1])
+_QUICK_SIZE[_QUICK_LAST + 1:] = 0.0
 
 
 def _cayley_certified(M: np.ndarray, g: np.ndarray, squarings: int = 24) -> np.ndarray:

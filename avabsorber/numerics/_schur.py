@@ -15,9 +15,10 @@ The factorisation runs in balanced coordinates: D = sqrt(s1 / s2) from the
 scale-only balancing s = (s1, s2) of |Ham| (diagonal ignored; LAPACK's
 ``gebal``, powers of two), the symplectic scaling of :mod:`._balance`, so the
 Hamiltonian is T^-1 Ham T with T = diag(D, D^-1) and Ps = D P D.  Nothing
-here decides whether a member is solved: the caller measures the residual
-and certifies the closed loop (:func:`._refine._cayley_certified`), and
-sends every member it cannot accept to the batched path.
+here decides whether a member is solved: the caller measures the residual,
+certifies the closed loop (:func:`._refine._cayley_certified`) and judges
+its stable spectrum (:func:`._axis._slow`), and sends every member it cannot
+accept to the batched path.
 """
 
 from __future__ import annotations
@@ -35,13 +36,14 @@ def _no_sort(re: float, im: float) -> int:  # gees needs a callback even when it
 
 
 def _schur_care(Ah: np.ndarray, G: np.ndarray, H: np.ndarray) -> tuple:
-    """(P, d, g, ok) for flat (b, n, n) stacks of the cross-term-free problem, member by member.
+    """(P, d, g, ok, lam) for flat (b, n, n) stacks of the cross-term-free problem, member by member.
 
     ``P`` is in the given coordinates, ``d`` (shape (b, n)) the balancing D of
     each member, ``g`` the geometric mean of the moduli of the n stable
     eigenvalues (those of the closed loop: the Cayley shift of its
     certificate), ``ok`` False where the Schur form does not split into n
-    stable and n unstable eigenvalues or U11 is singular (P is NaN there).
+    stable and n unstable eigenvalues or U11 is singular (P is NaN there),
+    ``lam`` (shape (b, n), complex) the stable eigenvalues (NaN where not ok).
     """
     b, n = Ah.shape[0], Ah.shape[-1]
     Ham = np.empty((b, 2 * n, 2 * n))
@@ -55,15 +57,16 @@ def _schur_care(Ah: np.ndarray, G: np.ndarray, H: np.ndarray) -> tuple:
     d = np.ones((b, n))
     logs = np.zeros(b)
     ok = np.zeros(b, dtype=bool)
+    lam = np.full((b, n), np.nan, dtype=complex)
     finite = np.isfinite(M.sum(axis=(-1, -2)))  # overflow in G or H: left to the batched path
     for i in range(b):
         if finite[i]:
-            P[i], d[i], logs[i], ok[i] = _one(Ham[i], M[i], n)
-    return P, d, np.exp(logs), ok
+            P[i], d[i], logs[i], ok[i], lam[i] = _one(Ham[i], M[i], n)
+    return P, d, np.exp(logs), ok, lam
 
 
 def _one(Ham: np.ndarray, M: np.ndarray, n: int) -> tuple:
-    """(P, d, mean log |stable eigenvalue|, ok) of one member (see :func:`_schur_care`)."""
+    """(P, d, mean log |stable eigenvalue|, ok, stable eigenvalues) of one member (see :func:`_schur_care`)."""
     log = np.log2(_GEBAL(M, scale=1, permute=0)[3])
     d = np.exp2(np.round((log[:n] - log[n:]) * 0.5))
     t = np.concatenate((1.0 / d, d))
@@ -71,15 +74,16 @@ def _one(Ham: np.ndarray, M: np.ndarray, n: int) -> tuple:
     T, _, wr, wi, U, _, info = _GEES(_no_sort, Ham * np.divide.outer(t, t), sort_t=0, overwrite_a=1)
     select = wr < 0
     if info != 0 or np.count_nonzero(select) != n:
-        return np.nan, d, 0.0, False
+        return np.nan, d, 0.0, False, np.nan
     if not select[:n].all():  # reorder: the stable eigenvalues first
         T, U, wr, wi, _, _, _, info = _TRSEN(select.astype(np.int32), T, U, job="N", overwrite_t=1,
                                              overwrite_q=1)
         if info != 0:
-            return np.nan, d, 0.0, False
+            return np.nan, d, 0.0, False, np.nan
     # P = U21 U11^-1, as the solution X of U11^T X = U21^T (X = P^T = P)
     _, _, X, info = _GESV(U[:n, :n].T, U[n:, :n].T, overwrite_a=1, overwrite_b=1)
     if info != 0:
-        return np.nan, d, 0.0, False
+        return np.nan, d, 0.0, False, np.nan
     Ps = (X + X.T) * 0.5
-    return Ps / np.multiply.outer(d, d), d, np.add.reduce(np.log(np.hypot(wr[:n], wi[:n]))) / n, True
+    stable = wr[:n] + 1j * wi[:n]
+    return Ps / np.multiply.outer(d, d), d, np.add.reduce(np.log(np.abs(stable))) / n, True, stable

@@ -12,13 +12,16 @@ inputs or cost).  In order:
 2. R is numerically singular: its condition number (with a unit diagonal)
    exceeds 1/eps;
 3. a stabilising solution was found but not to the tolerance (its
-   residual is finite): the problem is ill-conditioned;
+   residual is finite): the problem is ill-conditioned, unless its
+   Hamiltonian has an eigenvalue within rounding of the imaginary axis (5.);
 4. (A, B) is not stabilisable: PBH, rank [A - lambda I, B] < n at an
    eigenvalue with Re lambda >= 0, decided by the smallest singular value
    against 1e-9 times the largest;
 5. the Hamiltonian has eigenvalues on the imaginary axis, relative to
-   their own size or indistinguishable from zero (for an LQR cost: a mode
-   on the imaginary axis that the cost does not see);
+   their own size or indistinguishable from zero, or within rounding of it
+   (:func:`._axis._within_rounding`: for an LQR cost, a mode on the
+   imaginary axis that the cost does not see, or sees only through
+   rounding errors);
 6. otherwise no stabilising solution was found ("none").
 """
 
@@ -26,6 +29,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ._axis import _within_rounding
 from ._checks import _fro
 
 __all__: list = []
@@ -75,15 +79,15 @@ def _imaginary_axis(A, G, H) -> np.ndarray:
     return ((np.abs(lam.real) <= 1e-8 * np.abs(lam)) | (np.abs(lam) <= zero)).any(axis=-1)
 
 
-def _diagnose(A, B, R, Ah, G, H, res) -> list:
+def _diagnose(A, B, Q, R, N, Ah, G, H, res) -> list:
     """One (category, detail) per failed member (flat, balanced stacks; ``res`` their residuals).
 
     Categories: "scale", "R", "accuracy", "stabilisable", "axis", "none".
     """
-    return [_diagnose_one(A[i], B[i], R[i], Ah[i], G[i], H[i], res[i]) for i in range(A.shape[0])]
+    return [_diagnose_one(A[i], B[i], Q[i], R[i], N[i], Ah[i], G[i], H[i], res[i]) for i in range(A.shape[0])]
 
 
-def _diagnose_one(A, B, R, Ah, G, H, res) -> tuple:
+def _diagnose_one(A, B, Q, R, N, Ah, G, H, res) -> tuple:
     finite = np.isfinite(G).all() and np.isfinite(H).all() and np.isfinite(Ah).all()
     rho = _cheap_control_ratio(Ah, G, H) if finite else np.inf
     if not np.isfinite(rho) or rho > 1 / _EPS**2:
@@ -92,10 +96,11 @@ def _diagnose_one(A, B, R, Ah, G, H, res) -> tuple:
     cond = w.max() / w.min() if w.min() > 0 else np.inf
     if cond > 1 / _EPS:
         return "R", cond
-    if np.isfinite(res):  # a stabilising solution, short of the tolerance
-        return "accuracy", res
+    rounding = _within_rounding(A[None], B[None], Q[None], R[None], N[None])[0]
+    if np.isfinite(res):  # a stabilising solution, short of the tolerance, unless rounding decides stability
+        return ("axis", None) if rounding else ("accuracy", res)
     if not _stabilisable(A[None], B[None])[0]:
         return "stabilisable", None
-    if _imaginary_axis(Ah[None], G[None], H[None])[0]:
+    if rounding or _imaginary_axis(Ah[None], G[None], H[None])[0]:
         return "axis", None
     return "none", None

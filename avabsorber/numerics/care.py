@@ -29,12 +29,20 @@ and for every batch, per member and all members together:
    There is no check before solving; every solution kept has a closed loop
    proved Hurwitz (:func:`._refine._hurwitz`): the SDA's E_k -> 0 alone is
    not a certificate in floating point (see :func:`_drop_unstabilising`).
+   A slow closed loop (:func:`._axis._slow`) is kept only if no eigenvalue of
+   the Hamiltonian is within rounding of the imaginary axis
+   (:func:`._axis._within_rounding`): else the problem has no stabilising
+   solution to working precision, and whether a solver finds a "stable" one
+   changes from one float of the data to the next (the absorber LQR without
+   a stroke weight, rho3 = 0, whose cost sees the absorber stroke only
+   through rounding errors).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from ._axis import _slow, _within_rounding
 from ._balance import _input_scaling, _scale, _state_scaling, _unscale_P
 from ._checks import (_array, _asymmetric, _broadcast, _flag, _fro, _input_matrix, _nonfinite,
                       _real_option, _square, _transpose)
@@ -251,8 +259,9 @@ _KINDS = (
     (NotStabilisableError,
      "(A, B) must be stabilisable; it is not{at}: an unstable mode cannot be moved by the actuator", None),
     (RiccatiError, "no stabilising solution of the Riccati equation{at}: its Hamiltonian has an eigenvalue on the "
-                   "imaginary axis (with an LQR cost: (Q - N R^-1 N^T, A) has an undetectable mode on the "
-                   "imaginary axis)", None),
+                   "imaginary axis, or within rounding of it (with an LQR cost: (Q - N R^-1 N^T, A - B R^-1 N^T) "
+                   "has an undetectable mode there, such as a state the cost sees only through rounding errors; "
+                   "weight it)", None),
     (RiccatiError, "the Riccati equation could not be solved to rtol={rtol:g}{at} (relative residual {detail:.1e} "
                    "after Newton refinement and SciPy's solver): the problem is ill-conditioned; a larger rtol "
                    "accepts it", max),
@@ -513,13 +522,20 @@ def _solve_small(A, B, Q, R, N, rtol) -> tuple:
     member at a time.  A member is kept when its units-free residual is at
     most min(rtol, 1e-12) (Newton steps, :func:`._refine._refine`, above
     1e-13, as on the batched path) and its closed loop is proved Hurwitz in
-    the balanced coordinates (:func:`._refine._cayley_certified`); every
-    other member is solved by :func:`_solve_flat`, which also diagnoses it.
+    the balanced coordinates (:func:`._refine._cayley_certified`) and, if it
+    is slow (:func:`._axis._slow` of the Schur form's stable eigenvalues),
+    stable to working precision (:func:`._axis._within_rounding`: the test
+    of the batched path, :func:`._refine._stabilising`); every other member
+    is solved by :func:`_solve_flat`, which also diagnoses it.
     """
     b, n, m = B.shape
     with np.errstate(all="ignore"):
         Ah, G, H = _hamiltonian(A, B, Q, R, N)
-        P, d, g, ok = _schur_care(Ah, G, H)
+        P, d, g, ok, lam = _schur_care(Ah, G, H)
+        # a slow closed loop counts only if stable to working precision (as on the batched path, _stabilising)
+        slow = np.flatnonzero(ok & _slow(lam))
+        if slow.size:
+            ok[slow[_within_rounding(A[slow], B[slow], Q[slow], R[slow], N[slow])]] = False
         res = np.full(b, np.inf)
         good = np.zeros(b, dtype=bool)
         idx = np.flatnonzero(ok)
@@ -583,7 +599,7 @@ def _solve_balanced(A, B, Q, R, N, P0, res0, rtol) -> tuple:
     candidate = np.where(bad & np.isfinite(res), res, np.inf)
     idx = np.flatnonzero(np.isfinite(candidate))
     candidate[idx[~_stabilising(A[idx], B[idx], Q[idx], R[idx], N[idx], P[idx])]] = np.inf
-    code, detail = _failures(bad, A, B, R, Ah, G, H, candidate)
+    code, detail = _failures(bad, A, B, Q, R, N, Ah, G, H, candidate)
     return _unscale_P(P, d), res, code, detail
 
 
@@ -611,11 +627,12 @@ def _try_scipy(A, B, Q, R, N, P, res, idx) -> None:
     P[idx], res[idx] = Pi, ri
 
 
-def _failures(bad, A, B, R, Ah, G, H, res) -> tuple:
+def _failures(bad, A, B, Q, R, N, Ah, G, H, res) -> tuple:
     """Diagnose the members in ``bad``: (code, detail) per member (code 0 where not bad)."""
     code, detail = np.zeros(bad.shape, dtype=np.int8), np.full(bad.shape, np.nan)
     idx = np.flatnonzero(bad)
-    for i, (category, value) in zip(idx, _diagnose(A[idx], B[idx], R[idx], Ah[idx], G[idx], H[idx], res[idx])):
+    diagnoses = _diagnose(A[idx], B[idx], Q[idx], R[idx], N[idx], Ah[idx], G[idx], H[idx], res[idx])
+    for i, (category, value) in zip(idx, diagnoses):
         code[i] = _DIAGNOSES[category]
         detail[i] = np.nan if value is None else value
     return code, detail
