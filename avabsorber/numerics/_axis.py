@@ -43,6 +43,7 @@ from __future__ import annotations
 import numpy as np
 
 from ._checks import _transpose
+from ._iterate import _inv
 
 __all__: list = []
 
@@ -84,13 +85,15 @@ def _within_rounding(A, B, Q, R, N) -> np.ndarray:
     See the module docstring: |Re lambda| <= ``_ROUNDING`` eps |y|^T E |x| / |y^H x|
     for some eigenvalue.  Members whose eigenvectors do not invert (a
     defective spectrum to working precision) count as within rounding;
-    members with non-finite data as well (nothing is known about them).
+    members with non-finite data or an R that does not invert as well
+    (nothing is known about them).
     """
     b = A.shape[0]
     out = np.ones(b, dtype=bool)
     with np.errstate(all="ignore"):
-        Ham, E = _hamiltonian_and_bound(A, B, Q, R, N)
-        live = np.flatnonzero(np.isfinite(Ham).all(axis=(-1, -2)) & np.isfinite(E).all(axis=(-1, -2)))
+        Ri, inverted = _inv(R)
+        Ham, E = _hamiltonian_and_bound(A, B, Q, Ri, N)
+        live = np.flatnonzero(inverted & np.isfinite(Ham).all(axis=(-1, -2)) & np.isfinite(E).all(axis=(-1, -2)))
         if live.size == 0:
             return out
         lam, X = np.linalg.eig(Ham[live])
@@ -101,10 +104,9 @@ def _within_rounding(A, B, Q, R, N) -> np.ndarray:
     return out
 
 
-def _hamiltonian_and_bound(A, B, Q, R, N) -> tuple:
-    """(Ham, E): the Hamiltonian and the entrywise bound of its change under relative perturbations of the data."""
+def _hamiltonian_and_bound(A, B, Q, Ri, N) -> tuple:
+    """(Ham, E) from R^-1: the Hamiltonian and the entrywise bound of its change under relative perturbations."""
     b, n = A.shape[0], A.shape[-1]
-    Ri = np.linalg.inv(R)
     aB, aN, aRi = np.abs(B), np.abs(N), np.abs(Ri)
     Ham = np.empty((b, 2 * n, 2 * n))
     E = np.empty((b, 2 * n, 2 * n))
