@@ -320,18 +320,31 @@ def section_scaling(args) -> None:
 
 
 def section_import(args) -> None:
-    def cold(code: str) -> float:
+    import os
+    import tempfile
+
+    def cold(code: str, env=None) -> float:
         times = []
         for _ in range(5):
             t0 = time.perf_counter()
-            subprocess.run([sys.executable, "-c", code], check=True)
+            subprocess.run([sys.executable, "-c", code], check=True, env=env)
             times.append(time.perf_counter() - t0)
         return min(times)
 
     bare = cold("pass")
     t = cold("import avabsorber")
-    row("import", "import avabsorber (wall, cold interpreter)", "-", t,
+    setting = "compiled on every import: PYTHONDONTWRITEBYTECODE=1" if sys.flags.dont_write_bytecode else \
+        "with the bytecode caches"
+    row("import", f"import avabsorber (wall, cold interpreter, {setting})", "-", t,
         extra=f"target <= 200 ms; a bare interpreter takes {bare * 1e3:.0f} ms")
+    if sys.flags.dont_write_bytecode:
+        # What an installed package does (pip writes the caches): a fresh cache folder, filled once.
+        with tempfile.TemporaryDirectory() as cache:
+            env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+            env["PYTHONPYCACHEPREFIX"] = cache
+            subprocess.run([sys.executable, "-c", "import avabsorber"], check=True, env=env)
+            row("import", "import avabsorber (wall, cold interpreter, with the bytecode caches)", "-",
+                cold("import avabsorber", env), extra="target <= 200 ms; caches in a fresh folder, filled once first")
 
 
 def section_simulate(args) -> None:

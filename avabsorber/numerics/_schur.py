@@ -23,12 +23,20 @@ accept to the batched path.
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
-from scipy.linalg import lapack
 
 __all__: list = []
 
-_GEES, _TRSEN, _GEBAL, _GESV = lapack.get_lapack_funcs(("gees", "trsen", "gebal", "gesv"), (np.zeros(1),))
+
+@functools.lru_cache(maxsize=1)
+def _lapack() -> tuple:
+    """(gees, trsen, gebal, gesv) for float64, fetched on first use: importing scipy.linalg costs
+    about 0.2 s, which ``import avabsorber`` must not pay."""
+    from scipy.linalg import lapack
+
+    return lapack.get_lapack_funcs(("gees", "trsen", "gebal", "gesv"), (np.zeros(1),))
 
 
 def _no_sort(re: float, im: float) -> int:  # gees needs a callback even when it does not sort
@@ -67,6 +75,7 @@ def _schur_care(Ah: np.ndarray, G: np.ndarray, H: np.ndarray) -> tuple:
 
 def _one(Ham: np.ndarray, M: np.ndarray, n: int) -> tuple:
     """(P, d, mean log |stable eigenvalue|, ok, stable eigenvalues) of one member (see :func:`_schur_care`)."""
+    _GEES, _TRSEN, _GEBAL, _GESV = _lapack()
     log = np.log2(_GEBAL(M, scale=1, permute=0)[3])
     d = np.exp2(np.round((log[:n] - log[n:]) * 0.5))
     t = np.concatenate((1.0 / d, d))
