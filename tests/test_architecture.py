@@ -75,9 +75,10 @@ def test_every_module_declares_all(path):
 
 
 def test_import_avabsorber_loads_no_application():
+    """Nor the heavy libraries the applications and the solvers' rarer paths need (scipy.linalg: 0.2 s)."""
     code = ("import sys, avabsorber\n"
             "bad = sorted(m for m in sys.modules if m.startswith('avabsorber.apps') or m == 'scipy.optimize'"
-            " or m == 'matplotlib')\n"
+            " or m == 'matplotlib' or m == 'scipy.linalg' or m == 'sympy')\n"
             "print(bad)\nsys.exit(1 if bad else 0)")
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert res.returncode == 0, res.stdout + res.stderr
