@@ -264,17 +264,6 @@ def _derivative_placeholders(model: SymbolicModel) -> dict:
     return {g: sp.Symbol(f"_d{str(g)[1:]}", real=True) for g, _, _ in model.placeholders()}
 
 
-def _partial(e: sp.Expr, p: sp.Symbol, dg: dict) -> sp.Expr:
-    """d e / d p with the chain rule through the placeholders of G (``dg[g]`` = d g / d p)."""
-    free = e.free_symbols
-    if p not in free and not free & dg.keys():
-        return sp.S.Zero  # most entries: no diff machinery for them
-    out = _diff(e, p, free)
-    for g in sorted(free & dg.keys(), key=str):
-        out += _diff(e, g, free) * dg[g]
-    return out
-
-
 def _diff(e: sp.Expr, s: sp.Symbol, free: set) -> sp.Expr:
     """d e / d s, termwise: a monomial c * s**k * rest gives k * c * s**(k - 1) * rest directly.
 
@@ -308,57 +297,68 @@ def _diff(e: sp.Expr, s: sp.Symbol, free: set) -> sp.Expr:
     return sp.Add(*out)
 
 
+def _printed_cse(targets: list, printer: BatchPrinter, prefix: str) -> tuple:
+    """(temporaries, assignments) of ``[(target, expression)]`` after one CSE, printed."""
+    replacements, reduced = sp.cse([e for _, e in targets], symbols=sp.numbered_symbols(prefix),
+                                   order="canonical", list=True)
+    return ([(printer.doprint(v), printer.doprint(e)) for v, e in replacements],
+            [(t, printer.doprint(e)) for (t, _), e in zip(targets, reduced)])
+
+
+def _nonzero(name: str, m: sp.Matrix, index: str) -> list:
+    """``[(target, entry)]`` of the nonzero entries of ``m``, targets ``name[index i, j]``."""
+    return [(f"{name}[{index}{i}, {j}]", m[i, j]) for i in range(m.rows) for j in range(m.cols) if m[i, j] != 0]
+
+
 def _derivative_body(model: SymbolicModel, matrices: list, printer: BatchPrinter, function: str,
                      names: str, wrt: list, numeric_cost: bool = False) -> dict:
     """The printed body of ``function``, the derivatives of ``matrices`` with respect to ``wrt``.
 
-    One block per symbol of ``wrt`` whose derivative is not identically zero,
-    each with its own common-subexpression elimination, so a call asking for
-    a few parameters computes only theirs.  Where the matrices refer to the
-    placeholders of G = M^-1 F, the block solves for their derivatives,
-    dG = M^-1 (dF - dM G) (the derivative of M G = F), numerically as the
-    base functions solve for G.  With ``numeric_cost`` the matrices are C, D
-    and the weight vector w, and the template forms dQ = dC' W C + C' W dC +
-    C' dW C (and N, R alike) from each block's local dC, dD, dw.
+    The results ``_d<name>`` have a leading parameter axis P (the names asked
+    for).  Each symbol of ``wrt`` whose derivative is not identically zero has a
+    block of its own (its own common-subexpression elimination), run only when
+    asked for: the explicit derivative of the entries, and of M and F.
+
+    Where the matrices refer to the placeholders g of G = M^-1 F, the chain
+    rule adds sum_g (d entry / d g) dg: the derivatives dG = M^-1 (dF - dM G) of
+    every asked parameter are solved at once (numerically, as the base
+    functions solve for G), and the chain term, the same expression for every
+    parameter, is printed once and evaluated over the whole P axis.  With
+    ``numeric_cost`` the matrices are C, D and the weight vector w, and the
+    template forms dQ = dC' W C + C' W dC + C' dW C (and N, R alike) over P.
     """
     dg = _derivative_placeholders(model)
     free = set().union(*(m.free_symbols for _, m in matrices))
     uses_g = bool(free & dg.keys())
-    body = {"function": function, "names": names, "numeric_cost": numeric_cost, "solve": None,
-            "allocations": [] if numeric_cost else [(f"_d{name}", m.rows, m.cols) for name, m in matrices],
-            "locals": [(f"_d{name}", m.rows, m.cols) for name, m in matrices] if numeric_cost else [],
-            "blocks": []}
-    if uses_g:
-        used = [(g, i, j) for g, i, j in model.placeholders()]
-        body["solve"] = {
-            "prelude": _cse_block([("_M", model.mass_matrix), ("_F", model.forcing)], printer, "_y"),
-            "unpack": [(printer.doprint(g), i, j) for g, i, j in used],
-        }
+    body = {"function": function, "names": names, "numeric_cost": numeric_cost, "solve": None, "chain": None,
+            "allocations": [(f"_d{name}", m.rows, m.cols) for name, m in matrices], "blocks": []}
     if numeric_cost:
         body["base"] = _cse_block([(f"_{name}", m) for name, m in matrices], printer, "_x")
-    for p in wrt:
-        block = {"parameter": str(p), "solve": None}
-        if uses_g:
-            dM, dF = model.mass_matrix.diff(p), model.forcing.diff(p)
-            if not (dM.is_zero_matrix and dF.is_zero_matrix):
-                block["solve"] = {
-                    "prelude": _cse_block([("_dM", dM), ("_dF", dF)], printer, "_z"),
-                    "unpack": [(printer.doprint(dg[g]), i, j) for g, i, j in model.placeholders()],
-                }
-        chain = dg if block["solve"] else {}
+    if uses_g:
+        body["solve"] = {
+            "prelude": _cse_block([("_M", model.mass_matrix), ("_F", model.forcing)], printer, "_y"),
+            "unpack": [(printer.doprint(g), i, j) for g, i, j in model.placeholders()],
+            "sizes": (model.mass_matrix.rows, model.forcing.cols),
+        }
         targets = []
         for name, m in matrices:
-            d = m.applyfunc(lambda e: _partial(e, p, chain))
-            where = f"_d{name}" if numeric_cost else f"_d{name}[_i, "
-            targets += [(f"{where}[{i}, {j}]" if numeric_cost else f"{where}{i}, {j}]", d[i, j])
-                        for i in range(d.rows) for j in range(d.cols) if d[i, j] != 0]
-        if not targets:
-            continue
-        replacements, reduced = sp.cse([e for _, e in targets], symbols=sp.numbered_symbols("_x"),
-                                       order="canonical", list=True)
-        block["temporaries"] = [(printer.doprint(s), printer.doprint(e)) for s, e in replacements]
-        block["assignments"] = [(t, printer.doprint(e)) for (t, _), e in zip(targets, reduced)]
-        body["blocks"].append(block)
+            d = m.applyfunc(lambda e: sp.Add(*(_diff(e, g, e.free_symbols) * dg[g]
+                                               for g in sorted(e.free_symbols & dg.keys(), key=str))))
+            targets += [((f"_d{name}", i, j), d[i, j]) for i in range(d.rows) for j in range(d.cols) if d[i, j] != 0]
+        # targets (name, i, j): the template writes name[:, i, j], the whole axis P
+        temporaries, assignments = _printed_cse(targets, printer, "_v")
+        body["chain"] = {"unpack": [(printer.doprint(dg[g]), i, j) for g, i, j in model.placeholders()],
+                         "temporaries": temporaries, "assignments": assignments}
+    for p in wrt:
+        targets = []
+        for name, m in matrices:
+            targets += _nonzero(f"_d{name}", m.applyfunc(lambda e: _diff(e, p, e.free_symbols)), "_i, ")
+        if uses_g:
+            targets += _nonzero("_dM", model.mass_matrix.diff(p), "_i, ")
+            targets += _nonzero("_dF", model.forcing.diff(p), "_i, ")
+        if targets:
+            temporaries, assignments = _printed_cse(targets, printer, "_x")
+            body["blocks"].append({"parameter": str(p), "temporaries": temporaries, "assignments": assignments})
     return body
 
 

@@ -167,3 +167,43 @@ def test_a_layout_parameter_named_wrt_is_refused():
                     outputs=(Acceleration("acc", "s"),), cost=(("acc", 1),))
     with pytest.raises(LayoutError, match="'wrt' is a name the generated code uses"):
         render_model(layout, b"")
+
+
+@pytest.fixture(scope="module")
+def coupled_chain(tmp_path_factory):
+    """A 4-body chain with inerters b_i - b_(i-2): M couples the bodies, so G = M^-1 F is solved numerically."""
+    from avabsorber.derive.codegen import render_model
+    from avabsorber.derive.layout import Acceleration, Body, Damper, Deflection, Inerter, Layout, Road, Spring
+
+    bodies, elements = [], []
+    for i in range(4):
+        parent = "road" if i == 0 else f"b{i - 1}"
+        bodies.append(Body(f"b{i}", f"m{i}", f"k{i}"))
+        elements += [Spring(f"k{i}", f"b{i}", parent, f"k{i}"), Damper(f"c{i}", f"b{i}", parent, f"c{i}")]
+        if i >= 2:
+            elements.append(Inerter(f"i{i}", f"b{i}", f"b{i - 2}", f"b{i}x"))
+    layout = Layout(name="chain4", bodies=tuple(bodies), roads=(Road("road"),), elements=tuple(elements),
+                    outputs=(Acceleration("top", "b3"), Deflection("tyre", "b0", "road")),
+                    cost=(("top", 1), ("tyre", "rho")))
+    f = render_model(layout, b"chain4")
+    path = tmp_path_factory.mktemp("chain") / f.name
+    path.write_text(f.text)
+    model = av.load_model(path)
+    assert "_derivative_solve" in f.text  # the chain rule through M G = F is what is tested
+    rng = np.random.default_rng(SEED)
+    values = {p: rng.uniform(0.5, 2.0, (3,)) * (1e3 if p.startswith("k") else 50.0 if p.startswith("c") else 20.0)
+              for p in model.parameters}
+    values["rho"] = rng.uniform(0.5, 2.0, (3,))
+    return model, values
+
+
+@pytest.mark.parametrize("function,derivative", FUNCTIONS)
+def test_derivatives_of_bodies_coupled_by_inerters_equal_the_complex_step(coupled_chain, function, derivative,
+                                                                           monkeypatch):
+    model, values = coupled_chain
+    got = getattr(model.module, derivative)(**_arguments(model, function, values))
+    assert _relative(model, function, values, got, _complex_step(model, function, values, monkeypatch)) < 1e-13
+    part = getattr(model.module, derivative)(**_arguments(model, function, values), wrt=["b3x", "m0"])
+    names = _names(model, function)
+    for g, s in zip(got, part):
+        np.testing.assert_array_equal(s, g[:, [names.index("b3x"), names.index("m0")]])
