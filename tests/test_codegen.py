@@ -157,7 +157,6 @@ def test_generated_functions_match_the_symbolic_matrices(name):
     got.update(zip(("C", "D"), module.outputs(**values)))
     got.update(zip(("Q", "N", "R"), module.cost(**values, **weights)))
     for key, value in got.items():
-        scale = np.abs(expected[key]).max(initial=1e-300)
         np.testing.assert_allclose(value, expected[key], rtol=1e-13, atol=0, err_msg=key)
 
 

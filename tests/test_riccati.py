@@ -211,7 +211,7 @@ def paper_plant(**change):
 
 def rescaled(A, B, Q, R, N, t, s, c):
     """The same problem with x -> T x, u -> S u (T, S diagonal) and J -> c J."""
-    T, S = np.diag(t), np.diag(s)
+    T = np.diag(t)
     Ti, Si = np.diag(1 / t), np.diag(1 / s)
     return T @ A @ Ti, T @ B @ Si, c * Ti @ Q @ Ti, c * Si @ R @ Si, c * Ti @ N @ Si
 

@@ -43,7 +43,7 @@ from __future__ import annotations
 import numpy as np
 
 from ._checks import _transpose
-from ._iterate import _inv
+from ._iterate import _inv, _inv_checked
 
 __all__: list = []
 
@@ -97,7 +97,8 @@ def _within_rounding(A, B, Q, R, N) -> np.ndarray:
         if live.size == 0:
             return out
         lam, X = np.linalg.eig(Ham[live])
-        Y, ok = _complex_inv(X)  # rows: left eigenvectors with y^H x = 1
+        Y, ok = _inv_checked(X)  # rows: left eigenvectors with y^H x = 1
+        Y[~ok] = 0.0
         delta = _EPS * np.einsum("bji,bik,bkj->bj", np.abs(Y), E[live], np.abs(X))
         near = (np.abs(lam.real) <= _ROUNDING * delta).any(axis=-1)
         out[live] = near | ~ok
@@ -122,20 +123,3 @@ def _hamiltonian_and_bound(A, B, Q, Ri, N) -> tuple:
     E[:, n:, :n] = np.abs(Q) + aN @ aRi @ _transpose(aN)
     E[:, n:, n:] = _transpose(E[:, :n, :n])
     return Ham, E
-
-
-def _complex_inv(X: np.ndarray) -> tuple:
-    """Inverses of a complex stack and a mask of the members that inverted (finite)."""
-    try:
-        Y = np.linalg.inv(X)
-        ok = np.isfinite(Y).all(axis=(-1, -2))
-    except np.linalg.LinAlgError:
-        Y, ok = np.empty_like(X), np.ones(X.shape[0], dtype=bool)
-        for i in range(X.shape[0]):
-            try:
-                Y[i] = np.linalg.inv(X[i])
-            except np.linalg.LinAlgError:
-                ok[i] = False
-        ok &= np.isfinite(Y).all(axis=(-1, -2))
-    Y[~ok] = 0.0
-    return Y, ok
