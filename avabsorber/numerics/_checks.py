@@ -98,6 +98,14 @@ def _input_matrix(name: str, B: object, n: int, what: str = "q", *, finite: bool
     return B
 
 
+def _output_matrix(name: str, C: object, n: int, *, finite: bool = True) -> np.ndarray:
+    """An output matrix of shape (..., p, n) to match a state matrix of size n (``finite`` as in :func:`_array`)."""
+    C = _array(name, C, 2, finite=finite)
+    if C.shape[-1] != n:
+        raise ValueError(f"{name} must have shape (..., p, {n}) to match the {n} states of A; got {C.shape}")
+    return C
+
+
 def _real_option(name: str, value: object, *, positive: bool = True) -> float:
     """A finite real option (a tolerance, a step): named errors, not numpy tracebacks."""
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):

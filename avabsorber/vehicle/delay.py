@@ -53,7 +53,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from ..numerics._checks import _array, _at, _broadcast, _input_matrix, _real_option, _square, _transpose
+from ..numerics._checks import _array, _at, _broadcast, _output_matrix, _input_matrix, _real_option, _square, _transpose
 from ..numerics.lqr import lqr
 from ..numerics.lyapunov import state_covariance
 from ..numerics.outcome import BatchMemberWarning, BatchOutcome, _check_errors, _warn
@@ -1116,9 +1116,7 @@ def simulate_delayed_lti(A, B, C, d, tracks: RoadTracks, dt: float) -> np.ndarra
     n = _square("A", A)
     B = _input_matrix("B", B, n, "r")
     tracks = _tracks(tracks, B.shape[-1])
-    C = _array("C", C, 2)
-    if C.shape[-1] != n:
-        raise ValueError(f"C must have shape (..., p, {n}) to match the {n} states of A; got {C.shape}")
+    C = _output_matrix("C", C, n)
     named, shape = _broadcast({"A": A, "B": B, "C": C, "delay": tracks.delay},
                               {"A": 2, "B": 2, "C": 2, "delay": 1})
     A, B, C, delay = (np.ascontiguousarray(named[k]) for k in ("A", "B", "C", "delay"))

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..numerics._checks import _array, _at, _broadcast, _input_matrix, _square
+from ..numerics._checks import _array, _at, _broadcast, _output_matrix, _input_matrix, _square
 
 __all__ = ["frequency_response", "road_displacement_response"]
 
@@ -88,9 +88,7 @@ def frequency_response(A, B=None, C=None, D=None, omega=None) -> np.ndarray:
     A = _array("A", A, 2)
     n = _square("A", A)
     B = _input_matrix("B", B, n)
-    C = _array("C", C, 2)
-    if C.shape[-1] != n:
-        raise ValueError(f"C must have shape (..., p, {n}) to match the {n} states of A; got {C.shape}")
+    C = _output_matrix("C", C, n)
     w = _frequencies(omega)
     p, q = C.shape[-2], B.shape[-1]
     named = {"A": A, "B": B, "C": C}

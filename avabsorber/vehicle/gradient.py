@@ -86,7 +86,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ..numerics._checks import _array, _at, _broadcast
+from ..numerics._checks import _array, _at, _broadcast, _output_matrix
 from ..numerics.lyapunov import solve_lyapunov
 from ..numerics.outcome import BatchMemberWarning, BatchOutcome, _check_errors, _warn
 from .design import lqr_design, passive_design
@@ -594,9 +594,7 @@ def h2_cost_gradient(A, B1, C, weights, dA, dB1, dC, W, *, errors: str = "raise"
     S, outcome = _covariance(A, B1, W, errors)
     n, q = S.shape[-1], np.shape(B1)[-1]
     finite = errors == "raise"  # with "nan", failed members may hold NaN
-    C = _array("C", C, 2, finite=finite)
-    if C.shape[-1] != n:
-        raise ValueError(f"C must have shape (..., p, {n}) to match the {n} states of A; got {C.shape}")
+    C = _output_matrix("C", C, n, finite=finite)
     p = C.shape[-2]
     w = _weights(weights, p)
     dA = _sensitivity("dA", dA, None, n, n, finite)

@@ -49,7 +49,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..numerics._checks import _array, _at, _broadcast, _flag, _input_matrix, _real_option, _square
+from ..numerics._checks import _array, _at, _broadcast, _output_matrix, _flag, _input_matrix, _real_option, _square
 from ..numerics.outcome import BatchMemberWarning, BatchOutcome, _check_errors, _warn
 from ..numerics.riccati import LQRResult, lqr
 from .h2 import h2_cost, output_rms
@@ -232,9 +232,7 @@ def append_weighting(A, B, C, output: int, weighting="Wk", D=None) -> tuple:
     A = _array("A", A, 2)
     n = _square("A", A)
     B = _input_matrix("B", B, n)
-    C = _array("C", C, 2)
-    if C.shape[-1] != n:
-        raise ValueError(f"C must have shape (..., p, {n}) to match the {n} states of A; got {C.shape}")
+    C = _output_matrix("C", C, n)
     p, q = C.shape[-2], B.shape[-1]
     if isinstance(output, (bool, np.bool_)) or not isinstance(output, (int, np.integer)) or not -p <= output < p:
         raise ValueError(f"output must be a row index of C (an integer in [0, {p})); got {output!r}")

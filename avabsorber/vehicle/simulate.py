@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..numerics._checks import _array, _at, _broadcast, _real_option, _square, _transpose
+from ..numerics._checks import _array, _at, _broadcast, _output_matrix, _real_option, _square, _transpose
 from ..numerics.discretize import discretize
 from ..numerics.lyapunov import NotStableError, solve_discrete_lyapunov, state_covariance
 from ..numerics.outcome import BatchMemberWarning
@@ -78,9 +78,7 @@ def simulate_lti(A, B, C, d, dt: float, x0=None) -> tuple:
     dt = _real_option("dt", dt)
     A = _array("A", A, 2)
     n = _square("A", A)
-    C = _array("C", C, 2)
-    if C.shape[-1] != n:
-        raise ValueError(f"C must have shape (..., p, {n}) to match the {n} states of A; got {C.shape}")
+    C = _output_matrix("C", C, n)
     named, shape = _broadcast({"A": A, "C": C}, {"A": 2, "C": 2})
     Phi, Gamma = discretize(np.broadcast_to(A, shape + (n, n)), B, dt)
     shape = Phi.shape[:-2]
