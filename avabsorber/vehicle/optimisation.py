@@ -404,7 +404,7 @@ def _through_actuators(problem: _Problem) -> bool:
     return bool(problem.noise[len(problem.model.disturbances):].any())
 
 
-def _road_gradient(problem: _Problem, values: dict, K: int) -> tuple:
+def _road_gradient(problem: _Problem, values: dict) -> tuple:
     """F and dF/dtheta (K, V) for noise through the roads: :mod:`.gradient`'s exact gradients."""
     W, rows = _road_intensity(problem), np.flatnonzero(problem.weights)
     if problem.is_J:
@@ -416,7 +416,7 @@ def _road_gradient(problem: _Problem, values: dict, K: int) -> tuple:
     return g.value @ w, g.gradient @ w
 
 
-def _force_gradient(problem: _Problem, values: dict, K: int) -> tuple:
+def _force_gradient(problem: _Problem, values: dict) -> tuple:
     """F and dF/dtheta for noise through actuators (a passive design): :func:`.gradient.h2_cost_gradient`
     with the loop's noise input B = [B1 B2] c (one adjoint)."""
     model, c = problem.model, problem.noise
@@ -438,7 +438,7 @@ def _objective_gradient(problem: _Problem, theta: np.ndarray) -> tuple:
     values = _values(problem, theta)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", BatchMemberWarning)
-        F, dF = (_force_gradient if _through_actuators(problem) else _road_gradient)(problem, values, theta.shape[0])
+        F, dF = (_force_gradient if _through_actuators(problem) else _road_gradient)(problem, values)
     return np.broadcast_to(F, theta.shape[:1]), np.broadcast_to(dF, theta.shape)
 
 
