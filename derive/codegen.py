@@ -252,11 +252,17 @@ def _function_body(model: SymbolicModel, matrices: list, printer: BatchPrinter, 
     used = [(g, i, j) for g, i, j in model.placeholders() if g in free]
     body["solve"] = None
     if used:
-        body["solve"] = {
-            "prelude": _cse_block([("_M", model.mass_matrix), ("_F", model.forcing)], printer, "_y"),
-            "unpack": [(printer.doprint(g), i, j) for g, i, j in used],
-        }
+        body["solve"] = _solve_prelude(model, printer, used)
     return body
+
+
+def _solve_prelude(model: SymbolicModel, printer: BatchPrinter, used: list) -> dict:
+    """The printed M and F, and the unpacking of the entries ``used`` of G = M^-1 F, for the template."""
+    return {
+        "prelude": _cse_block([("_M", model.mass_matrix), ("_F", model.forcing)], printer, "_y"),
+        "unpack": [(printer.doprint(g), i, j) for g, i, j in used],
+        "sizes": (model.mass_matrix.rows, model.forcing.cols),
+    }
 
 
 def _derivative_placeholders(model: SymbolicModel) -> dict:
@@ -335,11 +341,7 @@ def _derivative_body(model: SymbolicModel, matrices: list, printer: BatchPrinter
     if numeric_cost:
         body["base"] = _cse_block([(f"_{name}", m) for name, m in matrices], printer, "_x")
     if uses_g:
-        body["solve"] = {
-            "prelude": _cse_block([("_M", model.mass_matrix), ("_F", model.forcing)], printer, "_y"),
-            "unpack": [(printer.doprint(g), i, j) for g, i, j in model.placeholders()],
-            "sizes": (model.mass_matrix.rows, model.forcing.cols),
-        }
+        body["solve"] = _solve_prelude(model, printer, model.placeholders())
         targets = []
         for name, m in matrices:
             d = m.applyfunc(lambda e: sp.Add(*(_diff(e, g, e.free_symbols) * dg[g]
