@@ -85,7 +85,7 @@ TEMPLATE_DIR = Path(__file__).parent / "templates"
 _DERIVE_DIR = Path(__file__).parent
 # The derive modules whose code shapes a generated file (lagrange.py, paper.py,
 # cli.py and regenerate.py only check, document or drive, so they are not inputs).
-_SHAPING_MODULES = ("layout.py", "equations.py", "printer.py", "codegen.py")
+_SHAPING_MODULES = ("layout.py", "equations.py", "kinematics.py", "printer.py", "codegen.py")
 TOOLS = {"sympy": sp.__version__, "jinja2": jinja2.__version__}
 # The packages whose entry points take a model's values as **values beside their own
 # arguments (``contract.runtime_keywords``): the vehicle layer and the applications.
@@ -214,12 +214,7 @@ def inputs_hash(layout_source: bytes) -> str:
 
 def _assignments(name: str, matrix: sp.Matrix) -> list:
     """(target, entry) pairs of the nonzero entries, row-major."""
-    return [
-        (f"{name}[{i}, {j}]", matrix[i, j])
-        for i in range(matrix.rows)
-        for j in range(matrix.cols)
-        if matrix[i, j] != 0
-    ]
+    return [(f"{name}[{i}, {j}]", e) for (i, j), e in sorted(matrix.todok().items())]
 
 
 def _cse_block(matrices: list, printer: BatchPrinter, prefix: str) -> dict:
@@ -271,36 +266,28 @@ def _derivative_placeholders(model: SymbolicModel) -> dict:
 
 
 def _diff(e: sp.Expr, s: sp.Symbol, free: set) -> sp.Expr:
-    """d e / d s, termwise: a monomial c * s**k * rest gives k * c * s**(k - 1) * rest directly.
+    """d e / d s by the sum, product and power rules, ``free`` being the symbols of ``e``.
 
-    The entries are sums of such monomials in the parameters (negative powers
-    too), where SymPy's general ``diff`` (a Derivative object per term) cost
-    most of a render; a term where ``s`` sits in a sum or an exponent is left
-    to ``diff``.
+    The entries are sums of monomials in the parameters (negative powers too),
+    rigid bodies add sums raised to numeric powers (their denominators); for
+    these the rules build the result directly, where SymPy's general ``diff``
+    (a Derivative object per term) cost most of a render.  Anything else (a
+    function, a symbolic exponent) is left to ``diff``.
     """
     if s not in free:
         return sp.S.Zero
-    out = []
-    for term in (e.args if e.is_Add else (e,)):
-        if s not in term.free_symbols:
-            continue
-        factors = term.args if term.is_Mul else (term,)
-        k, rest = None, []
-        for f in factors:
-            base, exp = f.as_base_exp()
-            if base == s and exp.is_number:
-                k = exp
-            elif s in f.free_symbols:
-                k = None
-                break
-            else:
-                rest.append(f)
-        else:
-            if k is not None:
-                out.append(sp.Mul(k, s ** (k - 1), *rest))
-                continue
-        out.append(sp.diff(term, s))
-    return sp.Add(*out)
+    if e == s:
+        return sp.S.One
+    if e.is_Add or e.is_Mul:
+        parts = []
+        for k, a in enumerate(e.args):
+            d = _diff(a, s, a.free_symbols)
+            if d != 0:
+                parts.append(d if e.is_Add else sp.Mul(*e.args[:k], d, *e.args[k + 1:]))
+        return sp.Add(*parts)
+    if e.is_Pow and e.exp.is_number:
+        return e.exp * e.base ** (e.exp - 1) * _diff(e.base, s, free)
+    return sp.diff(e, s)
 
 
 def _printed_cse(targets: list, printer: BatchPrinter, prefix: str) -> tuple:
@@ -309,11 +296,6 @@ def _printed_cse(targets: list, printer: BatchPrinter, prefix: str) -> tuple:
                                    order="canonical", list=True)
     return ([(printer.doprint(v), printer.doprint(e)) for v, e in replacements],
             [(t, printer.doprint(e)) for (t, _), e in zip(targets, reduced)])
-
-
-def _nonzero(name: str, m: sp.Matrix, index: str) -> list:
-    """``[(target, entry)]`` of the nonzero entries of ``m``, targets ``name[index i, j]``."""
-    return [(f"{name}[{index}{i}, {j}]", m[i, j]) for i in range(m.rows) for j in range(m.cols) if m[i, j] != 0]
 
 
 def _derivative_body(model: SymbolicModel, matrices: list, printer: BatchPrinter, function: str,
@@ -351,13 +333,14 @@ def _derivative_body(model: SymbolicModel, matrices: list, printer: BatchPrinter
         temporaries, assignments = _printed_cse(targets, printer, "_v")
         body["chain"] = {"unpack": [(printer.doprint(dg[g]), i, j) for g, i, j in model.placeholders()],
                          "temporaries": temporaries, "assignments": assignments}
+    # the nonzero entries and their symbols, once: each parameter's block differentiates those it is in
+    entries = [(f"_d{name}", m) for name, m in matrices]
+    if uses_g:
+        entries += [("_dM", model.mass_matrix), ("_dF", model.forcing)]
+    entries = [(f"{name}[_i, {i}, {j}]", e, e.free_symbols)
+               for name, m in entries for (i, j), e in sorted(m.todok().items())]
     for p in wrt:
-        targets = []
-        for name, m in matrices:
-            targets += _nonzero(f"_d{name}", m.applyfunc(lambda e: _diff(e, p, e.free_symbols)), "_i, ")
-        if uses_g:
-            targets += _nonzero("_dM", model.mass_matrix.diff(p), "_i, ")
-            targets += _nonzero("_dF", model.forcing.diff(p), "_i, ")
+        targets = [(target, d) for target, e, free in entries if (d := _diff(e, p, free)) != 0]
         if targets:
             temporaries, assignments = _printed_cse(targets, printer, "_x")
             body["blocks"].append({"parameter": str(p), "temporaries": temporaries, "assignments": assignments})

@@ -81,6 +81,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import sympy as sp
+from sympy.polys.rings import sring
 
 from .kinematics import height_row
 from .layout import (
@@ -703,8 +704,35 @@ def _monomial_denominators(e: sp.Expr) -> bool:
 def _canonical(e: sp.Expr) -> sp.Expr:
     e = sp.expand(e)
     if not _monomial_denominators(e):
-        return sp.cancel(e)  # expanded numerator over expanded denominator: canonical
+        return _cancel(e)  # expanded numerator over expanded denominator: canonical
     return sp.factor_terms(e)
+
+
+def _cancel(e: sp.Expr) -> sp.Expr:
+    """``sp.cancel(e)`` of an expanded sum, computed in SymPy's sparse polynomial ring.
+
+    The terms' numerators and denominators are converted together (one ring,
+    generators sorted as ``cancel`` sorts them), brought over the lcm of the
+    distinct denominators (derive's entries have one or two), and reduced by
+    one gcd: what ``cancel`` does, without its ``factor_terms`` and ``Poly``
+    conversions of the whole sum (full car: 0.23 s against 1.33 s; the result
+    is the same expression, tested).  Anything but a rational function with
+    rational coefficients (floats, functions) goes to ``cancel``.
+    """
+    if not (all(a.is_Symbol or a.is_Rational for a in e.atoms()) and e.is_rational_function()):
+        return sp.cancel(e)
+    pairs = [t.as_numer_denom() for t in (e.args if e.is_Add else (e,))]
+    ring, polys = sring([x for pair in pairs for x in pair])
+    numerators, denominators = polys[0::2], polys[1::2]
+    distinct = list(dict.fromkeys(denominators))
+    common = distinct[0]
+    for d in distinct[1:]:
+        common = common.lcm(d)
+    numerator = ring.zero
+    for n, d in zip(numerators, denominators):
+        numerator += n * common.exquo(d)
+    p, q = numerator.cancel(common)
+    return p.as_expr() / q.as_expr()
 
 
 def _is_zero(m: sp.Matrix) -> bool:

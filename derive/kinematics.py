@@ -13,6 +13,8 @@ raises the left side.  Nothing here types that result.
 
 from __future__ import annotations
 
+import functools
+
 import sympy as sp
 
 __all__ = ["point_height", "height_row"]
@@ -54,6 +56,20 @@ def point_height(coordinates: dict, x: sp.Expr, y: sp.Expr) -> sp.Expr:
 
 
 def height_row(coordinates: dict, x: sp.Expr, y: sp.Expr) -> dict:
-    """``{dof: coefficient}`` of :func:`point_height`: the point's row of the Jacobian."""
-    height = point_height(coordinates, x, y)
-    return {dof: sp.expand(sp.diff(height, c)) for dof, c in coordinates.items()}
+    """``{dof: coefficient}`` of :func:`point_height`: the point's row of the Jacobian.
+
+    The row is linear in the lever arms, so it is derived once per set of
+    degrees of freedom, at symbolic arms, and the arms substituted (a full car
+    asks for it at some forty points).
+    """
+    X, Y, row = _generic_row(tuple(coordinates))
+    return {dof: sp.expand(coef.subs({X: x, Y: y}, simultaneous=True)) for dof, coef in row.items()}
+
+
+@functools.lru_cache(maxsize=None)
+def _generic_row(dofs: tuple) -> tuple:
+    """(X, Y, {dof: coefficient}) of the height of the point (X, Y) of a body with ``dofs``."""
+    X, Y = sp.Dummy("x"), sp.Dummy("y")
+    coordinates = {dof: sp.Dummy(dof) for dof in dofs}
+    height = point_height(coordinates, X, Y)
+    return X, Y, {dof: sp.expand(sp.diff(height, c)) for dof, c in coordinates.items()}

@@ -4,6 +4,7 @@ import importlib
 import os
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -481,6 +482,27 @@ def test_inputs_hash_covers_what_shapes_the_code_only():
     assert {"layout.py", "equations.py", "printer.py", "codegen.py", "contract.py", "model.py.j2",
             "_body.py.j2"} <= names
     assert not names & {"lagrange.py", "paper.py", "cli.py", "regenerate.py", "__init__.py"}
+
+
+def test_inputs_hash_covers_every_derive_module_the_renderer_imports():
+    """The modules codegen reaches through its relative imports (read from the sources, transitively)
+    all shape the output, so all are hashed: a new one (as kinematics.py once was) cannot be missed."""
+    import ast
+
+    from avabsorber.derive import codegen
+
+    folder = Path(codegen.__file__).parent
+    seen, todo = set(), ["codegen.py"]
+    while todo:
+        name = todo.pop()
+        if name in seen:
+            continue
+        seen.add(name)
+        for node in ast.walk(ast.parse((folder / name).read_text())):
+            if isinstance(node, ast.ImportFrom) and node.level == 1 and node.module:
+                todo.append(node.module.split(".")[0] + ".py")
+    assert {"codegen.py", "equations.py", "kinematics.py", "layout.py", "printer.py"} <= seen
+    assert seen <= {p.name for p in codegen._sources()}
 
 
 def test_user_layout_cannot_replace_a_shipped_model(tmp_path, monkeypatch):

@@ -178,3 +178,32 @@ def test_massless_node_models_respond_as_newtons_law_in_the_frequency_domain(nam
     theirs = descriptor_response(layout(name), values, s)
     np.testing.assert_allclose(ours, theirs, rtol=1e-10, atol=1e-12 * np.abs(theirs).max())
     assert np.linalg.eigvals(A).real.max() < 0
+
+
+def _random_rational(rng, symbols):
+    """A seeded sum of monomials over sums of monomials (negative powers too), as derive builds."""
+    def monomial():
+        c = sp.Rational(int(rng.integers(-5, 6)) or 1, int(rng.integers(1, 4)))
+        return c * sp.Mul(*(s ** int(rng.integers(-1, 3)) for s in rng.choice(symbols, 2)))
+
+    def poly(terms):
+        return sp.Add(*(monomial() for _ in range(terms)))
+    return sp.expand(sum(poly(2) / poly(2) for _ in range(int(rng.integers(1, 3)))))
+
+
+def test_fast_cancel_is_sympys_cancel_exactly():
+    """derive's ``_cancel`` (in the sparse polynomial ring) returns what ``sp.cancel`` returns,
+    form included (the generated code is printed from it), for random rational functions;
+    with a float or a function in it, it is ``sp.cancel`` itself."""
+    from avabsorber.derive.equations import _cancel
+
+    rng = np.random.default_rng(7)
+    symbols = sp.symbols("a b kf kr ms Iy", positive=True)
+    for _ in range(40):
+        e = _random_rational(rng, symbols)
+        assert _cancel(e) == sp.cancel(e)
+    a, b = symbols[:2]
+    # a/(a+b) + b/(a+b): the sum-denominator case derive meets in rigid bodies, to 1
+    assert _cancel(sp.expand(a / (a + b) + b / (a + b))) == 1
+    for e in (0.5 * a / (a + b) + b / (a + b), sp.sin(a) / (a + b) + b / (a + b)):
+        assert _cancel(e) == sp.cancel(e)
