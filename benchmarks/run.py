@@ -364,6 +364,30 @@ def section_simulate(args) -> None:
     t = best(run, repeat=2)
     row("simulate", f"simulate_road {R} roads x {T} steps", R * T, t, extra="target <= 1000 ms")
 
+    # Few roads, many steps: the blocked recursion against the step-by-step one (the same code with the
+    # threshold at 0) and scipy.signal.dlsim of the discretised system, one road at a time (a user's
+    # route), all with one BLAS thread.
+    import scipy.signal as ss
+    from threadpoolctl import threadpool_limits
+
+    from avabsorber.vehicle import simulate
+
+    Phi, Gamma = av.discretize(design.A, design.B1, 1e-3)
+    D = np.zeros((design.C.shape[0], 1))
+    for roads, steps in ((1, 100_000), (4, 100_000), (32, 20_000)):
+        d = np.random.default_rng(SEED).standard_normal((steps, roads, 1))
+        with threadpool_limits(limits=1):
+            ours = best(lambda: av.simulate_lti(design.A, design.B1, design.C, d, 1e-3), repeat=3)
+            threshold, simulate._BLOCKED_BELOW = simulate._BLOCKED_BELOW, 0
+            try:
+                stepwise = best(lambda: av.simulate_lti(design.A, design.B1, design.C, d, 1e-3), repeat=3)
+            finally:
+                simulate._BLOCKED_BELOW = threshold
+            dlsim = best(lambda: [ss.dlsim((Phi, Gamma, design.C, D, 1e-3), d[:, r]) for r in range(roads)], repeat=2)
+        label = f"simulate_lti {roads} road{'s' * (roads > 1)} x {steps} steps"
+        row("simulate", label, roads * steps, ours, stepwise, "step by step, 1 thread")
+        row("simulate", label, roads * steps, ours, dlsim, "scipy dlsim per road, 1 thread")
+
 
 def section_reproduce(args) -> None:
     import tempfile

@@ -130,3 +130,28 @@ def test_a_matrix_intensity_of_one_disturbance_is_its_scalar(active):
     matrix = av.simulate_road(active, av.road.intensity_matrix([[2e-3]]), 1e-3, 300, realisations=2, rng=SEED)
     np.testing.assert_allclose(matrix.d, scalar.d, rtol=1e-12)
     np.testing.assert_allclose(matrix.outputs["tyre_deflection"], scalar.outputs["tyre_deflection"], rtol=1e-10)
+
+
+@pytest.mark.parametrize("R, chunk", [(1, 2**22), (3, 997), (40, 2**22), (3, 50)])
+def test_blocked_and_stepwise_recursions_match_scipy_dlsim_across_chunks(R, chunk, monkeypatch):
+    """simulate_lti against scipy's dlsim for every design and realisation of a batch of 2, from a nonzero
+    x0, over 1237 steps (not a multiple of any block): few realisations take the blocked recursion, many
+    (R = 40) the step-by-step one; small chunks split the time axis (997 states: several chunks whose
+    lengths are not multiples of the blocks; 50: chunks of one step and a block of one)."""
+    monkeypatch.setattr(simulate, "_CHUNK_ELEMENTS", chunk)
+    designs = [av.lqr_design("absorber", **paper_absorber(c), **WEIGHTS_ACTIVE) for c in (900.0, 2500.0)]
+    A = np.stack([d.A for d in designs])
+    B, C = np.stack([d.B1 for d in designs]), np.stack([d.C for d in designs])
+    rng = np.random.default_rng(SEED)
+    T, dt = 1237, 2e-3
+    d = rng.standard_normal((T, 2, R, 1))
+    x0 = rng.standard_normal((2, R, 6)) * 1e-2
+    y, x_end = av.simulate_lti(A, B, C, d, dt, x0=x0)
+    assert y.shape == (2, R, T, C.shape[1]) and x_end.shape == (2, R, 6)
+    for s in range(2):
+        Ad, Bd, *_ = ss.cont2discrete((A[s], B[s], C[s], np.zeros((C.shape[1], 1))), dt, method="zoh")
+        for r in range(R):
+            _, expected, states = ss.dlsim((Ad, Bd, np.eye(6), np.zeros((6, 1)), dt), d[:, s, r], x0=x0[s, r])
+            scale = np.abs(states).max()
+            np.testing.assert_allclose(y[s, r], states @ C[s].T, rtol=0, atol=1e-12 * scale * np.abs(C[s]).max())
+            np.testing.assert_allclose(x_end[s, r], Ad @ states[-1] + Bd @ d[-1, s, r], rtol=0, atol=1e-12 * scale)

@@ -54,6 +54,9 @@ def simulate_lti(A, B, C, d, dt: float, x0=None) -> tuple:
 
     Exact for inputs held constant over each step:
     x[k+1] = Phi x[k] + Gamma d[k], [Phi Gamma; 0 I] = expm([A B; 0 0] dt).
+    With few designs and realisations the recursion runs in blocks of about
+    sqrt(T) steps (the same sums regrouped; 10x faster for one road of 10^5
+    steps), otherwise step by step.
 
     Parameters
     ----------
@@ -98,22 +101,84 @@ def simulate_lti(A, B, C, d, dt: float, x0=None) -> tuple:
     GammaT = np.ascontiguousarray(_transpose(Gamma))
     CT = np.ascontiguousarray(_transpose(C))
     y = np.empty((T,) + shape + (R, p))
-    block = max(1, min(T, 2**22 // max(1, int(np.prod(shape, dtype=int)) * R * n)))
-    xs = np.empty((block,) + shape + (R, n))
+    size = int(np.prod(shape, dtype=int)) * R
+    block = max(1, min(T, _CHUNK_ELEMENTS // max(1, size * n)))
+    recursion = _blocked if size * n * (n + p) < _BLOCKED_BELOW else _steps
     with np.errstate(over="ignore", invalid="ignore"):  # overflow is refused by name below
         for start in range(0, T, block):
             stop = min(T, start + block)
-            drive = d[start:stop] @ GammaT  # (b, *S, R, n)
-            for k in range(stop - start):
-                xs[k] = x
-                x = x @ PhiT + drive[k]
-            y[start:stop] = xs[: stop - start] @ CT
+            y[start:stop], x = recursion(PhiT, d[start:stop] @ GammaT, CT, x)
     if not (np.isfinite(y).all() and np.isfinite(x).all()):  # an unstable system overflowed
         finite_y = np.isfinite(np.moveaxis(y, 0, -1)).reshape(shape + (-1,)).all(axis=-1)
         bad = ~(finite_y & np.isfinite(x).reshape(shape + (-1,)).all(axis=-1))
         raise ValueError(f"the simulation overflowed{_at(bad)}: the states grow beyond floating-point range "
                          "(A has unstable modes); simulate fewer steps or a stable system")
     return np.moveaxis(y, 0, -2), x
+
+
+# The time axis is taken in chunks of at most this many states (memory: a few chunks, whatever T).
+_CHUNK_ELEMENTS = 2**22
+# A step of the plain recursion costs the interpreter a few microseconds whatever its size. Below this
+# many multiply-adds a step (designs x realisations x n (n + p)) that overhead dominates, and the
+# blocked recursion (Python work on about 3 sqrt(b) + sqrt(b) of b steps, three times the arithmetic)
+# is faster: measured on this 2-core machine, one BLAS thread, 10x at 84 (one road), 4x at 340 and
+# 600, 1.06-1.2x at 2300, 0.9-1.0x at 4600 (benchmarks/run.py simulate).
+_BLOCKED_BELOW = 3072
+
+
+def _steps(PhiT: np.ndarray, drive: np.ndarray, CT: np.ndarray, x: np.ndarray) -> tuple:
+    """(y, x_end) of x[k+1] = x[k] Phi' + drive[k], y[k] = x[k] C', step by step (shapes as :func:`_blocked`)."""
+    xs = np.empty(drive.shape)
+    for k in range(drive.shape[0]):
+        xs[k] = x
+        x = x @ PhiT + drive[k]
+    return xs @ CT, x
+
+
+def _blocked(PhiT: np.ndarray, drive: np.ndarray, CT: np.ndarray, x: np.ndarray) -> tuple:
+    """(y, x_end) of x[k+1] = x[k] Phi' + drive[k], y[k] = x[k] C', from x[0] = x, over the b steps of ``drive``.
+
+    In blocks of L steps (about sqrt(b)), so that Python loops over about
+    3 L + b/L steps instead of b: the forced response z of every block from a
+    zero state runs for all blocks at once (one matrix product a step and
+    design), the block starts s follow from s[j+1] = s[j] (Phi^L)' + z[j, L],
+    and x[jL + i] = s[j] (Phi^i)' + z[j, i].  The same sums as the step-by-step
+    recursion, grouped differently (agreement to rounding is tested).  L is
+    kept below b R / n, so the powers of Phi never take more memory than the
+    block's states.  Shapes: PhiT (*S, n, n), drive (b, *S, R, n), CT (*S, n, p),
+    x (*S, R, n).
+    """
+    b, n, p, R = drive.shape[0], PhiT.shape[-1], CT.shape[-1], x.shape[-2]
+    S = PhiT.shape[:-2]
+    L = max(1, min(math.isqrt(b), b * R // n))
+    nb = -(-b // L)
+    # (*S, L, nb R, n): step i of every block as one matrix of rows (block, realisation)
+    blocks = np.zeros((nb * L,) + drive.shape[1:])
+    blocks[:b] = drive
+    blocks = np.moveaxis(blocks.reshape((nb, L) + drive.shape[1:]), (0, 1), (-3, -4)).reshape(S + (L, nb * R, n))
+    z = np.empty(S + (L, nb * R, n))  # the blocks' forced responses: z[..., i, :, :] after i steps
+    z[..., 0, :, :] = 0.0
+    powers = np.empty(S + (L + 1, n, n))  # (Phi^i)'
+    powers[..., 0, :, :] = np.eye(n)
+    for i in range(L):
+        if i + 1 < L:
+            np.matmul(z[..., i, :, :], PhiT, out=z[..., i + 1, :, :])
+            z[..., i + 1, :, :] += blocks[..., i, :, :]
+        np.matmul(powers[..., i, :, :], PhiT, out=powers[..., i + 1, :, :])
+    ends = z[..., L - 1, :, :] @ PhiT + blocks[..., L - 1, :, :]
+    blocks = None  # its memory, before the states are formed
+    starts = np.empty(S + (nb * R, n))
+    for j in range(nb):
+        rows = slice(j * R, (j + 1) * R)
+        starts[..., rows, :] = x
+        x = x @ powers[..., L, :, :] + ends[..., rows, :]
+    last = b - (nb - 1) * L  # steps in the last block
+    x = starts[..., -R:, :] @ powers[..., last, :, :] + (z[..., last, -R:, :] if last < L else ends[..., -R:, :])
+    for i in range(L):  # the states: z[j, i] + s[j] (Phi^i)'
+        z[..., i, :, :] += starts @ powers[..., i, :, :]
+    y = z.reshape(S + (L * nb * R, n)) @ CT  # (*S, L nb R, p)
+    y = np.moveaxis(y.reshape(S + (L, nb, R, p)), (-4, -3), (1, 0))  # (nb, L, *S, R, p)
+    return y.reshape((nb * L,) + S + (R, p))[:b], x
 
 
 def _initial_state(x0, shape: tuple) -> np.ndarray:
