@@ -496,6 +496,12 @@ def _render(template: str, context: dict) -> str:
     return _environment().get_template(template).render(**context)
 
 
+@functools.lru_cache(maxsize=1)
+def _runtime_keywords() -> dict:
+    """:func:`contract.runtime_keywords` of the runtime packages, read once a process (signatures are fixed)."""
+    return contract.runtime_keywords(_RUNTIME_PACKAGES)
+
+
 def _check_reserved(layout: Layout) -> None:
     """Refuse a parameter or weight that the templates use as a name in the functions,
     or that a runtime entry point takes beside the model's values (``W``, ``errors``, ...)."""
@@ -505,7 +511,7 @@ def _check_reserved(layout: Layout) -> None:
             f"layout {layout.name!r}: {', '.join(map(repr, clash))} "
             "is a name the generated code uses; rename it"
         )
-    keywords = contract.runtime_keywords(_RUNTIME_PACKAGES)
+    keywords = _runtime_keywords()
     clash = [s for s in layout.parameters() + layout.weights() if s in keywords]
     if clash:
         raise LayoutError(

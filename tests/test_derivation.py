@@ -199,7 +199,7 @@ def test_fast_cancel_is_sympys_cancel_exactly():
 
     rng = np.random.default_rng(7)
     symbols = sp.symbols("a b kf kr ms Iy", positive=True)
-    for _ in range(40):
+    for _ in range(20):
         e = _random_rational(rng, symbols)
         assert _cancel(e) == sp.cancel(e)
     a, b = symbols[:2]

@@ -15,14 +15,25 @@ pytestmark = pytest.mark.xdist_group("wheel")
 
 @pytest.fixture(scope="module")
 def wheel(tmp_path_factory):
+    """The wheel, built by the backend of pyproject's [build-system], which the test extra installs
+    (no isolated build environment: pip would install the same backend into one on every run)."""
     out = tmp_path_factory.mktemp("wheel")
     res = subprocess.run(
-        [sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", str(out), str(ROOT)],
+        [sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q", "-w", str(out), str(ROOT)],
         capture_output=True, text=True, timeout=600,
     )
     assert res.returncode == 0, res.stderr[-3000:]
     (path,) = out.glob("avabsorber-*.whl")
     return path
+
+
+def test_the_test_extra_installs_the_build_backend():
+    """What the wheel fixture builds with is what [build-system] asks for (a changed requirement there
+    must change the test extra too)."""
+    import tomllib
+
+    project = tomllib.loads((ROOT / "pyproject.toml").read_text())
+    assert set(project["build-system"]["requires"]) <= set(project["project"]["optional-dependencies"]["test"])
 
 
 def test_wheel_has_only_the_namespaced_packages(wheel):
