@@ -22,6 +22,10 @@ from avabsorber.vehicle import cars
 from avabsorber.vehicle import delay
 from conftest import call_main
 
+# One worker runs this module and test_layouts_catalogue.py, which share the one `avabsorber compare`
+# (compare_run) rather than each worker running it (pytest-xdist --dist loadgroup).
+pytestmark = pytest.mark.xdist_group("compare")
+
 V = 25.0  # the paper's speed (Section 4.2)
 W = av.road.paper_intensity("C", V)
 

@@ -10,6 +10,8 @@ from avabsorber.apps.paper.data import reference_parameters
 from conftest import call_main
 from test_compare_cars import compare_run
 
+pytestmark = pytest.mark.xdist_group("compare")  # with test_compare_cars.py: its compare_run, once
+
 P = reference_parameters()
 W = av.road.paper_intensity("C", 25.0)
 BASE = {"ms": P["ms"], "mn": P["mn"], "k": P["k"], "kp": P["kp"], "c": P["copt"]}
