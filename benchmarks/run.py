@@ -333,8 +333,11 @@ def section_import(args) -> None:
 
     bare = cold("pass")
     t = cold("import avabsorber")
-    setting = "compiled on every import: PYTHONDONTWRITEBYTECODE=1" if sys.flags.dont_write_bytecode else \
-        "with the bytecode caches"
+    # With PYTHONDONTWRITEBYTECODE=1 no cache is written, but one already in the tree is still read.
+    stale = any(ROOT.glob("avabsorber/**/__pycache__/*.pyc"))
+    setting = "with the bytecode caches" if not sys.flags.dont_write_bytecode else (
+        "PYTHONDONTWRITEBYTECODE=1, reading caches already in the tree" if stale else
+        "compiled on every import: PYTHONDONTWRITEBYTECODE=1")
     row("import", f"import avabsorber (wall, cold interpreter, {setting})", "-", t,
         extra=f"target <= 200 ms; a bare interpreter takes {bare * 1e3:.0f} ms")
     if sys.flags.dont_write_bytecode:

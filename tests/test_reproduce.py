@@ -322,6 +322,23 @@ def test_best_fit_score_counts_each_claim_in_its_printed_precision(reproduction)
     assert alt["score"] <= alt["score_at_stated_weights"]
 
 
+def test_weights_grid_of_the_passive_absorber_is_the_oracles(monkeypatch):
+    """The best-fit search's passive J over (xi, rho1, rho2), formed from one sweep over xi (J is linear in
+    the weights of a passive design), against SciPy's J at each point: C2 (the optimal xi on the grid) and
+    C6 (passive absorber against the conventional suspension) at a 2 x 2 grid of weights."""
+    from avabsorber.apps.paper import alternatives
+
+    rho = np.array([3e2, 5e4])
+    monkeypatch.setattr(alternatives, "RHO_GRID", rho)
+    grid = alternatives._weights_grid(paper.reference_parameters())
+    xi = XI[::2]
+    for i, j in np.ndindex(2, 2):
+        weights = {"rho1": rho[i], "rho2": rho[j], "rho3": 0.0}
+        J = np.array([absorber(x, weights, False)[3] for x in xi])
+        assert grid["C2"][i, j] == xi[np.argmin(J)]
+        assert grid["C6"][i, j] == pytest.approx(100 * (1 - J.min() / conventional(weights)[3]), rel=1e-9)
+
+
 def test_fewer_realisations_change_only_the_time_domain_statistics(reproduction):
     """What notebook 02 relies on: 5 roads and no alternative readings give the same C1-C9, C11-C13."""
     from avabsorber.apps.paper.reproduce import reproduce

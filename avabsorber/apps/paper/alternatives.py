@@ -15,6 +15,7 @@ from __future__ import annotations
 import numpy as np
 
 from ...vehicle import road
+from ...vehicle.model import load_model
 from ...vehicle.simulate import simulate_road
 from ...vehicle.sweep import sweep
 from ...vehicle.tuning import damping_from_ratio
@@ -61,12 +62,21 @@ def claims_under_weights(p: dict, rho1: float, rho2: float, W: float, steps: int
 
 
 def _weights_grid(p: dict) -> dict:
-    """C2-C6 at every (rho1, rho2) of RHO_GRID x RHO_GRID, on every other point of the xi grid."""
+    """C2-C6 at every (rho1, rho2) of RHO_GRID x RHO_GRID, on every other point of the xi grid.
+
+    A passive design does not depend on the weights, so its J on the grid is
+    sum_o w_o(rho1, rho2) rms_o^2 of one sweep over xi (eq. 12); the LQR
+    designs are swept over the whole grid.
+    """
     xi = paper.XI_GRID[::2]
     c = damping_from_ratio(xi, p["ms"], p["k"])[:, None, None]
     r1, r2 = RHO_GRID[None, :, None], RHO_GRID[None, None, :]
     rho3 = paper.WEIGHTS_ACTIVE["rho3"]
-    Jp = sweep("absorber", active=False, W=PER_UNIT_W, **absorber_values(p, c), rho1=r1, rho2=r2, rho3=0.0).J
+    passive = sweep("absorber", active=False, W=PER_UNIT_W, **absorber_values(p, c[:, 0, 0]), rho1=1.0, rho2=1.0,
+                    rho3=0.0)
+    model = load_model("absorber")
+    w = model.output_weights(rho1=r1, rho2=r2, rho3=0.0)  # (1, 17, 17, p)
+    Jp = sum(w[..., i] * passive.rms[o][:, None, None] ** 2 for i, o in enumerate(model.outputs))
     Ja = sweep("absorber", active=True, W=PER_UNIT_W, **absorber_values(p, c), rho1=r1, rho2=r2, rho3=rho3).J
     Jc = sweep("conventional", active=False, W=PER_UNIT_W, **quarter_car_values(p, p["copt"]), rho1=RHO_GRID[:, None],
                rho2=RHO_GRID[None, :]).J
