@@ -379,14 +379,18 @@ def section_simulate(args) -> None:
     D = np.zeros((design.C.shape[0], 1))
     for roads, steps in ((1, 100_000), (4, 100_000), (32, 20_000)):
         d = np.random.default_rng(SEED).standard_normal((steps, roads, 1))
+        threshold = simulate._BLOCKED_BELOW
+        times = {"ours": [], "stepwise": []}
         with threadpool_limits(limits=1):
-            ours = best(lambda: av.simulate_lti(design.A, design.B1, design.C, d, 1e-3), repeat=3)
-            threshold, simulate._BLOCKED_BELOW = simulate._BLOCKED_BELOW, 0
-            try:
-                stepwise = best(lambda: av.simulate_lti(design.A, design.B1, design.C, d, 1e-3), repeat=3)
-            finally:
-                simulate._BLOCKED_BELOW = threshold
+            for _ in range(5):  # alternating rounds, so a change of load moves both alike
+                for name, setting in (("ours", threshold), ("stepwise", 0)):
+                    simulate._BLOCKED_BELOW = setting
+                    try:
+                        times[name].append(best(lambda: av.simulate_lti(design.A, design.B1, design.C, d, 1e-3), 1))
+                    finally:
+                        simulate._BLOCKED_BELOW = threshold
             dlsim = best(lambda: [ss.dlsim((Phi, Gamma, design.C, D, 1e-3), d[:, r]) for r in range(roads)], repeat=2)
+        ours, stepwise = min(times["ours"]), min(times["stepwise"])
         label = f"simulate_lti {roads} road{'s' * (roads > 1)} x {steps} steps"
         row("simulate", label, roads * steps, ours, stepwise, "step by step, 1 thread")
         row("simulate", label, roads * steps, ours, dlsim, "scipy dlsim per road, 1 thread")

@@ -117,12 +117,14 @@ def simulate_lti(A, B, C, d, dt: float, x0=None) -> tuple:
 
 
 # The time axis is taken in chunks of at most this many states (memory: a few chunks, whatever T).
-_CHUNK_ELEMENTS = 2**22
+# 2 MiB of states, so that a chunk's arrays stay in the processor's cache: measured on this machine
+# (4 MiB of L2 a core), 1.4-2x faster than chunks of 32 MiB (benchmarks/run.py simulate).
+_CHUNK_ELEMENTS = 2**18
 # A step of the plain recursion costs the interpreter a few microseconds whatever its size. Below this
 # many multiply-adds a step (designs x realisations x n (n + p)) that overhead dominates, and the
 # blocked recursion (Python work on about 3 sqrt(b) + sqrt(b) of b steps, three times the arithmetic)
-# is faster: measured on this 2-core machine, one BLAS thread, 10x at 84 (one road), 4x at 340 and
-# 600, 1.06-1.2x at 2300, 0.9-1.0x at 4600 (benchmarks/run.py simulate).
+# is faster: measured on this 2-core machine, one BLAS thread, 13x at 72 (one road), 2.6-3x at 300-600,
+# 1.25x at 2300, 1.0x at 3500, 0.9x at 4600 (benchmarks/run.py simulate).
 _BLOCKED_BELOW = 3072
 
 
