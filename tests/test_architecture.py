@@ -84,6 +84,19 @@ def test_import_avabsorber_loads_no_application():
     assert res.returncode == 0, res.stdout + res.stderr
 
 
+def test_the_applications_modules_load_their_heavy_libraries_when_used():
+    """``avabsorber derive`` imports every module of the applications (to read the names their entry
+    points take beside a model's values): importing them loads no scipy.optimize, matplotlib or
+    scipy.linalg (scipy.optimize alone cost the command 0.35 s)."""
+    code = ("import importlib, pkgutil, sys, avabsorber.apps as apps\n"
+            "for m in pkgutil.walk_packages(apps.__path__, 'avabsorber.apps.'):\n"
+            "    importlib.import_module(m.name)\n"
+            "bad = sorted(m for m in ('scipy.optimize', 'matplotlib', 'scipy.linalg', 'scipy.signal') if m in sys.modules)\n"
+            "print(bad)\nsys.exit(1 if bad else 0)")
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert res.returncode == 0, res.stdout + res.stderr
+
+
 def test_public_names_are_reexported():
     import avabsorber as av
     import avabsorber.numerics as numerics

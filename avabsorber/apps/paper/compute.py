@@ -17,7 +17,6 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.optimize import minimize_scalar
 
 from ...vehicle import road
 from ...vehicle.design import lqr_design, passive_design
@@ -69,6 +68,8 @@ def optimal_xi(p: dict, weights: dict, active: bool, grid=paper.XI_GRID) -> tupl
         cl = (lqr_design if active else passive_design)(
             "absorber", **absorber_values(p, damping_from_ratio(xi, p["ms"], p["k"])), **weights)
         return float(cl.J(W=PER_UNIT_W))
+
+    from scipy.optimize import minimize_scalar  # here: `avabsorber derive` imports this module (its names)
 
     best = minimize_scalar(J, bounds=(lo, hi), method="bounded", options={"xatol": 1e-6})
     return float(best.x), float(best.fun), res
