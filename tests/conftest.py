@@ -71,6 +71,19 @@ def pytest_collection_modifyitems(config, items):
     items[:] = sorted(items, key=rank)
 
 
+def pytest_collection_finish(session):
+    """Move what the imports and the collection made out of the cyclic collector's reach (``gc.freeze``).
+
+    Each test process holds SymPy, SciPy and every test module: the collector's full passes re-scanned
+    all of it, 5.5 s of the two workers' CPU in a run, 3.3 s after the freeze.  It changes when the
+    collector runs, not what any test computes.
+    """
+    import gc
+
+    gc.collect()
+    gc.freeze()
+
+
 @pytest.fixture
 def root() -> Path:
     return ROOT
