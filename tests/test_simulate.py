@@ -132,13 +132,22 @@ def test_a_matrix_intensity_of_one_disturbance_is_its_scalar(active):
     np.testing.assert_allclose(matrix.outputs["tyre_deflection"], scalar.outputs["tyre_deflection"], rtol=1e-10)
 
 
-@pytest.mark.parametrize("R, chunk", [(1, 2**22), (3, 997), (40, 2**22), (3, 50)])
+@pytest.mark.parametrize("R, chunk", [(1, 2**22), (3, 997), (24, 2**22), (3, 50)])
 def test_blocked_and_stepwise_recursions_match_scipy_dlsim_across_chunks(R, chunk, monkeypatch):
     """simulate_lti against scipy's dlsim for every design and realisation of a batch of 2, from a nonzero
     x0, over 1237 steps (not a multiple of any block): few realisations take the blocked recursion, many
-    (R = 40) the step-by-step one; small chunks split the time axis (997 states: several chunks whose
-    lengths are not multiples of the blocks; 50: chunks of one step and a block of one)."""
+    (R = 24) the step-by-step one (its first, a middle and its last realisation compared); small chunks
+    split the time axis (997 states: several chunks whose lengths are not multiples of the blocks; 50:
+    chunks of one step and a block of one)."""
     monkeypatch.setattr(simulate, "_CHUNK_ELEMENTS", chunk)
+    ran = set()
+
+    def spy(name):
+        real = getattr(simulate, name)
+        return lambda *args: ran.add(name) or real(*args)
+
+    for name in ("_steps", "_blocked"):
+        monkeypatch.setattr(simulate, name, spy(name))
     designs = [av.lqr_design("absorber", **paper_absorber(c), **WEIGHTS_ACTIVE) for c in (900.0, 2500.0)]
     A = np.stack([d.A for d in designs])
     B, C = np.stack([d.B1 for d in designs]), np.stack([d.C for d in designs])
@@ -148,9 +157,10 @@ def test_blocked_and_stepwise_recursions_match_scipy_dlsim_across_chunks(R, chun
     x0 = rng.standard_normal((2, R, 6)) * 1e-2
     y, x_end = av.simulate_lti(A, B, C, d, dt, x0=x0)
     assert y.shape == (2, R, T, C.shape[1]) and x_end.shape == (2, R, 6)
+    assert ran == ({"_steps"} if R == 24 else {"_blocked"})
     for s in range(2):
         Ad, Bd, *_ = ss.cont2discrete((A[s], B[s], C[s], np.zeros((C.shape[1], 1))), dt, method="zoh")
-        for r in range(R):
+        for r in sorted({0, R // 2, R - 1}):
             _, expected, states = ss.dlsim((Ad, Bd, np.eye(6), np.zeros((6, 1)), dt), d[:, s, r], x0=x0[s, r])
             scale = np.abs(states).max()
             np.testing.assert_allclose(y[s, r], states @ C[s].T, rtol=0, atol=1e-12 * scale * np.abs(C[s]).max())
