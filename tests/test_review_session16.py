@@ -126,15 +126,19 @@ def test_simulate_lti_reads_fortran_strided_and_read_only_inputs_without_changin
     assert np.array_equal(d_f, d[::2]) and np.array_equal(x0, np.ones(3))
 
 
-@pytest.mark.xfail(strict=True, raises=ValueError, reason="review16 finding 1: the blocked recursion forms (Phi^i)' up to i = L "
-                   "~ sqrt(steps); where they overflow, 0 * inf = NaN, and an unexcited unstable mode is "
-                   "refused as an overflow although the states stay finite (the step recursion returns them)")
 def test_an_unexcited_unstable_mode_is_simulated_down_the_default_recursion():
+    """Review16 finding 1 (fixed): the blocked recursion's powers of Phi overflow for a fast unstable mode
+    even where the states stay finite (0 * inf was NaN, and the run was refused as an overflow); it now
+    hands such a run to the step recursion.  A real overflow is still refused by name."""
     A, B, C = np.diag([10.0, -1.0]), [[0.0], [1.0]], [[0.0, 1.0]]  # mode 1 grows e^10 a step, never excited
     d = np.random.default_rng(1).standard_normal((6000, 1, 1))
     want = _reference(A, B, C, d[:60], 1.0, [0.0, 1.0])[0]
     y, _ = sm.simulate_lti(A, B, C, d, 1.0, [0.0, 1.0])  # size 1 x 2 x 3: the blocked recursion
-    assert np.allclose(y[:, :60], want, rtol=1e-12)
+    assert np.isfinite(y).all() and np.allclose(y[:, :60], want, rtol=1e-12)
+    y, x = sm.simulate_lti([[10.0]], [[1.0]], [[1.0]], np.zeros((6000, 1, 1)), 1.0)  # zero state, zero input
+    assert not y.any() and not x.any()
+    with pytest.raises(ValueError, match="overflowed"):
+        sm.simulate_lti([[1.0]], [[1.0]], [[1.0]], np.ones((3000, 1, 1)), 1.0)
 
 
 def test_the_step_recursion_simulates_an_unexcited_unstable_mode(monkeypatch):

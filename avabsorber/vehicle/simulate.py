@@ -167,6 +167,10 @@ def _blocked(PhiT: np.ndarray, drive: np.ndarray, CT: np.ndarray, x: np.ndarray)
             np.matmul(z[..., i, :, :], PhiT, out=z[..., i + 1, :, :])
             z[..., i + 1, :, :] += blocks[..., i, :, :]
         np.matmul(powers[..., i, :, :], PhiT, out=powers[..., i + 1, :, :])
+    if not np.isfinite(powers).all():
+        # a fast unstable mode: Phi^i overflows even where the states stay finite (an unexcited
+        # mode, a zero state), and inf * 0 would refuse a valid run; the plain recursion decides
+        return _steps(PhiT, drive, CT, x)
     ends = z[..., L - 1, :, :] @ PhiT + blocks[..., L - 1, :, :]
     blocks = None  # its memory, before the states are formed
     starts = np.empty(S + (nb * R, n))
