@@ -329,6 +329,8 @@ def test_the_command_on_a_shipped_model_starts_from_its_comparison_design():
     (["--vary", "kd", "--set", "kd=abc"], "argument --set: must be NAME=NUMBER"),
     (["--vary", "kd", "--bounds", "kd=1"], "argument --bounds: must be NAME=LOW:HIGH"),
     (["--vary", "kd", "--starts", "0"], "argument --starts: must be a positive integer"),
+    (["--vary", "kd", "--seed", "-1"], "argument --seed: must be a nonnegative integer"),
+    (["--vary", "kd", "--intensity", "-1"], "argument --intensity: must be a positive noise intensity"),
 ])
 def test_the_command_refuses_bad_usage_with_status_2(args, fragment, capsys):
     code, _, err = call_main("optimise", "absorber", *args)

@@ -18,6 +18,7 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 __all__ = ["EXIT_OK", "EXIT_FAILURE", "EXIT_USAGE", "EXIT_INTERRUPTED", "main", "build_parser"]
@@ -190,16 +191,23 @@ def _outputs(text: str) -> tuple:
     return names
 
 
-def _speed(text: str) -> float:
-    import math
+def _positive_number(what: str) -> Callable[[str], float]:
+    """An argparse type: a finite number above 0, the error naming ``what``."""
+    def parse(text: str) -> float:
+        import math
 
-    try:
-        value = float(text)
-    except ValueError:
-        value = math.nan
-    if not (math.isfinite(value) and value > 0):
-        raise argparse.ArgumentTypeError(f"must be a positive speed in m/s; got {text!r}")
-    return value
+        try:
+            value = float(text)
+        except ValueError:
+            value = math.nan
+        if not (math.isfinite(value) and value > 0):
+            raise argparse.ArgumentTypeError(f"must be a positive {what}; got {text!r}")
+        return value
+
+    return parse
+
+
+_speed = _positive_number("speed in m/s")
 
 
 def _add_plot(sub) -> None:
@@ -309,24 +317,22 @@ def _noise_arg(text: str):
     return _weighted_names(text, "channel")
 
 
-def _nonnegative_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        value = -1
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"must be a nonnegative integer; got {text!r}")
-    return value
+def _integer_from(least: int, what: str) -> Callable[[str], int]:
+    """An argparse type: an integer of at least ``least``, the error naming ``what``."""
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            value = least - 1
+        if value < least:
+            raise argparse.ArgumentTypeError(f"must be a {what} integer; got {text!r}")
+        return value
+
+    return parse
 
 
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        value = 0
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be a positive integer; got {text!r}")
-    return value
+_nonnegative_int = _integer_from(0, "nonnegative")
+_positive_int = _integer_from(1, "positive")
 
 
 def _add_optimise(sub) -> None:
@@ -361,7 +367,7 @@ def _add_optimise(sub) -> None:
     p.add_argument("--starts", type=_positive_int, default=None, metavar="N",
                    help="number of starts (the given values and N-1 seeded points within the bounds)")
     p.add_argument("--seed", type=_nonnegative_int, default=0, help="seed of the drawn starts (default 0)")
-    p.add_argument("--intensity", type=_speed, default=1.0, metavar="W",
+    p.add_argument("--intensity", type=_positive_number("noise intensity"), default=1.0, metavar="W",
                    help="noise intensity W (default 1; the optimum does not depend on it)")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     p.set_defaults(func=_run_optimise)
