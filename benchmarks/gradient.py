@@ -61,25 +61,20 @@ def measure(name: str, design: str, size: int, measures: tuple) -> None:
     v = values(name, size)
     repeat = 5 if size <= 100 else 2
     if "J" in measures:
-        _J_row(name, design, size, make, v, repeat)
+        _row(name, design, size, v, repeat, "J", lambda: make(name, **v).J(W=1.0),
+             lambda: gr.J_gradient(name, W=1.0, design=design, **v), target=3)
     if "variances" in measures:
-        _variance_row(name, design, size, make, v, repeat)
+        _row(name, design, size, v, repeat, "variances", lambda: make(name, **v).rms(W=1.0),
+             lambda: gr.variance_gradient(name, W=1.0, design=design, **v), target=None)
 
 
-def _J_row(name, design, size, make, v, repeat) -> None:
-    P = len(v)
-    t_J = best(lambda: make(name, **v).J(W=1.0), repeat)
-    t_dJ = best(lambda: gr.J_gradient(name, W=1.0, design=design, **v), repeat)
-    print(f"{name:20s} {design:8s} {size:>7} {P:>3} {'J':9s} {t_J * 1e3:10.2f} ms {t_dJ * 1e3:10.2f} ms "
-          f"{t_dJ / t_J:7.2f}x  target <= 3x: {'met' if t_dJ <= 3 * t_J else 'NOT met'}", flush=True)
-
-
-def _variance_row(name, design, size, make, v, repeat) -> None:
-    P = len(v)
-    t_v = best(lambda: make(name, **v).rms(W=1.0), repeat)
-    t_dv = best(lambda: gr.variance_gradient(name, W=1.0, design=design, **v), repeat)
-    print(f"{name:20s} {design:8s} {size:>7} {P:>3} {'variances':9s} {t_v * 1e3:10.2f} ms {t_dv * 1e3:10.2f} ms "
-          f"{t_dv / t_v:7.2f}x  (no target)", flush=True)
+def _row(name, design, size, v, repeat, measure, alone, gradient, target) -> None:
+    """One row: the measure alone (``alone``) and with its gradient by every name, and their ratio."""
+    t, t_grad = best(alone, repeat), best(gradient, repeat)
+    verdict = "(no target)" if target is None else \
+        f"target <= {target}x: {'met' if t_grad <= target * t else 'NOT met'}"
+    print(f"{name:20s} {design:8s} {size:>7} {len(v):>3} {measure:9s} {t * 1e3:10.2f} ms {t_grad * 1e3:10.2f} ms "
+          f"{t_grad / t:7.2f}x  {verdict}", flush=True)
 
 
 def main() -> None:

@@ -122,7 +122,7 @@ def simulate_lti(A, B, C, d, dt: float, x0=None) -> tuple:
 _CHUNK_ELEMENTS = 2**18
 # A step of the plain recursion costs the interpreter a few microseconds whatever its size. Below this
 # many multiply-adds a step (designs x realisations x n (n + p)) that overhead dominates, and the
-# blocked recursion (Python work on about 3 sqrt(b) + sqrt(b) of b steps, three times the arithmetic)
+# blocked recursion (Python loops over about 3 sqrt(b) of the b steps, three times the arithmetic)
 # is faster: measured on this 2-core machine, one BLAS thread, 13x at 72 (one road), 2.6-3x at 300-600,
 # 1.25x at 2300, 1.0x at 3500, 0.9x at 4600 (benchmarks/run.py simulate).
 _BLOCKED_BELOW = 3072
@@ -141,7 +141,7 @@ def _blocked(PhiT: np.ndarray, drive: np.ndarray, CT: np.ndarray, x: np.ndarray)
     """(y, x_end) of x[k+1] = x[k] Phi' + drive[k], y[k] = x[k] C', from x[0] = x, over the b steps of ``drive``.
 
     In blocks of L steps (about sqrt(b)), so that Python loops over about
-    3 L + b/L steps instead of b: the forced response z of every block from a
+    2 L + b/L steps instead of b: the forced response z of every block from a
     zero state runs for all blocks at once (one matrix product a step and
     design), the block starts s follow from s[j+1] = s[j] (Phi^L)' + z[j, L],
     and x[jL + i] = s[j] (Phi^i)' + z[j, i].  The same sums as the step-by-step
