@@ -78,6 +78,7 @@ is an independent second route used to verify it.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import sympy as sp
@@ -701,7 +702,10 @@ def _monomial_denominators(e: sp.Expr) -> bool:
                    for a in sp.preorder_traversal(e))
 
 
+@functools.lru_cache(maxsize=8192)
 def _canonical(e: sp.Expr) -> sp.Expr:
+    # cached: a derivation cleans each entry at several stages (the rows of T, A and C, Q), so most
+    # calls meet an entry already cleaned (the catalogue: 2242 calls, 432 distinct entries)
     e = sp.expand(e)
     if not _monomial_denominators(e):
         return _cancel(e)  # expanded numerator over expanded denominator: canonical
