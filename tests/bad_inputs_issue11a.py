@@ -58,7 +58,7 @@ def failed():
 
 @lru_cache(maxsize=None)
 def car(name="half_car"):
-    from test_review_vehicle import base_values, weights
+    from helpers import base_values, weights
 
     return av.passive_design(name, **base_values(name), **weights(name, False))
 

@@ -35,7 +35,7 @@ def response():
 @lru_cache(maxsize=None)
 def two_roads():
     """A model of two disturbances (built on first use, from the review's tests)."""
-    from test_review_vehicle import two_road_model
+    from helpers import two_road_model
 
     return two_road_model()
 

@@ -11,6 +11,9 @@ import avabsorber as av
 from avabsorber.numerics.outcome import BatchMemberWarning
 from avabsorber.vehicle import road
 from helpers import TABLE_1, WEIGHTS_ACTIVE, WEIGHTS_PASSIVE, paper_absorber
+from helpers import CATALOGUE_SEED
+from helpers import base_values
+from helpers import weights
 
 XI = np.linspace(0.05, 1.5, 9)
 
@@ -288,3 +291,70 @@ def test_dask_array_values_are_checked_like_the_others_and_errors_name_grid_indi
         expected = av.sweep("absorber", active=False, W=1.0, errors="nan", **dict(values, c=c.compute(), cd=cd.compute())).J
     np.testing.assert_array_equal(J, expected)
     assert np.isnan(J[:, 2]).all() and np.isfinite(np.delete(J, 2, axis=1)).all()
+
+
+# --- empty batches, failing points and chunk sizes over random grids
+
+
+def test_an_empty_batch_of_designs_gives_empty_results_everywhere():
+    """Review: an empty batch (a parameter of shape (0,)) gave numpy errors in the designs, J, frequency
+    response and the step check of simulate_road."""
+    from helpers import paper_absorber
+
+    values = dict(paper_absorber(np.array([])), **weights("absorber", True))
+    for design in (av.passive_design("absorber", **values), av.lqr_design("absorber", **values)):
+        assert design.shape == (0,) and design.J(1.0).shape == (0,) and design.rms(1.0)["tyre_deflection"].shape == (0,)
+        assert av.frequency_response(design.A, design.B1, design.C, omega=[1.0, 2.0]).shape == (0, 2, 6, 1)
+        assert av.simulate_road(design, 1e-3, 1e-3, 5).outputs["tyre_deflection"].shape == (0, 1, 5)
+
+
+def test_errors_nan_marks_exactly_the_failing_points_whatever_the_chunks():
+    """Undamped points (c = cd = 0) scattered over a 4 x 5 grid with a per-column W: NaN exactly there, for
+    every chunk size, the reasons keyed by grid index, and every other point equal to a sweep of it alone."""
+    from helpers import paper_absorber
+
+    rng = np.random.default_rng(CATALOGUE_SEED)
+    c, cd = rng.uniform(500.0, 4000.0, (4, 5)), np.full((4, 5), paper_absorber()["cd"])
+    fail = rng.random((4, 5)) < 0.3
+    c[fail] = cd[fail] = 0.0
+    values = dict(paper_absorber(), c=c, cd=cd, **weights("absorber", False))
+    W = rng.uniform(1e-3, 2e-3, (1, 5))
+    alone = av.sweep("absorber", active=False, W=np.broadcast_to(W, fail.shape)[~fail],
+                     **{k: np.broadcast_to(v, fail.shape)[~fail] for k, v in values.items()})
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", av.BatchMemberWarning)
+        for chunk in (1, 3, 4, 7, 100):
+            res = av.sweep("absorber", active=False, errors="nan", chunk_size=chunk, W=W, **values)
+            np.testing.assert_array_equal(res.outcome.failed, fail)
+            assert sorted(res.outcome.reasons) == [tuple(int(i) for i in row) for row in np.argwhere(fail)]
+            assert np.isnan(res.J[fail]).all()
+            np.testing.assert_array_equal(res.J[~fail], alone.J)
+            np.testing.assert_array_equal(res.rms["tyre_deflection"][~fail], alone.rms["tyre_deflection"])
+
+
+@pytest.mark.parametrize("trial", range(4))
+def test_sweeps_do_not_depend_on_chunk_size_for_random_grids_and_intensities(trial):
+    """Random broadcastable shapes for every parameter, weight and W (1 to 3 axes), four shipped models:
+    bit-identical J and r.m.s. for chunk sizes 1, 2, 3, 7 and one chunk; J linear in W; W marked as a
+    1 x 1 intensity matrix gives the same."""
+    name = ["absorber", "wheel_absorber", "active_suspension", "seat_absorber"][trial]
+    rng = np.random.default_rng(CATALOGUE_SEED + trial)
+    shape = tuple(int(s) for s in rng.integers(1, 4, size=rng.integers(1, 4)))
+
+    def sub():  # a random shape that broadcasts to ``shape``
+        return tuple(s if rng.random() < 0.5 else 1 for s in shape)[rng.integers(0, len(shape)):]
+
+    values = {k: v * rng.uniform(0.7, 1.3, sub()) for k, v in base_values(name).items()}
+    w = dict(weights(name, True), rho3=10 ** rng.uniform(-6, -4, sub()))
+    W = rng.uniform(1e-4, 1e-2, sub())
+    whole = av.sweep(name, active=True, W=W, chunk_size=10**6, **values, **w)
+    assert whole.J.shape == np.broadcast_shapes(*(np.shape(v) for v in [*values.values(), *w.values(), W]))
+    for chunk in (1, 2, 3, 7):
+        res = av.sweep(name, active=True, W=W, chunk_size=chunk, **values, **w)
+        np.testing.assert_array_equal(res.J, whole.J)
+        for output in res.rms:
+            np.testing.assert_array_equal(res.rms[output], whole.rms[output])
+    unit = av.sweep(name, active=True, W=1.0, chunk_size=5, **values, **w)
+    np.testing.assert_allclose(whole.J, W * unit.J, rtol=1e-10)
+    marked = av.sweep(name, active=True, W=av.intensity_matrix(W[..., None, None]), chunk_size=4, **values, **w)
+    np.testing.assert_allclose(marked.J, whole.J, rtol=1e-12)

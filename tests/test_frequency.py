@@ -6,6 +6,8 @@ import scipy.signal as ss
 
 import avabsorber as av
 from helpers import WEIGHTS_ACTIVE, paper_absorber
+from helpers import KINDS
+from helpers import catalogue_designs
 
 
 def test_matches_direct_evaluation_over_a_batch():
@@ -78,3 +80,21 @@ def test_blocks_over_frequencies_give_the_same_response_and_name_the_right_pole(
     undamped = np.array([[0.0, 1.0], [-4.0, 0.0]])
     with pytest.raises(ValueError, match=r"pole on the imaginary axis at omega = 2 rad/s .* at batch index 1"):
         av.frequency_response(np.stack([A, undamped]), B, C, omega=w)
+
+
+# --- every shipped model against python-control
+
+
+@pytest.mark.parametrize("name, active", KINDS)
+def test_frequency_response_of_every_shipped_model_matches_python_control(name, active):
+    control = pytest.importorskip("control")
+    design = catalogue_designs(name, active)
+    w = np.logspace(-1, 3, 40)
+    H = av.frequency_response(design.A, design.B1, design.C, omega=w)
+    q = len(design.model.disturbances)
+    assert H.shape == design.shape + (40, len(design.outputs), q)
+    for i in np.ndindex(design.shape):
+        system = control.ss(design.A[i], design.B1[i], design.C[i], np.zeros((design.C.shape[-2], q)))
+        expected = system(1j * w)  # (p, q, F)
+        scale = np.maximum(np.abs(expected).max(axis=-1, keepdims=True), 1e-300)  # per output
+        np.testing.assert_allclose(np.moveaxis(H[i], 0, -1) / scale, expected / scale, atol=1e-10)

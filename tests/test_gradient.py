@@ -16,7 +16,7 @@ from functools import cache
 import numpy as np
 import pytest
 import scipy.linalg as sl
-from test_review_vehicle import base_values
+from helpers import base_values
 
 import avabsorber as av
 from avabsorber.vehicle import gradient as gr

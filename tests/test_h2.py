@@ -10,6 +10,8 @@ import avabsorber as av
 from avabsorber.numerics.outcome import BatchMemberWarning
 from avabsorber.vehicle import road
 from helpers import WEIGHTS_ACTIVE, WEIGHTS_PASSIVE, paper_absorber
+from helpers import catalogue_designs
+from helpers import weights
 
 SEED = 8
 
@@ -158,3 +160,64 @@ def test_weights_and_outputs_must_match():
         av.h2_cost(A, B, np.eye(2), [1.0, 1.0, 1.0])
     with pytest.raises(ValueError, match=r"C must have shape \(\.\.\., p, 2\) to match the 2 states"):
         av.output_rms(A, B, np.ones((1, 3)))
+
+
+# --- the covariance and the cost in other units of states and time
+
+
+def test_a_given_covariance_in_other_state_units_is_accepted_and_gives_the_same_cost():
+    """The covariance check (symmetric, positive semidefinite) is made in units-free coordinates."""
+    d = catalogue_designs("absorber", True)
+    X = d.state_covariance(2e-3)
+    T = np.diag(10.0 ** np.array([-6.0, 4.0, 0.0, 6.0, -3.0, 2.0]))
+    Ti = np.linalg.inv(T)
+    J = av.h2_cost(d.A, d.B1, d.C @ Ti, d.output_weights, X=T @ X @ T.T)
+    np.testing.assert_allclose(J, d.J(X=X), rtol=1e-9)
+    np.testing.assert_allclose(J, d.J(2e-3), rtol=1e-9)
+
+
+def test_a_covariance_the_solver_cannot_get_right_is_refused_never_a_negative_cost():
+    """Review: a lightly damped absorber (c = 0, cd = 1e-3) written in badly scaled state and time units
+    gave J = -5.3e10 from a Lyapunov solve that lost positive semidefiniteness (SciPy's too).  Now that
+    member is refused, or NaN with errors='nan', and the others are kept."""
+    from helpers import paper_absorber
+
+    d = av.passive_design("absorber", **dict(paper_absorber(0.0), cd=1e-3), rho1=5e4, rho2=5e3, rho3=0.0)
+    T, sigma = np.diag(10.0 ** (6 * np.linspace(-1, 1, 6))), 1e-3
+    Ti = np.linalg.inv(T)
+    A, B, C = sigma * T @ d.A @ Ti, sigma * T @ d.B1, d.C @ Ti
+    try:
+        J = av.h2_cost(A, B, C, d.output_weights, W=1.0 / sigma)
+    except ValueError as exc:
+        assert "not positive semidefinite" in str(exc)
+    else:
+        assert J > 0
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", av.BatchMemberWarning)
+        J, outcome = av.h2_cost(np.stack([A, d.A]), np.stack([B, d.B1]), np.stack([C, d.C]), d.output_weights,
+                                W=np.array([1.0 / sigma, 1.0]), errors="nan", return_outcome=True)
+    assert not (J < 0).any()
+    np.testing.assert_allclose(J[1], d.J(1.0), rtol=1e-12)
+    assert np.isnan(J[0]) == bool(outcome.failed[0])
+
+
+def test_the_stable_verdict_and_the_cost_do_not_depend_on_the_units_of_states_and_time():
+    """J of a lightly damped absorber (c = 1e-3 N s/m, cd = 0: stable) and the refusal of an undamped one
+    (c = cd = 0), with states rescaled over 10^+-3 and time in ms, s or ks."""
+    from helpers import paper_absorber
+
+    T = np.diag(10.0 ** np.array([-3.0, 2.0, 0.0, 3.0, -1.0, 1.0]))
+    Ti = np.linalg.inv(T)
+    for c, stable in ((1e-3, True), (0.0, False)):
+        d = av.passive_design("absorber", **dict(paper_absorber(c), cd=0.0), **weights("absorber", False))
+        if stable:  # and in SI units, SciPy's
+            X = sl.solve_continuous_lyapunov(d.A, -d.B1 @ d.B1.T)
+            assert d.J(1.0) == pytest.approx(float(d.output_weights @ np.diag(d.C @ X @ d.C.T)), rel=1e-6)
+        for sigma in (1e-3, 1.0, 1e3):
+            A, B, C = sigma * T @ d.A @ Ti, sigma * T @ d.B1, d.C @ Ti
+            if stable:
+                J = av.h2_cost(A, B, C, d.output_weights, W=1.0 / sigma)
+                assert J == pytest.approx(d.J(1.0), rel=1e-6), sigma
+            else:
+                with pytest.raises(av.NotStableError, match=r"Hurwitz"):
+                    av.h2_cost(A, B, C, d.output_weights, W=1.0 / sigma)

@@ -18,7 +18,7 @@ W_ROAD = av.road.iso_intensity("C", 20.0)
 
 def _params(model):
     """Paper-like parameters for any catalogue model (the cars' from the derivation's recorded data)."""
-    from test_review_vehicle import base_values
+    from helpers import base_values
 
     return base_values(model)
 
@@ -155,7 +155,7 @@ def test_weighted_rms_of_every_acceleration_equals_python_controls_h2_of_the_fil
 @lru_cache(maxsize=None)
 def _delayed():
     from avabsorber.vehicle import delay as dl
-    from test_review_vehicle import base_values
+    from helpers import base_values
 
     return dl.wheelbase_design("half_car_absorbers", 15.0, order=2, control="lqr", **base_values("half_car_absorbers"),
                                rho0=1.0, rho1=5e4, rho2=5e3, rho3=1e-5)

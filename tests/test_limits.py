@@ -182,7 +182,7 @@ def test_travel_exceedance_of_a_closed_loop():
 
 
 def _values(name):
-    from test_review_vehicle import base_values
+    from helpers import base_values
 
     return base_values(name)
 
@@ -228,7 +228,7 @@ def _total_mass(model, p):
 
 
 def weights_of(name):
-    from test_review_vehicle import weights
+    from helpers import weights
 
     return weights(name, False)
 

@@ -8,6 +8,7 @@ from hypothesis import given, settings, strategies as st
 import avabsorber as av
 from avabsorber.numerics import lyapunov
 from helpers import WEIGHTS_PASSIVE, plant, random_absorbers
+from avabsorber import numerics
 
 
 def test_covariance_matches_scipy_with_its_opposite_sign():
@@ -139,7 +140,7 @@ def _cost(d, C, X):
 
 
 def test_covariance_cost_does_not_depend_on_extreme_state_units(lightly_damped_absorber):
-    """J of x -> T x, T diagonal over 10^-6..10^6 (reviewer's case: 1.85e10 instead of 1.41e10), within 1e-8
+    """J of x -> T x, T diagonal over 10^-6..10^6 (an unbalanced solve gives 1.85e10 for 1.41e10), within 1e-8
     of SciPy's Bartels-Stewart in the SI coordinates (already balanced); the scalings solved as one batch."""
     d = lightly_damped_absorber
     J_ref = float(_cost(d, d.C, sl.solve_continuous_lyapunov(d.A, -d.B1 @ d.B1.T)))
@@ -154,3 +155,50 @@ def test_covariance_cost_does_not_depend_on_extreme_state_units(lightly_damped_a
     np.testing.assert_allclose(J, J_ref, rtol=1e-8)
     # and one member alone gives the same as within the batch
     np.testing.assert_array_equal(av.state_covariance(A[0], B[0]), X[0])
+
+
+# --- covariance and Lyapunov equations of hard members, against SciPy
+
+
+def _non_normal(seed: int, n: int) -> tuple:
+    """A Hurwitz A = U T U^T, T triangular with entries ~30 above a diagonal in [-10, -0.1]; noise F."""
+    rng = np.random.default_rng(seed)
+    T = np.triu(rng.standard_normal((n, n)) * 30, 1)
+    T[np.diag_indices(n)] = -10 ** rng.uniform(-1, 1, n)
+    U, _ = np.linalg.qr(rng.standard_normal((n, n)))
+    return U @ T @ U.T, rng.standard_normal((n, 2))
+
+
+def test_covariance_of_strongly_non_normal_matrices_is_as_accurate_as_scipy():
+    """The doubling alone stopped at residuals up to 1e-4 here (and a covariance that was not PSD)."""
+    A, F = map(np.stack, zip(*(_non_normal(seed, 6) for seed in range(12))))
+    X = numerics.state_covariance(A, F)
+    W = F @ np.swapaxes(F, -1, -2)
+    ours = numerics.lyapunov_residual(A, X, W)
+    for i in range(A.shape[0]):
+        Xs = sl.solve_continuous_lyapunov(A[i], -W[i])
+        assert ours[i] <= 10 * numerics.lyapunov_residual(A[i], Xs, W[i]) + 1e-15
+        w = np.linalg.eigvalsh(X[i])
+        assert w[0] >= -1e-12 * w[-1]
+
+
+def test_a_lyapunov_equation_that_neither_method_solves_is_a_failure_not_a_zero(monkeypatch):
+    """A Hurwitz member on which the doubling gives up and SciPy's fallback fails too is reported
+    (raised, or NaN with its reason), never returned as a solved X."""
+    from avabsorber.numerics import lyapunov
+
+    A = np.stack([-np.eye(2), np.array([[-1.0, 5.0], [0.0, -2.0]])])
+    smith = lyapunov._smith
+
+    def gives_up_on_member_1(A_, **kw):
+        X, ok = smith(A_, **kw)
+        return X, ok & (np.arange(ok.size) != 1)
+
+    monkeypatch.setattr(lyapunov, "_smith", gives_up_on_member_1)
+    monkeypatch.setattr(lyapunov, "_bartels_stewart", lambda A_, Q_: (np.zeros_like(Q_), False))
+    with pytest.raises(ValueError, match=r"could not be solved.* at batch index 1"):
+        numerics.solve_lyapunov(A, np.eye(2))
+    with pytest.warns(numerics.BatchMemberWarning):
+        X, outcome = numerics.solve_lyapunov(A, np.eye(2), errors="nan", return_outcome=True)
+    assert outcome.indices == [(1,)] and np.isnan(X[1]).all()
+    np.testing.assert_allclose(X[0], np.eye(2) / 2, rtol=1e-12)

@@ -16,6 +16,8 @@ import avabsorber as av
 from avabsorber.vehicle import delay as dl
 from avabsorber.vehicle.decoupled import decoupled_half_car
 from test_delay import A_CG, B_CG, L, active, half_car_values, passive, quarter
+import scipy.linalg as sl
+from helpers import two_road_model
 
 PASSIVE_W = dict(rho1=5e4, rho2=5e3)
 ACTIVE_W = dict(rho1=5e4, rho2=5e3, rho3=1e-5)
@@ -155,3 +157,33 @@ def test_generated_full_car_ties_left_and_right_tracks_and_its_pade_covariance_c
     errors = [max(abs(dl.delayed_closed_loop(cl, tracks, p).rms(W)[n] / exact[n] - 1)
                   for n in ("heave_acceleration", "pitch_acceleration", "roll_acceleration")) for p in (2, 6, 12)]
     assert errors[0] > errors[1] > errors[2] and errors[2] < 1e-6
+
+
+# --- an ambiguous square intensity for two disturbances
+
+
+@pytest.mark.parametrize("active", [False, True])
+def test_the_intensity_rule_for_two_disturbances_is_enforced_everywhere(active):
+    """Review: sweep(W=M) with M of shape (2, 2) for a model of two disturbances silently gave a 2 x 2 grid
+    of scalar intensities (J [[0.5, 0], [0, 0.5]]).  Now an ambiguous square W is refused by every entry
+    point; intensity_matrix(M) is one matrix, checked against SciPy; scalars along the grid's axes stay."""
+    model = two_road_model()
+    values = dict(m=10.0, k=1000.0, c=20.0, rho=1e-4)
+    M = np.array([[2.0, 0.7], [0.7, 1.0]])
+    design = (av.lqr_design if active else av.passive_design)(model, **values)
+    X = sl.solve_continuous_lyapunov(design.A, -design.B1 @ M @ design.B1.T)
+    J = float(design.output_weights @ np.diag(design.C @ X @ design.C.T))
+    for refused in (lambda: av.sweep(model, active=active, W=M, **values),
+                    lambda: design.J(M),
+                    lambda: av.h2_cost(design.A, design.B1, design.C, design.output_weights, M),
+                    lambda: av.simulate_road(design, M, 1e-3, 10)):
+        with pytest.raises(ValueError, match=r"ambiguous|broadcasts to the batch shape \(\) .*intensity_matrix"):
+            refused()
+    marked = av.intensity_matrix(M)
+    assert av.sweep(model, active=active, W=marked, **values).J == pytest.approx(J, rel=1e-10)
+    assert design.J(marked) == pytest.approx(J, rel=1e-10)
+    grid = dict(values, c=np.array([[20.0, 30.0], [40.0, 50.0]]))  # the parameters span the W axes too
+    scalars = av.sweep(model, active=active, W=M, **grid)
+    for i in np.ndindex(2, 2):
+        one = av.sweep(model, active=active, W=float(M[i]), **dict(values, c=grid["c"][i]))
+        assert scalars.J[i] == pytest.approx(float(one.J), rel=1e-12)

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from avabsorber.vehicle import road
+import avabsorber as av
 
 # Reina and Delle Rose (2016), Table 2 (Gr x 1e-7, m^2 cycle/m) and Section 4.2.
 PAPER_TABLE_2 = {"A": 4, "B": 16, "C": 64, "D": 256, "E": 1024, "F": 4096, "G": 16384}
@@ -56,3 +57,18 @@ def test_scalar_intensities_broadcast_over_the_sample_shape():
     a = road.white_noise(1.0, 1e-3, 50, shape=(3, 2), rng=5)
     b = road.white_noise(np.array([1.0, 4.0, 9.0])[:, None], 1e-3, 50, shape=(3, 2), rng=5)
     np.testing.assert_allclose(b, a * np.array([1.0, 2.0, 3.0])[:, None], rtol=1e-12)
+
+
+# --- intensity matrices in other units
+
+
+def test_an_intensity_matrix_in_other_units_is_accepted_and_a_direct_one_is_checked():
+    """Review: IntensityMatrix(...) built directly skipped every check (a list gave an AttributeError, an
+    indefinite matrix reached the solver); the PSD test was relative to the largest entry (unit-dependent)."""
+    M = np.array([[2.0, 0.7], [0.7, 1.0]])
+    D = np.diag([1e-6, 1e6])  # the second disturbance in other units
+    W = av.intensity_matrix(D @ M @ D)
+    np.testing.assert_array_equal(W.value, D @ M @ D)
+    assert av.road.IntensityMatrix([[1.0, 0.0], [0.0, 2.0]]).q == 2
+    with pytest.raises(ValueError, match=r"positive semidefinite"):
+        av.road.IntensityMatrix(D @ np.array([[1.0, 1.0 + 1e-6], [1.0 + 1e-6, 1.0]]) @ D)

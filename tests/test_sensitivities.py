@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 import avabsorber as av
-from test_review_vehicle import base_values
+from helpers import base_values
 
 SEED = 12
 FUNCTIONS = (("state_space", "state_space_derivatives"), ("outputs", "outputs_derivatives"),

@@ -9,6 +9,12 @@ import scipy.signal as ss
 import avabsorber as av
 from avabsorber.vehicle import simulate
 from helpers import WEIGHTS_ACTIVE, paper_absorber
+import scipy.linalg as sl
+from helpers import CATALOGUE_SEED
+from helpers import KINDS
+from helpers import base_values
+from helpers import catalogue_designs
+from helpers import weights
 
 SEED = 2016
 
@@ -165,3 +171,127 @@ def test_blocked_and_stepwise_recursions_match_scipy_dlsim_across_chunks(R, chun
             scale = np.abs(states).max()
             np.testing.assert_allclose(y[s, r], states @ C[s].T, rtol=0, atol=1e-12 * scale * np.abs(C[s]).max())
             np.testing.assert_allclose(x_end[s, r], Ad @ states[-1] + Bd @ d[-1, s, r], rtol=0, atol=1e-12 * scale)
+
+
+# --- the step rule, units, overflow and long runs, over every shipped model, against SciPy
+
+
+def scipy_variance_error(design, dt, W=None):
+    """max over members and outputs of |var_d / var_c - 1|, by SciPy: ZOH discretisation, both Lyapunov equations."""
+    worst = 0.0
+    for i in np.ndindex(design.shape):
+        A, B, C = design.A[i], design.B1[i], design.C[i]
+        M = np.eye(B.shape[1]) if W is None else W
+        Ad, Bd, *_ = ss.cont2discrete((A, B, C, np.zeros((C.shape[0], B.shape[1]))), dt, method="zoh")
+        Xd = sl.solve_discrete_lyapunov(Ad, Bd @ M @ Bd.T / dt)
+        Xc = sl.solve_continuous_lyapunov(A, -B @ M @ B.T)
+        vc, vd = np.diag(C @ Xc @ C.T), np.diag(C @ Xd @ C.T)
+        seen = vc > 1e-12 * (np.abs(C) @ np.sqrt(np.diag(Xc))) ** 2  # outputs identically zero aside
+        worst = max(worst, float(np.abs(vd[seen] / vc[seen] - 1).max()))
+    return worst
+
+
+def step_verdict(design, dt, W=1.0):
+    """'ok', 'warn' or 'refused' for simulate_road at this dt."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            av.simulate_road(design, W, dt, 1)
+        except ValueError as exc:
+            assert "too coarse" in str(exc)
+            return "refused"
+    coarse = [w for w in caught if issubclass(w.category, av.CoarseStepWarning)]
+    return "warn" if coarse else "ok"
+
+
+def expected_verdict(error):
+    return "refused" if error > simulate.MAX_ERROR else "warn" if error > simulate.WARN_ERROR else "ok"
+
+
+@pytest.mark.parametrize("name, active", KINDS)
+def test_the_step_rule_follows_the_variance_error_scipy_computes_for_every_shipped_model(name, active):
+    """Review: the rule h = max|eig(A)| dt with the bound h^2/2 let an active wheel absorber lose 1.2 %
+    silently and 11 % with a warning only.  Now: silent below 1 %, a warning to 10 %, refused above, by
+    SciPy's count, at steps chosen to give errors of about 0.3 %, 3 % and 30 %."""
+    design = catalogue_designs(name, active)
+    fastest = np.abs(np.linalg.eigvals(design.A)).max()
+    dt0 = 0.05 / fastest
+    e0 = scipy_variance_error(design, dt0)
+    for target in (3e-3, 3e-2, 0.3):
+        dt = dt0 * np.sqrt(target / e0)  # the error grows about as dt^2
+        error = scipy_variance_error(design, dt)
+        assert target / 3 < error < target * 3  # far from both thresholds
+        assert step_verdict(design, dt) == expected_verdict(error), (name, active, dt, error)
+
+
+def test_the_active_wheel_absorber_that_broke_the_old_rule_now_warns_and_is_refused():
+    """Review: at h just below 0.141 (old rule: silent) the actuator force's variance is 1.2 % low;
+    at h just below 0.447 (old rule: a warning) it is 11 % low."""
+    values = dict(ms=1077.48, mn=42.519, mw=27.889, k=62805.9, c=9657.85, kp=579058.0, kw=157174.0, cw=1282.2)
+    design = av.lqr_design("wheel_absorber", **values, rho1=388.9, rho2=559.5, rho3=3.578e-4)
+    fastest = np.abs(np.linalg.eigvals(design.A)).max()
+    for h in (0.99 * simulate.WARN_STEP, 0.99 * simulate.MAX_STEP):
+        error = scipy_variance_error(design, h / fastest)
+        assert error > (simulate.WARN_ERROR if h < simulate.WARN_STEP else simulate.MAX_ERROR)
+        assert step_verdict(design, h / fastest) == expected_verdict(error)
+
+
+def rescaled(design, T, sigma):
+    """The same closed loop in other units: states x' = T x, time t' = t / sigma (so W' = W / sigma)."""
+    Ti = np.linalg.inv(T)
+    return av.ClosedLoop(design.model, sigma * T @ design.A @ Ti, sigma * T @ design.B1, design.C @ Ti,
+                         design.G @ Ti, design.output_weights)
+
+
+@pytest.mark.parametrize("active", [False, True])
+def test_step_verdicts_do_not_depend_on_the_units_of_states_and_time(active):
+    one = av.lqr_design if active else av.passive_design
+    from helpers import paper_absorber
+
+    design = one("absorber", **paper_absorber(), **weights("absorber", active))
+    undamped = av.passive_design("absorber", **dict(paper_absorber(0.0), cd=0.0), **weights("absorber", False))
+    T = np.diag(10.0 ** np.array([-4.0, 3.0, 0.0, 5.0, -2.0, 1.0]))
+    for d in (design, undamped):
+        fastest = np.abs(np.linalg.eigvals(d.A)).max()
+        seen = set()
+        for h in (0.05, 0.3, 1.0, 2.0):
+            dt = h / fastest
+            seen.add(verdict := step_verdict(d, dt))
+            for sigma in (1e-3, 1.0, 1e3):
+                assert step_verdict(rescaled(d, T, sigma), dt / sigma, 1.0 / sigma) == verdict, (h, sigma)
+        assert seen == {"ok", "warn", "refused"}  # every verdict was put to the test
+
+
+def test_actuator_power_is_a_writable_array_of_the_broadcast_shape():
+    P = av.actuator_power(np.arange(3.0)[:, None], np.ones(4))
+    assert P.shape == (3, 4) and P.flags.writeable
+    P[0, 0] = 1.0
+
+
+def test_a_stable_simulation_is_untouched_by_the_overflow_check():
+    """simulate_lti refuses a run that overflowed (an unstable A); a decaying one is returned as before."""
+    A, B, C = -np.eye(2), np.ones((2, 1)), np.eye(2)
+    y, x = av.simulate_lti(A, B, C, np.ones((2000, 1, 1)), 1e-2)
+    np.testing.assert_allclose(y[0, -1], 1 - np.exp(-19.99), rtol=1e-9)  # x' = -x + 1 from 0
+
+
+@pytest.mark.parametrize("name, active", KINDS)
+def test_long_simulations_agree_with_the_stationary_variances_of_every_shipped_model(name, active):
+    """Mean square of every output over 32 roads, after 5 time constants of the slowest mode, against
+    c X c^T of the continuous covariance: within 4 standard errors over the roads plus the 1 % the step
+    rule lets through silently (the step gives far less; no CoarseStepWarning may be issued)."""
+    design = (av.lqr_design if active else av.passive_design)(name, **base_values(name), **weights(name, active))
+    lam = np.linalg.eigvals(design.A)
+    dt, burn = 0.05 / np.abs(lam).max(), 5 / np.abs(lam.real).min()
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", av.CoarseStepWarning)
+        sim = av.simulate_road(design, 2e-3, dt, int(burn / dt) + 3000, realisations=32, rng=CATALOGUE_SEED)
+    X = design.state_covariance(2e-3)
+    for j, output in enumerate(design.outputs):
+        c = design.C[j]
+        variance = c @ X @ c
+        if variance <= 1e-12 * (np.abs(c) @ np.sqrt(np.diag(X))) ** 2:
+            continue  # identically zero (the force of a passive design)
+        per_road = (sim.outputs[output][..., sim.t >= burn] ** 2).mean(axis=-1)
+        se = per_road.std(ddof=1) / np.sqrt(per_road.size)
+        assert abs(per_road.mean() - variance) < 4 * se + simulate.WARN_ERROR * variance, output

@@ -31,3 +31,21 @@ def test_damping_ratio_round_trip_and_absorber_mass():
     c = av.damping_from_ratio(xi, 454.5, 27625.0)
     np.testing.assert_allclose(av.damping_ratio(c, 454.5, 27625.0), xi, rtol=1e-15)
     assert av.absorber_mass(454.5) == pytest.approx(22.725)
+
+
+# --- the rules at any representable scale
+
+
+@pytest.mark.parametrize("scale", [1e-150, 1e-20, 1.0, 1e20, 1e150])
+def test_tuning_rules_hold_at_any_representable_scale(scale):
+    """Review: den_hartog(1e300, 1e300, 1e300) was (nan, nan) and c_opt overflowed to inf with only a
+    RuntimeWarning.  The rules are homogeneous: masses x s and stiffnesses x t give kd x t, damping x sqrt(s t)."""
+    ms, md, k, kp, c = 454.5, 22.725, 27625.0, 221000.0, 2801.0
+    kd, cd = av.den_hartog(ms, md, k)
+    s, t = scale, 1.0 / np.sqrt(scale) if scale > 1 else scale
+    kd_s, cd_s = av.den_hartog(s * ms, s * md, t * k)
+    assert kd_s == pytest.approx(t * kd, rel=1e-13) and cd_s == pytest.approx(np.sqrt(s) * np.sqrt(t) * cd, rel=1e-13)
+    assert av.c_opt(s * ms, t * k, t * kp) == pytest.approx(np.sqrt(s) * np.sqrt(t) * av.c_opt(ms, k, kp), rel=1e-13)
+    xi = av.damping_ratio(np.sqrt(s) * np.sqrt(t) * c, s * ms, t * k)
+    assert xi == pytest.approx(av.damping_ratio(c, ms, k), rel=1e-13)
+    assert av.damping_from_ratio(xi, s * ms, t * k) == pytest.approx(np.sqrt(s) * np.sqrt(t) * c, rel=1e-13)
