@@ -56,7 +56,7 @@ FIRST = (
     "tests/test_user_layout.py::test_readme_example_runs",  # 3 s
     "tests/test_codegen.py::test_every_template_field_is_escaped_or_refused",  # 2 s
     "tests/test_readme.py::test_the_ride_example_runs_and_prints_finite_numbers",  # 2 s
-    "tests/test_review_vehicle.py::test_long_simulations_agree_with_the_stationary_variances_of_every_shipped_model[series_inerter",
+    "tests/test_simulate.py::test_long_simulations_agree_with_the_stationary_variances_of_every_shipped_model[series_inerter",
 )
 
 

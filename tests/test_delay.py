@@ -21,6 +21,11 @@ import avabsorber as av
 from avabsorber.vehicle import delay as dl
 from avabsorber.vehicle.decoupled import decoupled_half_car
 from helpers import TABLE_1
+import scipy.linalg as sl
+from helpers import WEIGHTS_ACTIVE
+from helpers import base_values
+from helpers import weights
+from helpers import scipy_covariance
 
 # A half car of the paper's quarter-car values at dynamic index 1: body 2 ms, CG a, b from the axles.
 MS, A_CG, B_CG = 2 * TABLE_1["ms"], 1.2, 1.4
@@ -420,3 +425,130 @@ def test_a_delayed_loop_reads_tyres_and_weightings_as_a_plain_loop_does():
     pitch = float(exact.weighted_rms(W, "pitch_acceleration", "We"))
     pade = float(av.ClosedLoop.weighted_rms(exact, W, "pitch_acceleration", "We"))
     assert pitch == pytest.approx(pade, rel=1e-4)
+
+
+# --- the exact delay in sweeps over speed, simulations, responses and ride measures
+
+
+V_GRID = np.array([8.0, 25.0])
+
+
+def response_integral(A, B, C, delay, track, W, top=3e3):
+    """Variance of every output, (1/pi) int_0^inf diag(H W H^*) dw, H = C (jw - A)^-1 B E(jw),
+    E[j, k] = e^(-j w tau_j) where column j is on track k: SciPy quadrature of the test's own response
+    (A diagonalised once).  Each output is integrated relative to its variance without the delay (a
+    scale only, from SciPy's Lyapunov solver), so that small outputs keep their accuracy; the part
+    above ``top`` rad/s, oscillating, is integrated apart."""
+    E0 = np.zeros((B.shape[1], max(track) + 1))
+    E0[np.arange(B.shape[1]), track] = 1.0
+    lam, vec = np.linalg.eig(A)
+    CV, VB = C @ vec, np.linalg.solve(vec, B.astype(complex))
+    scale = np.maximum(np.diag(C @ scipy_covariance(A, B @ E0, W) @ C.T), 1e-300)
+
+    def integrand(w):
+        H = (CV / (1j * w - lam)) @ VB @ (np.exp(-1j * w * delay)[:, None] * E0)
+        return np.real(np.einsum("pk,kl,pl->p", H, W, H.conj())) / math.pi / scale
+
+    head = quad_vec(integrand, 0.0, top, epsabs=2e-9, epsrel=0.0, limit=2000)[0]
+    tail = quad_vec(integrand, top, np.inf, epsabs=5e-9, epsrel=0.0, limit=400)[0]
+    return (head + tail) * scale
+
+
+def delays(model, values, V):
+    """tau_j = (x_max - x_j) / V from the model's ROAD_POSITIONS ('a' ahead, '-b' behind)."""
+    x = np.array([-values[p[1:]] if p.startswith("-") else values[p] for p in model.road_positions])
+    return (x.max() - x) / V
+
+
+DELAYED = [name for name in av.catalogue() if len(set(av.load_model(name).road_positions)) > 1]
+
+
+@pytest.mark.parametrize("name", DELAYED)
+def test_sweep_over_speed_is_exact_in_the_wheelbase_delay_for_every_model_with_road_positions(name):
+    model = av.load_model(name)
+    values = dict(base_values(name), **weights(name, model.m > 0))
+    q = 2 if "Ix" in model.parameters else 1  # left and right tracks of the full car
+    W = av.intensity_matrix(np.eye(1) * 1e-3) if q == 1 else dl.left_right_intensity(1e-3, 0.4)
+    res = av.sweep(model, active=model.m > 0, W=W, V=V_GRID, **values)
+    assert res.delayed and res.J.shape == (2,)
+    design = (av.lqr_design if model.m else av.passive_design)(model, **values)
+    track = (0, 1, 0, 1) if q == 2 else (0, 0)
+    V = V_GRID[0]
+    var = response_integral(design.A, design.B1, design.C, delays(model, values, V), track, W.value)
+    for i, out in enumerate(model.outputs):
+        assert res.rms[out][0] == pytest.approx(math.sqrt(var[i]), rel=5e-5), out
+    assert res.J[0] == pytest.approx(float(design.output_weights @ var), rel=5e-5)
+    # the speed matters (the rear sees the front road later), and equals wheelbase_design's exact route
+    loop = dl.wheelbase_design(model, V_GRID[1], order=2, control="lqr" if model.m else "passive", **values)
+    assert res.J[1] == pytest.approx(float(loop.exact_J(W)), rel=1e-9)
+    assert abs(res.J[1] / res.J[0] - 1) > 1e-3
+
+
+def test_a_preview_sweep_is_the_preview_design_under_the_exact_delay():
+    name = "half_car_absorbers"
+    values = dict(base_values(name), **weights(name, True))
+    res = av.sweep(name, active=True, W=1e-3, V=V_GRID, control="preview", order=3, **values)
+    plain = av.sweep(name, active=True, W=1e-3, V=V_GRID, **values)
+    assert res.control == "preview" and (res.J < plain.J).all()  # previewing the front road helps
+    loop = dl.wheelbase_design(name, V_GRID[0], order=3, control="preview", **values)
+    A, B, C, tracks = loop.exact
+    var = response_integral(A, B, C, tracks.delay, tracks.track, np.eye(1) * 1e-3)
+    assert res.J[0] == pytest.approx(float(loop.output_weights @ var), rel=5e-5)
+
+
+def test_the_decoupled_half_car_swept_over_speed_is_two_quarter_cars_at_its_ends():
+    """At dynamic index 1 each end sees only its own road: its outputs do not depend on the speed and
+    equal the generated quarter car's; heave and pitch do."""
+
+    values = half_car_values(rho1=5e4, rho2=5e3, rho3=1e-5)
+    res = av.sweep(decoupled_half_car("active_suspension"), active=True, W=2e-3, V=V_GRID, **values)
+    for end in ("front", "rear"):
+        q = av.lqr_design("active_suspension", **quarter(end), **WEIGHTS_ACTIVE).rms(2e-3)
+        for out, value in q.items():
+            np.testing.assert_allclose(res.rms[f"{end}_{out}"], float(value), rtol=1e-9)
+    assert abs(res.rms["pitch_acceleration"][1] / res.rms["pitch_acceleration"][0] - 1) > 1e-3
+
+
+def test_simulate_road_and_frequency_response_of_a_delayed_loop_use_the_exact_delay():
+
+    values = half_car_values(rho1=5e4, rho2=5e3)
+    loop = dl.wheelbase_design(decoupled_half_car("conventional"), 15.0, order=2, **values)
+    sim = av.simulate_road(loop, 1e-3, 1e-3, 300, rng=5)
+    same = dl.simulate_delayed_road(loop, 1e-3, 1e-3, 300, rng=5)
+    for name in loop.outputs:
+        np.testing.assert_array_equal(sim.outputs[name], same.outputs[name])
+    w = np.array([0.5, 7.0, 40.0])
+    A, B, C, tracks = loop.exact
+    H = av.frequency_response(loop, omega=w)
+    for f, wf in enumerate(w):
+        expected = C @ sl.solve(1j * wf * np.eye(A.shape[0]) - A, B.astype(complex)) @ np.exp(-1j * wf * tracks.delay)
+        np.testing.assert_allclose(H[f, :, 0], expected, rtol=1e-10, atol=1e-14 * np.abs(expected).max())
+    # the ride measures of a delayed loop are exact in the delay too
+    exact = loop.exact_rms(1e-3)
+    assert float(loop.travel_exceedance(1e-3, {"front_suspension_stroke": 0.02})["front_suspension_stroke"]) == \
+        pytest.approx(math.erfc(0.02 / float(exact["front_suspension_stroke"]) / math.sqrt(2)), rel=1e-9)
+    assert loop.rms(road=("iso", "C"))["pitch_acceleration"] == pytest.approx(
+        float(loop.rms(av.road.iso_intensity("C", 15.0))["pitch_acceleration"]), rel=1e-12)  # the design's speed
+
+
+def test_the_ride_measures_of_a_delayed_loop_are_exact_in_the_delay():
+    """a_w with the exact delay is the limit of the Pade loops' a_w (iso2631 on the augmented loop);
+    the tyre load is the exact r.m.s. over the closed-form static deflection of the front tyre."""
+    from avabsorber.vehicle import iso2631
+
+    values = half_car_values(rho1=5e4, rho2=5e3, rho3=1e-5)
+    model = decoupled_half_car("active_suspension")
+    exact = dl.wheelbase_design(model, 15.0, order=2, control="lqr", **values)
+    a_w = float(exact.weighted_rms(1e-3, output="heave_acceleration"))
+    gaps = [abs(float(iso2631.weighted_rms(dl.wheelbase_design(model, 15.0, order=p, control="lqr", **values),
+                                           1e-3, output="heave_acceleration")) / a_w - 1) for p in (3, 6, 12)]
+    assert gaps[2] < gaps[0] and gaps[2] < 1e-5
+    static = -(MS * B_CG / (A_CG + B_CG) + ENDS["mn"]) * 9.81 / ENDS["kp"]
+    load = exact.tyre_load(1e-3, tyre="front_tyre_deflection")
+    assert float(load.static_deflection) == pytest.approx(static, rel=1e-10)
+    assert float(load.ratio) == pytest.approx(float(exact.exact_rms(1e-3)["front_tyre_deflection"]) / abs(static),
+                                              rel=1e-12)
+    sys = exact.to_scipy()
+    assert sys.A.shape == (model.n + 2, model.n + 2) and sys.B.shape == (model.n + 2, 1)  # one track, 2 Pade states
+    X = scipy_covariance(sys.A, sys.B, 1e-3 * np.eye(1))
+    assert float(exact.J(1e-3)) == pytest.approx(float(exact.output_weights @ np.diag(sys.C @ X @ sys.C.T)), rel=1e-9)

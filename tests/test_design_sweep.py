@@ -14,6 +14,9 @@ from helpers import TABLE_1, WEIGHTS_ACTIVE, WEIGHTS_PASSIVE, paper_absorber
 from helpers import CATALOGUE_SEED
 from helpers import base_values
 from helpers import weights
+import math
+import scipy.signal as ss
+from helpers import KINDS, scipy_covariance
 
 XI = np.linspace(0.05, 1.5, 9)
 
@@ -358,3 +361,60 @@ def test_sweeps_do_not_depend_on_chunk_size_for_random_grids_and_intensities(tri
     np.testing.assert_allclose(whole.J, W * unit.J, rtol=1e-10)
     marked = av.sweep(name, active=True, W=av.intensity_matrix(W[..., None, None]), chunk_size=4, **values, **w)
     np.testing.assert_allclose(marked.J, whole.J, rtol=1e-12)
+
+
+# --- every catalogue model designs, sweeps, responds and simulates as SciPy says
+
+
+def intensity(q):
+    """A correlated matrix intensity of q roads (for q = 1, a scalar)."""
+    if q == 1:
+        return 2e-3, 2e-3 * np.eye(1)
+    M = 2e-3 * (0.6 * np.eye(q) + 0.4 * np.ones((q, q)))
+    return av.intensity_matrix(M), M
+
+
+@pytest.mark.parametrize("name, active", KINDS)
+def test_every_catalogue_model_designs_sweeps_responds_and_simulates_as_scipy_says(name, active):
+    model = av.load_model(name)
+    values = dict(base_values(name), **weights(name, active))
+    design = (av.lqr_design if active else av.passive_design)(model, **values)
+    params, w = model.split_values(values)
+    A, B1, B2 = model.state_space(**params)
+    C, D = model.output_matrices(**params)
+    if active:  # the gain of eq. (16) from SciPy's CARE with the cross term
+        Q, N, R = model.cost(**values)
+        P = sl.solve_continuous_are(A, B2, Q, R, s=N)
+        np.testing.assert_allclose(design.G, np.linalg.solve(R, B2.T @ P + N.T), rtol=1e-6,
+                                   atol=1e-9 * np.abs(design.G).max())
+    Acl, Ccl = A - B2 @ design.G, C - D @ design.G
+    Wd, M = intensity(len(model.disturbances))
+    X = scipy_covariance(Acl, B1, M)
+    Y = np.diag(Ccl @ X @ Ccl.T)
+    rms = design.rms(Wd)
+    for i, out in enumerate(model.outputs):
+        assert rms[out] == pytest.approx(math.sqrt(max(Y[i], 0.0)), rel=1e-6, abs=1e-9 * math.sqrt(Y.max())), out
+    assert design.J(Wd) == pytest.approx(float(design.output_weights @ Y), rel=1e-7)
+    # a grid of two dampings: each point is its own design
+    damping = next(p for p in ("c", "cf") if p in model.parameters)
+    grid = dict(values, **{damping: values[damping] * np.array([0.7, 1.3])})
+    swept = av.sweep(model, active=active, W=Wd, **grid)
+    for j in range(2):
+        one = (av.lqr_design if active else av.passive_design)(model, **dict(values, **{damping: grid[damping][j]}))
+        assert swept.J[j] == pytest.approx(float(one.J(Wd)), rel=1e-9)
+    # frequency responses of the closed loop to every road, by SciPy's complex solves
+    omega = np.array([0.3, 6.0, 60.0])
+    H = av.frequency_response(design, omega=omega)
+    assert H.shape == (3, len(model.outputs), len(model.disturbances))
+    for f, wf in enumerate(omega):
+        expected = Ccl @ sl.solve(1j * wf * np.eye(model.n) - Acl, B1.astype(complex))
+        np.testing.assert_allclose(H[f], expected, rtol=1e-9, atol=1e-12 * np.abs(expected).max())
+    # simulation on the correlated roads: the ZOH recursion of scipy.signal on the very same samples
+    dt = 0.02 / np.abs(np.linalg.eigvals(Acl)).max()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", av.CoarseStepWarning)
+        sim = av.simulate_road(design, Wd, dt, 200, rng=3)
+    d = sim.d[:, 0, :]
+    _, y, _ = ss.dlsim(ss.cont2discrete((Acl, B1, Ccl, np.zeros((Ccl.shape[0], B1.shape[1]))), dt, method="zoh"), d)
+    for i, out in enumerate(model.outputs):
+        np.testing.assert_allclose(sim.outputs[out][0], y[:, i], rtol=1e-7, atol=1e-9 * np.abs(y).max())

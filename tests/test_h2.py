@@ -12,6 +12,9 @@ from avabsorber.vehicle import road
 from helpers import WEIGHTS_ACTIVE, WEIGHTS_PASSIVE, paper_absorber
 from helpers import catalogue_designs
 from helpers import weights
+import math
+from functools import lru_cache
+from helpers import scipy_covariance
 
 SEED = 8
 
@@ -221,3 +224,65 @@ def test_the_stable_verdict_and_the_cost_do_not_depend_on_the_units_of_states_an
             else:
                 with pytest.raises(av.NotStableError, match=r"Hurwitz"):
                     av.h2_cost(A, B, C, d.output_weights, W=1.0 / sigma)
+
+
+# --- the closed loop's ride measures: the road intensity is required, road classes, wrapper methods
+
+
+@lru_cache(maxsize=None)
+def absorber(active=True):
+    make = av.lqr_design if active else av.passive_design
+    return make("absorber", **paper_absorber(), **(WEIGHTS_ACTIVE if active else dict(rho1=5e4, rho2=5e3, rho3=0.0)))
+
+
+@pytest.mark.parametrize("call", ["rms", "J", "state_covariance", "weighted_rms", "tyre_load"])
+def test_every_measure_of_a_closed_loop_requires_the_road_intensity(call):
+    with pytest.raises(TypeError, match=rf"{call}: the road intensity is required: W=.*road=\('iso', 'C'\)"):
+        getattr(absorber(), call)()
+
+
+def test_a_road_class_gives_the_iso_or_the_papers_intensity_by_their_closed_forms():
+    """ISO 8608: W = 2 pi^2 n0^2 Gd(n0) V, Gd(n0) of class C = 256e-6 m^3; paper: W = 2 pi Gr V, Gr = 64e-7."""
+    d, V = absorber(), 25.0
+    iso, paper = 2 * math.pi**2 * 0.1**2 * 256e-6 * V, 2 * math.pi * 64e-7 * V
+    X = scipy_covariance(d.A, d.B1, np.eye(1))
+    for road, W in ((("iso", "C"), iso), (("paper", "c"), paper), (["ISO", "C"], iso)):
+        rms = d.rms(road=road, V=V)
+        for i, name in enumerate(d.outputs):
+            assert rms[name] == pytest.approx(math.sqrt(W * d.C[i] @ X @ d.C[i]), rel=1e-9)
+        assert d.J(road=road, V=V) == pytest.approx(W * np.trace(np.diag(d.output_weights) @ d.C @ X @ d.C.T),
+                                                    rel=1e-9)
+        np.testing.assert_allclose(d.state_covariance(road=road, V=V), W * X, rtol=1e-8, atol=1e-14 * W)
+    swept = av.sweep("absorber", active=True, road=("paper", "C"), V=np.array([10.0, V]), **paper_absorber(),
+                     **WEIGHTS_ACTIVE)
+    assert swept.J[1] == pytest.approx(float(d.J(paper)), rel=1e-9)
+    assert swept.J[0] == pytest.approx(float(d.J(paper)) * 10.0 / V, rel=1e-9)  # W is proportional to V
+
+
+def test_the_wrappers_equal_their_modules_and_closed_forms():
+    from avabsorber.vehicle import interop, iso2631, limits
+
+    d, W = absorber(), av.road.iso_intensity("D", 20.0)
+    assert d.weighted_rms(W) == iso2631.weighted_rms(d, W)
+    assert d.weighted_rms(road=("iso", "D"), V=20.0) == pytest.approx(float(iso2631.weighted_rms(d, W)), rel=1e-12)
+    # static sag: the tyre carries every mass, x_t = -(ms + mn + md) g / kp (limits' module docstring)
+    p = paper_absorber()
+    tyre_static = -(p["ms"] + p["mn"] + p["md"]) * 9.81 / p["kp"]
+    assert float(d.static_equilibrium().deflections["tyre_deflection"]) == pytest.approx(tyre_static, rel=1e-10)
+    load = d.tyre_load(W)
+    rms_tyre = math.sqrt(W * d.C[2] @ scipy_covariance(d.A, d.B1, np.eye(1)) @ d.C[2])
+    assert float(load.ratio) == pytest.approx(rms_tyre / abs(tyre_static), rel=1e-9)
+    assert float(load.lift_off) == pytest.approx(0.5 * math.erfc(abs(tyre_static) / rms_tyre / math.sqrt(2)),
+                                                 rel=1e-9)
+    assert float(load.ratio) == pytest.approx(float(limits.tyre_load(d, W).ratio), rel=1e-12)
+    stroke = float(d.rms(W)["suspension_stroke"])
+    P = d.travel_exceedance(W, {"suspension_stroke": 0.03})["suspension_stroke"]
+    assert float(P) == pytest.approx(math.erfc(0.03 / stroke / math.sqrt(2)), rel=1e-9)
+    exported = d.to_scipy()
+    X = scipy_covariance(exported.A, exported.B, np.eye(1))
+    assert float(d.J(1.0)) == pytest.approx(np.trace(np.diag(d.output_weights) @ exported.C @ X @ exported.C.T),
+                                            rel=1e-9)
+    control = pytest.importorskip("control")
+    sys = d.to_control()
+    assert isinstance(sys, control.StateSpace) and list(sys.output_labels) == list(d.outputs)
+    np.testing.assert_allclose(sys.A, interop.state_space(d).A)
