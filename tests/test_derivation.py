@@ -15,6 +15,7 @@ from avabsorber.derive.layout import Body, Layout, Road, Spring, Acceleration
 from avabsorber.derive.layouts import CATALOGUE
 
 from derive_cache import derived, layout
+import random
 
 
 @pytest.fixture(scope="module")
@@ -207,3 +208,100 @@ def test_fast_cancel_is_sympys_cancel_exactly():
     assert _cancel(sp.expand(a / (a + b) + b / (a + b))) == 1
     for e in (0.5 * a / (a + b) + b / (a + b), sp.sin(a) / (a + b) + b / (a + b)):
         assert _cancel(e) == sp.cancel(e)
+
+
+# --- symbolic helpers: _cancel, height_row and codegen._diff against SymPy's cancel and diff
+
+
+_a, _b, _c, _k = sp.symbols("a b c k", positive=True)
+_x, _y = sp.symbols("x y")
+
+
+_SYMBOLS = [_a, _b, _c, _k, _x, _y]
+
+
+def _poly(rng, terms=3, degree=2):
+    out = sp.Integer(0)
+    for _ in range(terms):
+        monomial = sp.Mul(*[rng.choice(_SYMBOLS) for _ in range(rng.randint(0, degree))])
+        out += sp.Rational(rng.randint(-9, 9), rng.randint(1, 5)) * monomial
+    return sp.expand(out)
+
+
+def _rational_sums(count, seed):
+    rng = random.Random(seed)
+    for _ in range(count):
+        dens = [_poly(rng) or sp.Integer(1) for _ in range(rng.randint(1, 3))]
+        yield sp.Add(*[_poly(rng) / rng.choice(dens) * rng.choice([1, _a, 1 / _b, sp.Rational(-3, 7)])
+                       for _ in range(rng.randint(1, 4))])
+
+
+_SPECIAL = [sp.Integer(0), sp.Integer(5), sp.Rational(-3, 4), -_a / _b, 1 / (_a + _b) - 1 / (_a + _b),
+            (_a**2 - _b**2) / (_a - _b), _x / (_x * _y + _x), 1 / (1 / _a + _b) + _c, _a**-3 + _b / (_a**2 + 1),
+            3 / (_a + _b) ** 2 + 1 / (_a + _b), sp.Rational(1, 3) / (_a - _b) + sp.Rational(1, 3) / (_b - _a),
+            # the fallback: floats, irrationals, I, functions
+            sp.Float(0.5) * _a / (_a + _b), sp.sqrt(2) * _a / (_a + _b) + 1 / _b, sp.pi / (_a + _b) + _a,
+            sp.I * _a / (_a + _b) + 1, sp.sin(_a) / (_a + _b) + 1, _a ** sp.Rational(1, 2) / (_a + 1)]
+
+
+def test_cancel_is_sympys_cancel_exactly():
+    from avabsorber.derive.equations import _cancel
+
+    for e in list(_rational_sums(8, 16)) + _SPECIAL:
+        assert _cancel(e) == sp.cancel(e), e
+
+
+_ARMS = [(_a, _b), (-_a, _b / 2), (_a + _b, -_c), (sp.Rational(3, 2), sp.Integer(0)), (_y, _x)]
+
+
+def test_height_row_is_the_derivative_of_point_height_whatever_was_asked_before():
+    from avabsorber.derive.kinematics import height_row, point_height
+
+    for dofs in [("heave",), ("pitch", "heave"), ("heave", "pitch", "roll"), ("roll", "pitch")]:
+        coordinates = {d: sp.Symbol(f"q_{d}") for d in dofs}
+        for x, y in _ARMS + _ARMS[::-1]:  # the same dofs at other arms before and after: the cache must not leak
+            row = height_row(coordinates, x, y)
+            height = point_height(coordinates, x, y)
+            assert row == {d: sp.expand(sp.diff(height, q)) for d, q in coordinates.items()}, (dofs, x, y)
+
+
+def _random_expression(rng, depth=0):
+    r = rng.random()
+    if depth > 2 or r < 0.3:
+        return rng.choice(_SYMBOLS[:5] + [sp.Rational(rng.randint(-5, 5), rng.randint(1, 3))])
+    if r < 0.55:
+        return sp.Add(*[_random_expression(rng, depth + 1) for _ in range(rng.randint(2, 3))])
+    if r < 0.8:
+        return sp.Mul(*[_random_expression(rng, depth + 1) for _ in range(rng.randint(2, 4))])
+    return sp.Pow(_random_expression(rng, depth + 1), rng.choice([2, 3, -1, -2, sp.Rational(1, 2), sp.Rational(-3, 2)]))
+
+
+_DIFF_RNG = random.Random(3)
+
+
+_DIFF_CASES = [_random_expression(_DIFF_RNG) for _ in range(24)] + [
+    (_a + _x) ** _x, 2**_x, sp.sin(_x) * _a, sp.exp(_x * _a) / (_x + 1), (_a + _b * _x) ** sp.pi, _x**_a,
+    _x * _c / ((_x + _a) * (_x + _b) ** 2), sp.sqrt(2) * _x**2, sp.Float(0.5) * _x / (_x + 1), sp.Abs(_x) * _a]
+
+
+def _same_function(f, g) -> bool:
+    """f == g: exactly where cancel can tell (rational functions), else at three points of positive symbols."""
+    gap = sp.expand(f - g)
+    if gap == 0 or sp.cancel(gap) == 0:
+        return True
+    rng = random.Random(1)
+    for _ in range(3):
+        point = {s: sp.Rational(rng.randint(1, 40), 7) for s in _SYMBOLS}
+        scale = abs(complex(sp.N(f.subs(point), 30))) + abs(complex(sp.N(g.subs(point), 30))) + 1e-300
+        if abs(complex(sp.N(gap.subs(point), 30))) > 1e-20 * scale:
+            return False
+    return True
+
+
+def test_codegen_diff_is_sympys_diff():
+    from avabsorber.derive.codegen import _diff
+
+    for e in _DIFF_CASES:
+        for s in (_x, _a):
+            assert _same_function(_diff(e, s, e.free_symbols), sp.diff(e, s)), (e, s)
+    assert _diff(_a * _b, _x, {_a, _b}) == 0 and _diff(_x, _x, {_x}) == 1

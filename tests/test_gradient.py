@@ -410,3 +410,62 @@ def test_h2_cost_gradient_errors_nan_marks_the_unstable_member():
         g = gr.h2_cost_gradient(A, B, C, np.ones(3), dA, dB, dC, 1.0, errors="nan")
     assert np.isnan(g.value[1]) and np.isnan(g.gradient[1]).all()
     assert np.isfinite(np.delete(g.value, 1)).all() and np.isfinite(np.delete(g.gradient, 1, axis=0)).all()
+
+
+# --- a two-road car under correlated roads, against central differences of SciPy's solvers
+
+
+def _scipy_measures(model, values, Wm, design, sensors=None):
+    """(J, variances) of the passive, LQR or LQG loop, from SciPy's CARE and Lyapunov solvers on the
+    model's matrices (for LQG the z = (x, e) loop of the Kalman filter of ``sensors``)."""
+    params = {p: values[p] for p in model.parameters}
+    A, B1, B2 = model.state_space(**params)
+    C, D = model.output_matrices(**params)
+    w = np.asarray(model.output_weights(**{k: values[k] for k in model.weights}), dtype=float)
+    if design == "passive":
+        Az, Bz, Nz, Cz = A, B1, Wm, C
+    else:
+        Q, N, R = model.cost(**values)
+        P = sl.solve_continuous_are(A, B2, Q, R, s=N)
+        K = np.linalg.solve(R, B2.T @ P + N.T)
+        Az, Bz, Nz, Cz = A - B2 @ K, B1, Wm, C - D @ K
+    if design == "lqg":
+        n = model.n
+        Cm = np.array([C[model.output_index(s)] for s in sensors])
+        V = np.diag(list(sensors.values()))
+        Pf = sl.solve_continuous_are(A.T, Cm.T, B1 @ Wm @ B1.T, V)
+        L = Pf @ Cm.T @ np.linalg.inv(V)
+        Az = np.block([[A - B2 @ K, B2 @ K], [np.zeros((n, n)), A - L @ Cm]])
+        Bz = np.block([[B1, np.zeros((n, len(V)))], [B1, -L]])
+        Nz, Cz = sl.block_diag(Wm, V), np.hstack([C - D @ K, D @ K])
+    X = sl.solve_continuous_lyapunov(Az, -Bz @ Nz @ Bz.T)
+    y = np.diag(Cz @ X @ Cz.T)
+    return float(w @ y), y
+
+
+@pytest.mark.parametrize("design", ["passive", "lqr", "lqg"])
+def test_gradients_of_a_two_road_car_under_correlated_roads_match_scipys_central_differences(design):
+    """half_car_absorbers under a full 2 x 2 road intensity (correlated front and rear), every parameter and
+    weight: J_gradient and variance_gradient against central differences of _scipy_measures."""
+
+    from avabsorber.vehicle.gradient import J_gradient, variance_gradient
+    from avabsorber.vehicle.road import intensity_matrix
+
+    name = "half_car_absorbers"
+    model = av.load_model(name)
+    values = dict(base_values(name), rho0=1.0, rho1=5e4, rho2=5e3, rho3=1e-5)
+    Wm = 1e-3 * np.array([[1.0, 0.6], [0.6, 0.9]])
+    sensors = {"heave_acceleration": 1e-3, "stroke_front": 1e-6, "stroke_rear": 1e-6} if design == "lqg" else None
+    J, dJ = J_gradient(model, W=intensity_matrix(Wm), design=design, sensors=sensors, **values)
+    v, dv = variance_gradient(model, W=intensity_matrix(Wm), design=design, sensors=sensors, **values)
+    J0, v0 = _scipy_measures(model, values, Wm, design, sensors)
+    assert J == pytest.approx(J0, rel=1e-10)
+    floor = 1e-12 * v0.max()  # a passive loop's actuator force is identically zero
+    np.testing.assert_allclose(v, v0, rtol=1e-9, atol=floor)
+    for k, name in enumerate(model.parameters + model.weights):
+        h = 1e-5 * values[name]
+        (Jp, vp), (Jm, vm) = (_scipy_measures(model, values | {name: values[name] + s}, Wm, design, sensors)
+                              for s in (h, -h))
+        assert abs(dJ[k] - (Jp - Jm) / (2 * h)) * values[name] < 1e-6 * J0, name
+        err = np.abs(dv[k] - (vp - vm) / (2 * h)) * values[name] / np.maximum(v0, floor)
+        assert err.max() < 1e-5, (name, err.max())

@@ -107,9 +107,9 @@ def test_weighted_and_shaped_designs_export_with_their_names():
 
 
 def test_a_failed_member_is_refused_by_name():
-    from bad_inputs_issue11a import failed
+    from helpers import failed_lqr_pair
 
-    cl = failed()
+    cl = failed_lqr_pair()
     assert not cl.outcome.ok
     with pytest.raises(ValueError, match=r"member \(1,\) of the design failed"):
         interop.to_control(cl, member=1)

@@ -484,3 +484,34 @@ def test_beyond_the_paper_is_a_section_of_its_own_in_the_report(reproduction_run
     for name, m in beyond["designs"].items():
         assert f"| {name.replace('_', ' ')} | {m['a_w_Wk']:.3f} |" in section
     assert md.index("## Beyond the paper") > md.index("## Notes")
+
+
+# --- the alternative readings' weight grid against designs evaluated one weight pair at a time
+
+
+def test_weights_grid_is_C2_to_C6_of_direct_designs_at_every_weight_pair(monkeypatch):
+    from avabsorber.apps.paper import alternatives
+    from avabsorber.apps.paper import data as paper
+    from avabsorber.apps.paper.compute import (
+        PER_UNIT_W,
+        absorber_values,
+        quarter_car_values,
+    )
+    from avabsorber.vehicle.design import lqr_design, passive_design
+    from avabsorber.vehicle.tuning import damping_from_ratio
+
+    rho = np.array([2e2, 3e5])
+    monkeypatch.setattr(alternatives, "RHO_GRID", rho)
+    p = paper.reference_parameters()
+    grid = alternatives._weights_grid(p)
+    xi = paper.XI_GRID[::2]
+    c = damping_from_ratio(xi, p["ms"], p["k"])
+    rho3 = paper.WEIGHTS_ACTIVE["rho3"]
+    for i, j in np.ndindex(2, 2):
+        w = {"rho1": rho[i], "rho2": rho[j]}
+        Jp = passive_design("absorber", **absorber_values(p, c), **w, rho3=0.0).J(PER_UNIT_W)
+        Ja = lqr_design("absorber", **absorber_values(p, c), **w, rho3=rho3).J(PER_UNIT_W)
+        Jc = passive_design("conventional", **quarter_car_values(p, p["copt"]), **w).J(PER_UNIT_W)
+        assert grid["C2"][i, j] == xi[np.argmin(Jp)] and grid["C3"][i, j] == xi[np.argmin(Ja)]
+        for key, value in (("C4", 1 - Ja.min() / Jc), ("C5", 1 - Ja.min() / Jp.min()), ("C6", 1 - Jp.min() / Jc)):
+            assert grid[key][i, j] == pytest.approx(100 * value, rel=1e-9, abs=1e-9), key

@@ -15,6 +15,7 @@ from helpers import KINDS
 from helpers import base_values
 from helpers import catalogue_designs
 from helpers import weights
+from avabsorber.vehicle import simulate as sm
 
 SEED = 2016
 
@@ -295,3 +296,148 @@ def test_long_simulations_agree_with_the_stationary_variances_of_every_shipped_m
         per_road = (sim.outputs[output][..., sim.t >= burn] ** 2).mean(axis=-1)
         se = per_road.std(ddof=1) / np.sqrt(per_road.size)
         assert abs(per_road.mean() - variance) < 4 * se + simulate.WARN_ERROR * variance, output
+
+
+# --- simulate_lti: both recursions against a plain loop over x[k+1] = Phi x[k] + Gamma d[k]
+
+
+def _reference(A, B, C, d, dt, x0=None):
+    """(y, x_end) by a Python loop per member and road, Phi and Gamma from scipy's expm of [A B; 0 0] dt."""
+    A, B, C, d = (np.asarray(M, dtype=float) for M in (A, B, C, d))
+    T, S, R, q = d.shape[0], d.shape[1:-2], d.shape[-2], d.shape[-1]
+    n, p = A.shape[-1], C.shape[-2]
+    A, B, C = np.broadcast_to(A, S + (n, n)), np.broadcast_to(B, S + (n, q)), np.broadcast_to(C, S + (p, n))
+    x0 = np.zeros(S + (R, n)) if x0 is None else np.broadcast_to(np.asarray(x0, dtype=float), S + (R, n))
+    y, x_end = np.zeros(S + (R, T, p)), np.zeros(S + (R, n))
+    for s in np.ndindex(*S):
+        M = np.zeros((n + q, n + q))
+        M[:n, :n], M[:n, n:] = A[s] * dt, B[s] * dt
+        E = sl.expm(M)
+        for r in range(R):
+            x = x0[s + (r,)].copy()
+            for k in range(T):
+                y[s + (r, k)] = C[s] @ x
+                x = E[:n, :n] @ x + E[:n, n:] @ d[(k,) + s + (r,)]
+            x_end[s + (r,)] = x
+    return y, x_end
+
+
+@pytest.fixture(params=["blocked", "steps"])
+def recursion(request, monkeypatch):
+    """Force one recursion for every size (the choice depends only on the size of the problem)."""
+    monkeypatch.setattr(sm, "_BLOCKED_BELOW", 10**12 if request.param == "blocked" else 0)
+    return request.param
+
+
+def _close(got, want, rtol=1e-12):
+    y, x = got
+    assert y.shape == want[0].shape and x.shape == want[1].shape
+    for a, b in zip((y, x), want):
+        scale = max(np.abs(b).max(initial=0.0), 1e-300)
+        assert np.abs(a - b).max(initial=0.0) <= rtol * scale
+
+
+_RNG = np.random.default_rng(16)
+
+
+_A3 = _RNG.standard_normal((3, 3)) - 3.5 * np.eye(3)
+
+
+_B3 = _RNG.standard_normal((3, 1))
+
+
+_C3 = _RNG.standard_normal((2, 3))
+
+
+@pytest.mark.parametrize("T", [0, 1, 2, 3, 31])
+@pytest.mark.parametrize("R", [0, 1, 2])
+def test_simulate_lti_agrees_with_a_plain_loop_for_every_length_and_road_count(recursion, T, R):
+    rng = np.random.default_rng(T * 10 + R)
+    d, x0 = rng.standard_normal((T, R, 1)), rng.standard_normal(3)
+    _close(sm.simulate_lti(_A3, _B3, _C3, d, 0.05, x0), _reference(_A3, _B3, _C3, d, 0.05, x0))
+
+
+@pytest.mark.parametrize("x0_shape", [None, (3,), (4, 3), (2, 3, 4, 3), (1, 3, 4, 3)])
+def test_simulate_lti_broadcasts_A_against_C_and_every_initial_state_form(recursion, x0_shape):
+    rng = np.random.default_rng(7)
+    A = rng.standard_normal((2, 1, 3, 3)) - 4 * np.eye(3)
+    C = rng.standard_normal((1, 3, 1, 3))  # p = 1
+    B = rng.standard_normal((3, 2))
+    d = rng.standard_normal((11, 2, 3, 4, 2))
+    x0 = None if x0_shape is None else rng.standard_normal(x0_shape)
+    _close(sm.simulate_lti(A, B, C, d, 0.02, x0), _reference(A, B, C, d, 0.02, x0))
+
+
+def test_simulate_lti_matches_dlsim_on_a_member_of_a_batch(recursion):
+    rng = np.random.default_rng(3)
+    A = rng.standard_normal((2, 3, 3)) - 4 * np.eye(3)
+    d = rng.standard_normal((40, 2, 1, 1))
+    y, x = sm.simulate_lti(A, _B3, _C3, d, 0.03, [1.0, -2.0, 0.5])
+    Phi, Gamma, *_ = ss.cont2discrete((A[1], _B3, _C3, np.zeros((2, 1))), 0.03, method="zoh")
+    _, yr, xr = ss.dlsim((Phi, Gamma, _C3, np.zeros((2, 1)), 0.03), d[:, 1, 0], x0=[1.0, -2.0, 0.5])
+    assert np.allclose(y[1, 0], yr, rtol=1e-12, atol=1e-13) and np.allclose(x[1, 0], Phi @ xr[-1] + Gamma @ d[-1, 1, 0])
+
+
+def test_simulate_lti_of_an_empty_batch_is_empty(recursion):
+    y, x = sm.simulate_lti(np.zeros((0, 3, 3)), _B3, _C3, np.zeros((5, 0, 2, 1)), 0.01)
+    assert y.shape == (0, 2, 5, 2) and x.shape == (0, 2, 3)
+
+
+def test_simulate_lti_of_integer_and_float32_data_is_that_of_float64(recursion):
+    rng = np.random.default_rng(5)
+    d = rng.integers(-3, 4, (17, 2, 1))
+    want = sm.simulate_lti([[-1.0]], [[1.0]], [[2.0]], d.astype(float), 0.1, [1.0])
+    _close(sm.simulate_lti([[-1]], [[1]], [[2]], d, 0.1, [1]), want, rtol=0.0)
+    f32 = np.float32
+    got = sm.simulate_lti(f32([[-1]]), f32([[1]]), f32([[2]]), d.astype(f32), 0.1, f32([1]))
+    _close(got, want, rtol=0.0)  # float32 values of small integers are exact: the result is float64's
+
+
+def test_simulate_lti_of_a_growing_but_finite_system_is_the_loops_to_rounding(recursion):
+    rng = np.random.default_rng(9)
+    A, B, C = np.array([[0.5, 1.0], [0.0, 0.3]]), np.ones((2, 1)), np.eye(2)
+    d = rng.standard_normal((600, 1, 1))
+    _close(sm.simulate_lti(A, B, C, d, 0.1, [1.0, 1.0]), _reference(A, B, C, d, 0.1, [1.0, 1.0]), rtol=1e-11)
+
+
+@pytest.mark.parametrize("dt", [1e-12, 1e3])
+def test_simulate_lti_at_extreme_steps_is_the_loops(recursion, dt):
+    d = np.random.default_rng(2).standard_normal((20, 1, 1))
+    _close(sm.simulate_lti(_A3, _B3, _C3, d, dt, [1.0, 2.0, 3.0]), _reference(_A3, _B3, _C3, d, dt, [1.0, 2.0, 3.0]))
+
+
+def test_simulate_lti_reads_fortran_strided_and_read_only_inputs_without_changing_them(recursion):
+    rng = np.random.default_rng(4)
+    d = rng.standard_normal((40, 3, 1))
+    want = sm.simulate_lti(_A3, _B3, _C3, d[::2], 0.05, np.ones(3))
+    A, d_f = np.asfortranarray(_A3), np.asfortranarray(d[::2])
+    x0 = np.ones(6)[::2]
+    for M in (A, d_f, x0):
+        M.flags.writeable = False
+    _close(sm.simulate_lti(A, _B3, _C3, d_f, 0.05, x0), want, rtol=0.0)
+    _close(sm.simulate_lti(_A3, _B3, _C3, d[::2], 0.05, x0), want, rtol=0.0)
+    assert np.array_equal(d_f, d[::2]) and np.array_equal(x0, np.ones(3))
+
+
+def test_an_unexcited_unstable_mode_is_simulated_down_the_default_recursion():
+    """Review16 finding 1 (fixed): the blocked recursion's powers of Phi overflow for a fast unstable mode
+    even where the states stay finite (0 * inf was NaN, and the run was refused as an overflow); it now
+    hands such a run to the step recursion.  A real overflow is still refused by name."""
+    A, B, C = np.diag([10.0, -1.0]), [[0.0], [1.0]], [[0.0, 1.0]]  # mode 1 grows e^10 a step, never excited
+    d = np.random.default_rng(1).standard_normal((6000, 1, 1))
+    want = _reference(A, B, C, d[:60], 1.0, [0.0, 1.0])[0]
+    y, _ = sm.simulate_lti(A, B, C, d, 1.0, [0.0, 1.0])  # size 1 x 2 x 3: the blocked recursion
+    assert np.isfinite(y).all() and np.allclose(y[:, :60], want, rtol=1e-12)
+    y, x = sm.simulate_lti([[10.0]], [[1.0]], [[1.0]], np.zeros((6000, 1, 1)), 1.0)  # zero state, zero input
+    assert not y.any() and not x.any()
+    with pytest.raises(ValueError, match="overflowed"):
+        sm.simulate_lti([[1.0]], [[1.0]], [[1.0]], np.ones((3000, 1, 1)), 1.0)
+
+
+def test_the_step_recursion_simulates_an_unexcited_unstable_mode(monkeypatch):
+    """The same probe down the step recursion: what the blocked one should give."""
+    monkeypatch.setattr(sm, "_BLOCKED_BELOW", 0)
+    A, B, C = np.diag([10.0, -1.0]), [[0.0], [1.0]], [[0.0, 1.0]]
+    d = np.random.default_rng(1).standard_normal((6000, 1, 1))
+    y, _ = sm.simulate_lti(A, B, C, d, 1.0, [0.0, 1.0])
+    assert np.isfinite(y).all() and np.allclose(y[:, :60], _reference(A, B, C, d[:60], 1.0, [0.0, 1.0])[0])
