@@ -169,3 +169,40 @@ def test_layout_file_errors_name_the_file_and_write_nothing(tmp_path, capsys):
     assert res.returncode == 2
     assert "unsafe.py" in res.stderr and "mass of body 'ms; import os'" in res.stderr
     assert not out.exists()
+
+
+# --- more kinds of invalid layouts: elements between roads, module names, names NFKC would merge
+
+
+def _qc(**change):
+    parts = dict(name="qc", bodies=(Body("s", "ms", "k"), Body("n", "mn", "kp")), roads=(Road("road"),),
+                 elements=(Spring("k", "s", "n", "k"), Spring("kp", "n", "road", "kp")),
+                 outputs=(Acceleration("acc", "s"),))
+    return Layout(**(parts | change))
+
+
+@pytest.mark.parametrize("element", [
+    Spring("kr", "road", "r2", "kr"), Damper("cr", "r2", "road", "cr"), Actuator("ur", "road", "r2"),
+])
+def test_an_element_between_two_roads_is_refused(element):
+    with pytest.raises(LayoutError, match=rf"{type(element).__name__.lower()} '{element.name}': it connects "
+                                          "road nodes .* so it acts on no body"):
+        _qc(roads=(Road("road"), Road("r2", "h2", "d2")),
+            bodies=(Body("s", "ms", "k"), Body("n", "mn", "kp"), Body("x", "mx", "kx")),
+            elements=_qc().elements + (Spring("kx", "x", "r2", "kx"), element))
+
+
+@pytest.mark.parametrize("name", ["numpy", "scipy", "avabsorber", "math", "os", "types", "random"])
+def test_a_layout_named_like_a_module_python_imports_is_refused(name):
+    with pytest.raises(LayoutError, match=rf"layout '{name}': it is the name of a module Python imports"):
+        _qc(name=name)
+
+
+@pytest.mark.parametrize("name", ["ｍｓ", "ﬁ", "mſ", "ms​", "K", "K"])
+def test_names_are_ascii_so_nfkc_cannot_merge_them(name):
+    """Python reads identifiers in NFKC (ﬁ is fi, K is K): only ASCII names, which NFKC leaves alone, pass."""
+    if name.isascii():
+        assert _qc(bodies=(Body("s", name, "k"), Body("n", "mn", "kp"))).parameters()[0] == name
+    else:
+        with pytest.raises(LayoutError, match="names must be ASCII identifiers"):
+            _qc(bodies=(Body("s", name, "k"), Body("n", "mn", "kp")))
