@@ -13,6 +13,7 @@ from functools import lru_cache
 from pathlib import Path
 
 import pytest
+import numpy as np
 
 
 class Refused(Exception):
@@ -241,3 +242,38 @@ def _compare_models_unknown():
 
     return compare_layouts(models=("series_inerter",))
 
+
+# --- the Pareto front and nondominated points
+
+
+def _pareto(**kwargs):
+    from helpers import paper_absorber
+
+    from avabsorber.apps.pareto import pareto_front
+
+    return pareto_front("absorber", **({"W": 1.0} | kwargs), **paper_absorber())
+
+
+def _nondominated(points):
+    from avabsorber.apps.pareto import nondominated
+
+    return nondominated(points)
+
+
+CASES += [
+    # numpy's "could not convert string to float: 'abc'"
+    pytest.param(lambda: _pareto(weights="abc"), ValueError, r"weights must be nonnegative and finite, of shape \(M, 3\)",
+                 id="pareto-weights-str"),
+    # a str was read as its characters: "absorber: no output 's'"
+    pytest.param(lambda: _pareto(outputs="sprung_acceleration"), TypeError,
+                 r"outputs must be a sequence of at least two output names of absorber; got str", id="pareto-outputs-str"),
+    # the docstring promised an IntensityMatrix; optimise's "W must be a finite real number" came after the
+    # reference designs were built
+    pytest.param(lambda: _pareto(W=None), TypeError, r"pareto_front: W \(road-velocity intensity, m\^2/s\) is required",
+                 id="pareto-W-none"),
+    # a NaN row was "on the front"; a 1-D array raised numpy's IndexError
+    pytest.param(lambda: _nondominated(np.array([[1.0, 2.0], [np.nan, 1.0]])), ValueError,
+                 r"points must be a finite array of shape \(M, k\); got NaN or inf in row 1", id="nondominated-nan"),
+    pytest.param(lambda: _nondominated(np.array([1.0, 2.0])), ValueError,
+                 r"points must be a finite array of shape \(M, k\); got shape \(2,\)", id="nondominated-1d"),
+]

@@ -3,6 +3,7 @@
 Cheap at import: models and modules are built inside the lambdas.
 """
 
+import functools
 import importlib
 
 import pytest
@@ -364,4 +365,37 @@ CASES = [
     pytest.param(lambda: _classes().Layout(**{**{f: getattr(_qc(), f) for f in ("name", "bodies", "roads", "elements", "outputs")}, "nodes": 3}), ValueError, r"nodes must be a tuple, got int", id="derive-nodes-not-a-tuple"),
     pytest.param(lambda: _series_inerter(b=0.0), ValueError, r"b must be finite and positive \(inertance, kg\); got 0.0", id="derive-gen-series-inerter-zero-b"),
     pytest.param(lambda: _series_inerter(b=1e12), ValueError, r"state_space: the mass matrix M .* is singular or too ill-conditioned.*b = 1000000000000\.0; expected inertances less than about 1e8 times the masses", id="derive-gen-series-inerter-huge-b"),
+]
+
+
+# --- the second derivation route's helpers (derive/lagrange.py)
+
+
+@functools.lru_cache(maxsize=None)
+def _absorber():
+    from avabsorber.derive.layouts.absorber import LAYOUT
+
+    return LAYOUT
+
+
+def _ssl(matrices):
+    from avabsorber.derive.lagrange import state_space_lagrange
+
+    return state_space_lagrange(_absorber(), matrices=matrices)
+
+
+def _of(name):
+    from avabsorber.derive.lagrange import lagrange_matrices
+    from derive_cache import layout
+
+    return lagrange_matrices(layout(name))
+
+
+CASES += [
+    pytest.param(lambda: _ssl(_of("conventional")), ValueError,
+                 r"matrices must be lagrange_matrices\(layout\) of layout 'absorber'.*got shapes \[\(2, 2\)",
+                 id="lagrange-matrices-of-another-layout"),
+    pytest.param(lambda: _ssl(_of("absorber")[:2]), ValueError, r"\(M, F, K\) of shapes \(3, 3\)",
+                 id="lagrange-matrices-missing-K"),
+    pytest.param(lambda: _ssl("MFK"), ValueError, r"got shapes None", id="lagrange-matrices-not-a-tuple"),
 ]

@@ -106,3 +106,21 @@ CASES += [
                  r"batch shapes do not broadcast",
                  id="h2-gradient-batch-mismatch"),
 ]
+
+
+# --- values that do not broadcast, ragged values, sensor noise of another batch shape
+
+
+CASES += [
+    # numpy's "shape mismatch ... arg 3 with shape (2, 2) and arg 4 with shape (3,)" named no value
+    pytest.param(lambda: J(k=np.full((2, 2), 2e4), c=np.full(3, 2801.0)), ValueError,
+                 r"do not broadcast to one batch shape: .*k \(2, 2\), c \(3,\)", id="gradient-values-broadcast"),
+    pytest.param(lambda: var(k=np.full((2, 2), 2e4), c=np.full(3, 2801.0)), ValueError,
+                 r"do not broadcast to one batch shape: .*k \(2, 2\), c \(3,\)", id="variance-values-broadcast"),
+    # numpy's "setting an array element with a sequence ... inhomogeneous shape" named no value
+    pytest.param(lambda: J(k=[2e4, [2e4, 3e4]]), TypeError, r"k must be a real number or an array of them",
+                 id="gradient-ragged-value"),
+    pytest.param(lambda: J(design="lqg", sensors={"sprung_acceleration": np.full(4, 1e-3)}, k=np.full(3, 2e4)),
+                 ValueError, r"J_gradient: the sensor noise intensities must broadcast to the values' batch shape "
+                 r"\(3,\); got sensors\['sprung_acceleration'\] \(4,\)", id="gradient-sensors-broadcast"),
+]

@@ -88,3 +88,24 @@ CASES = [
                               objective="var:tyre_deflection", starts=1),
                  ValueError, "not finite and positive at any start", id="opt-undamped-start"),
 ]
+
+
+# --- the seed of the starts
+
+
+def _optimise(**kwargs):
+    from avabsorber.vehicle.optimisation import optimise
+
+    return optimise("conventional", ["c"], None, "J", maxiter=1, ms=454.5, mn=45.45, k=27625.0, kp=221000.0,
+                    c=2801.0, rho1=5e4, rho2=5e3, **kwargs)
+
+
+CASES += [
+    # numpy's "SeedSequence expects int or sequence of ints" and "expected non-negative integer"
+    pytest.param(lambda: _optimise(starts=3, seed="x"), TypeError, r"seed must be a nonnegative integer or None; got 'x'",
+                 id="optimise-seed-str"),
+    pytest.param(lambda: _optimise(starts=3, seed=-1), ValueError, r"seed must be a nonnegative integer or None; got -1",
+                 id="optimise-seed-negative"),
+    pytest.param(lambda: _optimise(starts=3, seed=1.5), TypeError, r"seed must be a nonnegative integer or None; got 1.5",
+                 id="optimise-seed-float"),
+]
