@@ -12,12 +12,7 @@ import pytest
 import avabsorber as av
 from avabsorber.numerics.lyapunov import NotStableError
 from avabsorber.vehicle import road
-from helpers import TABLE_1, WEIGHTS_ACTIVE, WEIGHTS_PASSIVE, paper_absorber
-
-
-@lru_cache(maxsize=None)
-def active():
-    return av.lqr_design("absorber", **paper_absorber(), **WEIGHTS_ACTIVE)
+from helpers import TABLE_1, WEIGHTS_ACTIVE, WEIGHTS_PASSIVE, paper_absorber, paper_lqr as active
 
 
 @lru_cache(maxsize=None)

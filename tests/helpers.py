@@ -164,3 +164,47 @@ def two_road_model():
 
     mod.state_space, mod.outputs, mod.cost = state_space, outputs, cost
     return av.load_model(mod)
+
+
+# --- designs built on first use (cached), shared by the bad-input tables
+
+
+@lru_cache(maxsize=None)
+def paper_passive():
+    """The paper's passive absorber design."""
+    return av.passive_design("absorber", **paper_absorber(), **WEIGHTS_PASSIVE)
+
+
+@lru_cache(maxsize=None)
+def paper_lqr():
+    """The paper's active (LQR) absorber design."""
+    return av.lqr_design("absorber", **paper_absorber(), **WEIGHTS_ACTIVE)
+
+
+@lru_cache(maxsize=None)
+def paper_passive_pair():
+    """Two passive absorber designs, damping ratios 0.2 and 0.6."""
+    c = av.damping_from_ratio(np.array([0.2, 0.6]), 454.5, 27625.0)
+    return av.passive_design("absorber", **paper_absorber(c), **WEIGHTS_PASSIVE)
+
+
+@lru_cache(maxsize=None)
+def car_design(name="half_car"):
+    """A passive design of a shipped car (half_car by default) at its recorded parameters."""
+    return av.passive_design(name, **base_values(name), **weights(name, False))
+
+
+@lru_cache(maxsize=None)
+def failed_lqg_design():
+    """Two LQG designs of the absorber, member 0 undamped (c = 0, cd = 0, kd tuned to the wheel): it fails."""
+    import warnings
+
+    from avabsorber.vehicle import lqg
+
+    v = dict(paper_absorber(), **WEIGHTS_ACTIVE, cd=0.0)
+    v["kd"] = v["md"] * (v["kp"] + v["k"]) / v["mn"]
+    v["c"] = np.array([0.0, 2801.0])
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return lqg.lqg_design("absorber", {"sprung_acceleration": 1e-4}, 1e-3, errors="nan", **v)
+
