@@ -5,14 +5,14 @@ Usage::
     python benchmarks/gradient.py                 # batches 1 and 10^4
     python benchmarks/gradient.py --batches 1 100
 
-Issue 12's target: the gradient of J with respect to ALL parameters and
+The target: the gradient of J with respect to ALL parameters and
 weights at once costs at most 3x J itself.  Each row times, in the same run,
 J alone as a user computes it (``passive_design`` / ``lqr_design`` then
 ``ClosedLoop.J(W=...)``) and ``J_gradient`` (J and its gradient, every
 parameter and weight), on the paper's absorber and on the full car with
 absorbers, passive and LQR, and prints the ratio gradient / J.  Rows for the
 variances of every output (``rms(W=...)`` against ``variance_gradient``,
-which for LQR also differentiates the gain) follow; the issue sets them no
+which for LQR also differentiates the gain) follow; they have no
 target.  BLAS/OpenMP threads are pinned to 1 (threadpoolctl) for every
 measurement, as ``run.py`` does for small matrices; times are the best of a
 few repeats, on this machine, now.

@@ -1,4 +1,4 @@
-"""Benchmark of the optimiser: the paper's absorber, (kd, cd, c) optimised for J (issue 12's figures).
+"""Benchmark of the optimiser: the paper's absorber, (kd, cd, c) optimised for J, against its time targets.
 
 Usage::
 
@@ -6,8 +6,8 @@ Usage::
     python benchmarks/optimise.py --starts 4     # starts of the first table (default 1)
     python benchmarks/optimise.py --no-old       # without the old driver (its 1000 starts take ~40 s)
 
-First table, one row per problem (passive and active absorber; targets of
-issue 12: passive <= 1 s, active, an LQR design at every step, <= 3 s): ours
+First table, one row per problem (passive and active absorber; time
+targets: passive <= 1 s, active, an LQR design at every step, <= 3 s): ours
 (``avabsorber.vehicle.optimisation``: projected BFGS vectorised across the
 starts, exact gradients), its time, the J reached, the batched evaluations;
 beside it, in the same run and on the same problem (same start, same

@@ -83,7 +83,7 @@ def absorber_parameters(size: int, rng: np.random.Generator) -> dict:
 def section_codegen(args) -> None:
     # 1. `avabsorber derive --check` from a cold interpreter, SymPy import included.
     t = best(lambda: _command("derive", "--check"), repeat=3)
-    row("codegen", "avabsorber derive --check (wall)", "catalogue", t, extra="12 layouts; target <= 8000 ms (issue 10)")
+    row("codegen", "avabsorber derive --check (wall)", "catalogue", t, extra="12 layouts; target <= 8000 ms")
 
     # 2. generated state_space + cost vs a Python loop over sympy.lambdify.
     import sympy as sp
@@ -294,7 +294,7 @@ def _random_stabilisable(n: int, size: int, seed: int = SEED) -> tuple:
 
 
 def section_scaling(args) -> None:
-    """solve_care against SciPy and SLICOT loops as the state size grows (issue 13: >= 3x SciPy at n <= 24)."""
+    """solve_care against SciPy and SLICOT loops as the state size grows (target: >= 3x SciPy at n <= 24)."""
     import scipy.linalg as sl
 
     import avabsorber as av
@@ -405,7 +405,7 @@ def section_reproduce(args) -> None:
 
 
 def section_cars(args) -> None:
-    """Issue 10's figures: derivation of the largest layout, and batched LQR on the full car with absorbers."""
+    """Derivation of the largest layout, and batched LQR on the full car with absorbers."""
     import scipy.linalg as sl
 
     import avabsorber as av

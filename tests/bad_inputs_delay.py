@@ -147,7 +147,7 @@ CASES = [
     pytest.param(lambda: __import__("avabsorber.vehicle.decoupled", fromlist=["x"]).decoupled_half_car(model()),
                  ValueError, "quarter must be a quarter-car model with parameter 'ms' and output 'sprung_acceleration'",
                  id="decoupled-not-a-quarter-car"),
-    # issues 10 and 11 wired in: a design at a speed, and sweeps over speed
+    # a design at a speed, and sweeps over speed
     pytest.param(lambda: at_speed().rms(road=("iso", "C"), V=20.0), ValueError,
                  r"rms: V = 20.0 is not the speed of this design \(.*15.0.* m/s\), which fixes its wheelbase delay",
                  id="wiring-delayed-other-speed"),

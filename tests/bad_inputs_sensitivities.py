@@ -1,4 +1,4 @@
-"""Bad inputs of the generated derivative functions and their Model wrappers (issue 12).
+"""Bad inputs of the generated derivative functions and their Model wrappers.
 
 Cheap at import: models are loaded inside the lambdas.
 """

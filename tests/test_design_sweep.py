@@ -259,7 +259,7 @@ def test_an_lqr_design_with_errors_nan_marks_its_failed_members():
 
 
 def test_rtol_reaches_the_riccati_solver_of_a_design_and_of_a_sweep():
-    """Review: the Riccati error says 'a larger rtol accepts it', but lqr_design and sweep took no rtol."""
+    """The Riccati error says 'a larger rtol accepts it', but lqr_design and sweep take it too."""
     values = dict(paper_absorber(), **WEIGHTS_ACTIVE)
     with pytest.raises(av.RiccatiError, match=r"could not be solved to rtol=1e-30 .* a larger rtol accepts it"):
         av.lqr_design("absorber", rtol=1e-30, **values)
@@ -271,8 +271,8 @@ def test_rtol_reaches_the_riccati_solver_of_a_design_and_of_a_sweep():
 
 
 def test_dask_array_values_are_checked_like_the_others_and_errors_name_grid_indices():
-    """Review: with a Dask value, rho3=True and k='1' were taken as 1.0, k=None was 'got nan', a W of the
-    wrong length gave a Dask chunk error, and a failing point was named by its index inside its block."""
+    """With a Dask value, rho3=True, k='1' and k=None are refused by name, a W of the wrong length too
+    (not a Dask chunk error), and a failing point is named by its grid index, not its index inside its block."""
     da = pytest.importorskip("dask.array")
     p = paper_absorber()
     c = da.from_array(np.array([[2801.0, 2801.0, 0.0, 1000.0]] * 2), chunks=(1, 2))
@@ -300,7 +300,7 @@ def test_dask_array_values_are_checked_like_the_others_and_errors_name_grid_indi
 
 
 def test_an_empty_batch_of_designs_gives_empty_results_everywhere():
-    """Review: an empty batch (a parameter of shape (0,)) gave numpy errors in the designs, J, frequency
+    """An empty batch (a parameter of shape (0,)) gives empty results in the designs, J, the frequency
     response and the step check of simulate_road."""
     from helpers import paper_absorber
 

@@ -67,8 +67,8 @@ def test_displacement_response_of_a_batch():
 
 
 def test_blocks_over_frequencies_give_the_same_response_and_name_the_right_pole(monkeypatch):
-    """Review: memory was bounded over designs only; one design at 10^6 frequencies built its whole
-    (F, n, n) stack at once.  Blocks of frequencies now, with the same result and the same pole error."""
+    """Memory is bounded over frequencies too: one design at 10^6 frequencies is solved in blocks of
+    frequencies, not as one (F, n, n) stack, with the same result and the same pole error."""
     from avabsorber.vehicle import frequency
 
     A = np.array([[0.0, 1.0], [-4.0, -0.5]])

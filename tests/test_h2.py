@@ -117,8 +117,8 @@ def test_a_matrix_intensity_must_be_marked_and_then_is_read_as_one():
     Y = av.output_covariance(A, B, C, road.intensity_matrix(M))
     expected = sl.solve_continuous_lyapunov(A, -B @ M @ B.T)
     np.testing.assert_allclose(Y, expected, rtol=1e-10)
-    # a plain (2, 2) array could be that matrix or four scalar intensities: refused (review: it was read
-    # silently as four scalars, a batch of four systems)
+    # a plain (2, 2) array could be that matrix or four scalar intensities: refused, never read
+    # silently as four scalars (a batch of four systems)
     with pytest.raises(ValueError, match=r"W of shape \(2, 2\) is ambiguous for the 2 disturbances.*intensity_matrix"):
         av.output_covariance(A, B, C, M)
     # along batch axes the systems span too, the same array is four scalar intensities, one per system
@@ -180,8 +180,8 @@ def test_a_given_covariance_in_other_state_units_is_accepted_and_gives_the_same_
 
 
 def test_a_covariance_the_solver_cannot_get_right_is_refused_never_a_negative_cost():
-    """Review: a lightly damped absorber (c = 0, cd = 1e-3) written in badly scaled state and time units
-    gave J = -5.3e10 from a Lyapunov solve that lost positive semidefiniteness (SciPy's too).  Now that
+    """A lightly damped absorber (c = 0, cd = 1e-3) written in badly scaled state and time units
+    can give J = -5.3e10 from a Lyapunov solve that loses positive semidefiniteness (SciPy's does).  That
     member is refused, or NaN with errors='nan', and the others are kept."""
     from helpers import paper_absorber
 

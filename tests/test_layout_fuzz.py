@@ -340,7 +340,7 @@ DEFECTS = {
     "inerter on road": lambda p: {**p, "elements": p["elements"] + (Inerter("eroad", "b0", p["roads"][0].name, "broad"),)},
     "duplicate cost term": lambda p: {**p, "cost": ((p["outputs"][0].name, 1), (p["outputs"][0].name, 1))},
     "unused road": lambda p: {**p, "roads": p["roads"] + (Road("rfree", "hfree", "dfree"),)},
-    # kinds added by the hostile review
+    # elements between roads, module names, names that differ in case only
     "element between roads": _between_roads,
     "hangs from actuator": _hang_from_actuator,
     "self-loop": lambda p: {**p, "elements": p["elements"] + (Spring("eloop", "b0", "b0", "kloop"),)},

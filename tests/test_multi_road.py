@@ -164,8 +164,8 @@ def test_generated_full_car_ties_left_and_right_tracks_and_its_pade_covariance_c
 
 @pytest.mark.parametrize("active", [False, True])
 def test_the_intensity_rule_for_two_disturbances_is_enforced_everywhere(active):
-    """Review: sweep(W=M) with M of shape (2, 2) for a model of two disturbances silently gave a 2 x 2 grid
-    of scalar intensities (J [[0.5, 0], [0, 0.5]]).  Now an ambiguous square W is refused by every entry
+    """sweep(W=M) with M of shape (2, 2) for a model of two disturbances could be read as a 2 x 2 grid
+    of scalar intensities (J [[0.5, 0], [0, 0.5]]).  An ambiguous square W is refused by every entry
     point; intensity_matrix(M) is one matrix, checked against SciPy; scalars along the grid's axes stay."""
     model = two_road_model()
     values = dict(m=10.0, k=1000.0, c=20.0, rho=1e-4)

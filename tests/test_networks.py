@@ -141,7 +141,7 @@ def test_network_realisation_is_minimal(name):
 
 
 def test_the_old_tiny_body_workaround_is_not_minimal():
-    """The issue's workaround (a 1 g body for the node, hung from the damper) leaves a mode at zero."""
+    """The tiny-body workaround (a 1 g body for the node, hung from the damper) leaves a mode at zero."""
     layout = Layout(
         name="tiny", bodies=(Body("s", "ms", "k"), Body("n", "mn", "kp"), Body("t", "mt", "c")),
         roads=(Road("road"),),

@@ -63,8 +63,8 @@ def test_scalar_intensities_broadcast_over_the_sample_shape():
 
 
 def test_an_intensity_matrix_in_other_units_is_accepted_and_a_direct_one_is_checked():
-    """Review: IntensityMatrix(...) built directly skipped every check (a list gave an AttributeError, an
-    indefinite matrix reached the solver); the PSD test was relative to the largest entry (unit-dependent)."""
+    """IntensityMatrix(...) built directly is checked as intensity_matrix is (a list is read, an indefinite
+    matrix refused), and the PSD test is made in units-free coordinates, not relative to the largest entry."""
     M = np.array([[2.0, 0.7], [0.7, 1.0]])
     D = np.diag([1e-6, 1e6])  # the second disturbance in other units
     W = av.intensity_matrix(D @ M @ D)

@@ -1,4 +1,4 @@
-"""The generated partial derivatives of A, B1, B2, C, D, Q, N, R (issue 12).
+"""The generated partial derivatives of A, B1, B2, C, D, Q, N, R.
 
 Two independent routes for every catalogue model at random valid
 parameters: the complex step of the generated base functions (the same

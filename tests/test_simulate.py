@@ -211,8 +211,8 @@ def expected_verdict(error):
 
 @pytest.mark.parametrize("name, active", KINDS)
 def test_the_step_rule_follows_the_variance_error_scipy_computes_for_every_shipped_model(name, active):
-    """Review: the rule h = max|eig(A)| dt with the bound h^2/2 let an active wheel absorber lose 1.2 %
-    silently and 11 % with a warning only.  Now: silent below 1 %, a warning to 10 %, refused above, by
+    """A rule h = max|eig(A)| dt with the bound h^2/2 would let an active wheel absorber lose 1.2 %
+    silently and 11 % with a warning only.  The rule: silent below 1 %, a warning to 10 %, refused above, by
     SciPy's count, at steps chosen to give errors of about 0.3 %, 3 % and 30 %."""
     design = catalogue_designs(name, active)
     fastest = np.abs(np.linalg.eigvals(design.A)).max()
@@ -226,8 +226,8 @@ def test_the_step_rule_follows_the_variance_error_scipy_computes_for_every_shipp
 
 
 def test_the_active_wheel_absorber_that_broke_the_old_rule_now_warns_and_is_refused():
-    """Review: at h just below 0.141 (old rule: silent) the actuator force's variance is 1.2 % low;
-    at h just below 0.447 (old rule: a warning) it is 11 % low."""
+    """At h just below 0.141 (the h^2/2 rule: silent) the actuator force's variance is 1.2 % low;
+    at h just below 0.447 (that rule: a warning) it is 11 % low."""
     values = dict(ms=1077.48, mn=42.519, mw=27.889, k=62805.9, c=9657.85, kp=579058.0, kw=157174.0, cw=1282.2)
     design = av.lqr_design("wheel_absorber", **values, rho1=388.9, rho2=559.5, rho3=3.578e-4)
     fastest = np.abs(np.linalg.eigvals(design.A)).max()
@@ -420,9 +420,9 @@ def test_simulate_lti_reads_fortran_strided_and_read_only_inputs_without_changin
 
 
 def test_an_unexcited_unstable_mode_is_simulated_down_the_default_recursion():
-    """Review16 finding 1 (fixed): the blocked recursion's powers of Phi overflow for a fast unstable mode
-    even where the states stay finite (0 * inf was NaN, and the run was refused as an overflow); it now
-    hands such a run to the step recursion.  A real overflow is still refused by name."""
+    """The blocked recursion's powers of Phi overflow for a fast unstable mode even where the states
+    stay finite (0 * inf would be NaN, and the run refused as an overflow); it hands such a run to the
+    step recursion.  A real overflow is still refused by name."""
     A, B, C = np.diag([10.0, -1.0]), [[0.0], [1.0]], [[0.0, 1.0]]  # mode 1 grows e^10 a step, never excited
     d = np.random.default_rng(1).standard_normal((6000, 1, 1))
     want = _reference(A, B, C, d[:60], 1.0, [0.0, 1.0])[0]
@@ -435,7 +435,7 @@ def test_an_unexcited_unstable_mode_is_simulated_down_the_default_recursion():
 
 
 def test_the_step_recursion_simulates_an_unexcited_unstable_mode(monkeypatch):
-    """The same probe down the step recursion: what the blocked one should give."""
+    """The same case down the step recursion: what the blocked one should give."""
     monkeypatch.setattr(sm, "_BLOCKED_BELOW", 0)
     A, B, C = np.diag([10.0, -1.0]), [[0.0], [1.0]], [[0.0, 1.0]]
     d = np.random.default_rng(1).standard_normal((6000, 1, 1))

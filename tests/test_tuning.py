@@ -38,7 +38,7 @@ def test_damping_ratio_round_trip_and_absorber_mass():
 
 @pytest.mark.parametrize("scale", [1e-150, 1e-20, 1.0, 1e20, 1e150])
 def test_tuning_rules_hold_at_any_representable_scale(scale):
-    """Review: den_hartog(1e300, 1e300, 1e300) was (nan, nan) and c_opt overflowed to inf with only a
+    """No (nan, nan) from den_hartog(1e300, 1e300, 1e300), no c_opt overflowing to inf with only a
     RuntimeWarning.  The rules are homogeneous: masses x s and stiffnesses x t give kd x t, damping x sqrt(s t)."""
     ms, md, k, kp, c = 454.5, 22.725, 27625.0, 221000.0, 2801.0
     kd, cd = av.den_hartog(ms, md, k)

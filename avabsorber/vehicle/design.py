@@ -186,7 +186,7 @@ class ClosedLoop:
         J = _cost(self.output_weights, self.C @ X @ np.swapaxes(self.C, -1, -2))
         return self._finish("ClosedLoop.J", J, outcome, errors, return_outcome)
 
-    # ----------------------------------------------------------------- the measures of issue 11, thin wrappers
+    # ----------------------------------------------------------------- ride measures, thin wrappers
 
     def weighted_rms(self, W=None, output: str = "sprung_acceleration", weighting="Wk", *, road=None, V=None,
                      errors: str | None = None, return_outcome: bool = False):

@@ -17,7 +17,7 @@ The intensity is required (no default of W = 1): ``W=...``, or
 ``road=("iso", "C")`` / ``("paper", "C")`` with the speed ``V`` (a value of the
 grid; :func:`~avabsorber.vehicle.road.road_intensity`).
 
-Several roads tied by the wheelbase delay (issue 10): for a model whose road
+Several roads tied by the wheelbase delay: for a model whose road
 contacts lie at several positions along the car (``ROAD_POSITIONS``: a half or
 full car), ``V=`` ties them (the rear contacts see the front road
 (a + b) / V later, :func:`~avabsorber.vehicle.delay.model_tracks`) and J and
