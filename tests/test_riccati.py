@@ -502,3 +502,27 @@ def test_single_designs_and_batches_give_the_same_verdicts_on_failing_members():
             assert oi.reasons == {(): outcome.reasons[(i,)]} and np.isnan(Pi).all()
         else:
             np.testing.assert_allclose(av.solve_care(*member), P[i], rtol=1e-9)
+
+
+def _zero_cost_plant():
+    """A Hurwitz, non-normal and controllable; Q = 0, N = 0."""
+    A = np.array([[-1.0, 2.0, 0.0], [0.0, -2.0, 1.0], [0.0, 0.0, -3.0]])
+    B = np.array([[0.0], [1.0], [1.0]])
+    return A, B, np.zeros((3, 3)), np.eye(1)
+
+
+def test_zero_state_cost_with_a_hurwitz_plant_gives_the_zero_solution():
+    """Q = 0, N = 0, A Hurwitz: P = 0 solves eq. (15) and A - B R^-1 B^T 0 = A is stable, so it is the answer."""
+    A, B, Q, R = _zero_cost_plant()
+    Ps = sl.solve_continuous_are(A, B, Q, R)
+    assert np.abs(Ps).max() < 1e-12  # SciPy agrees with the closed form
+    P, res = av.solve_care(A, B, Q, R, return_residual=True)  # the single-design (Schur) path
+    np.testing.assert_array_equal(P, np.zeros((3, 3)))
+    assert res == 0.0
+    Pb, resb = av.solve_care(np.stack([A, 2 * A]), B, Q, R, np.zeros((3, 1)), return_residual=True)
+    np.testing.assert_array_equal(Pb, np.zeros((2, 3, 3)))
+    np.testing.assert_array_equal(resb, 0.0)
+    # an unstable plant with the same zero cost: P mirrors the unstable mode (SciPy directly)
+    Au = A + np.diag([0.0, 0.0, 4.0])
+    np.testing.assert_allclose(av.solve_care(Au, B, Q, R), sl.solve_continuous_are(Au, B, Q, R),
+                               rtol=1e-9, atol=1e-12)

@@ -85,10 +85,15 @@ def _natural_scale(A, Q, P, KRK) -> np.ndarray:
 
     Under x -> T x (T diagonal), u -> S u and J -> c J, D Res D is unchanged:
     measuring in these units makes the residual independent of the user's.
+    A uniform factor cancels in every measure taken with d, so d is returned
+    relative to the member's largest term: a member whose terms all vanish
+    (Q = 0, N = 0 and P = 0, the answer when A is Hurwitz) gets d = 1, not
+    1/sqrt(0) (whose products with the zero terms would be NaN).
     """
     den = np.abs(_diagonal(Q)) + 2 * np.vecdot(np.abs(A), np.abs(P), axis=-2) + np.abs(_diagonal(KRK))
-    floor = np.maximum(np.maximum.reduce(den, axis=-1, keepdims=True), np.finfo(float).tiny) * 1e-300
-    return 1.0 / np.sqrt(np.maximum(den, floor))
+    top = np.maximum.reduce(den, axis=-1, keepdims=True)
+    top = np.where(top > 0, top, 1.0)
+    return 1.0 / np.sqrt(np.maximum(den / top, 1e-300))
 
 
 def _diagonal(M: np.ndarray) -> np.ndarray:
