@@ -526,3 +526,42 @@ def test_zero_state_cost_with_a_hurwitz_plant_gives_the_zero_solution():
     Au = A + np.diag([0.0, 0.0, 4.0])
     np.testing.assert_allclose(av.solve_care(Au, B, Q, R), sl.solve_continuous_are(Au, B, Q, R),
                                rtol=1e-9, atol=1e-12)
+
+
+@pytest.mark.parametrize("s", [1e20, 1e-20])
+def test_verdict_and_solution_do_not_change_with_time_state_or_input_units_of_1e20(s):
+    """A fixed stabilisable plant (one unstable mode) in time units s (A, B -> s A, s B: P -> P / s),
+    state units T = diag(s, 1, 1/s) and input units S = diag(s, 1): the same P (transformed) as SciPy on
+    the unscaled problem, single design and batch alike."""
+    A = np.array([[0.0, 1.0, 0.0], [2.0, -1.0, 1.0], [0.0, 0.0, 0.5]])
+    B = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]])
+    Q, R = np.eye(3), np.eye(2)
+    P0 = sl.solve_continuous_are(A, B, Q, R)
+    T, Ti = np.diag([s, 1.0, 1 / s]), np.diag([1 / s, 1.0, s])
+    Si = np.diag([1 / s, 1.0])
+    cases = [((s * A, s * B, Q, R), P0 / s),
+             ((T @ A @ Ti, T @ B, Ti @ Q @ Ti, R), Ti @ P0 @ Ti),
+             ((A, B @ Si, Q, Si @ R @ Si), P0)]
+    for (A2, B2, Q2, R2), expected in cases:
+        for P in (av.solve_care(A2, B2, Q2, R2), av.solve_care(A2[None], B2, Q2, R2)[0]):
+            np.testing.assert_allclose(P, expected, rtol=1e-8, atol=1e-10 * np.abs(expected).max())
+
+
+@pytest.mark.parametrize("s", [1e20, 1e-20])
+def test_the_stabilisability_test_does_not_depend_on_the_size_of_a_against_b(s):
+    """PBH rank of [A - lambda I, B] is that of [(A - lambda I) / a, B / b]: A in other time units (s A)
+    or B in other input units (B / s) stays stabilisable, and an uncontrollable unstable mode stays not."""
+    from avabsorber.numerics._stabilisability import _stabilisable
+    A = np.array([[0.0, 1.0, 0.0], [2.0, -1.0, 1.0], [0.0, 0.0, 0.5]])
+    B = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]])
+    assert _stabilisable(np.stack([A, s * A, A]), np.stack([B, B, B / s])).all()
+    Au = np.diag([1.0, -1.0, -2.0])  # mode 1 unstable, B does not reach it
+    Bu = np.array([[0.0], [1.0], [1.0]])
+    assert not _stabilisable(np.stack([Au, s * Au]), np.stack([Bu, Bu / s])).any()
+    # the solver does not call s A "not stabilisable" (the solution itself is ill-conditioned at s = 1e20)
+    try:
+        av.solve_care(s * A, B, np.eye(3), np.eye(2))
+    except av.NotStabilisableError as error:
+        pytest.fail(f"called not stabilisable: {error}")
+    except av.RiccatiError:
+        pass

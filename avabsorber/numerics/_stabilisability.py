@@ -41,19 +41,30 @@ def _stabilisable(A: np.ndarray, B: np.ndarray, rtol: float = 1e-9) -> np.ndarra
     """PBH test: rank [A - lambda I, B] = n at every eigenvalue with Re >= 0.
 
     Decided on the given (balanced) coordinates by the smallest singular value
-    against ``rtol`` times the largest.
+    of [(A - lambda I) / a, B / b] against ``rtol`` times the largest, with a
+    the size of A (Frobenius norm, or |lambda| if larger) and b_k the norm of
+    input column k.  Dividing the blocks by their own sizes keeps the rank and
+    makes the decision the same when A is measured in other time units or an
+    input in other units (A -> s A, B -> B S): unscaled, A = 1e20 A0 with B of
+    order one had every singular value of the B block below 1e-9 of the
+    largest and was called "not stabilisable".
     """
     n = A.shape[-1]
     lam = np.linalg.eigvals(A)
     ok = np.ones(A.shape[:-2], dtype=bool)
+    size = _fro(A)
+    cols = np.linalg.norm(B, axis=-2)
+    Bs = B / np.where(cols > 0, cols, 1.0)[..., None, :]
     for j in range(n):
         # relative to the mode's own size: a stiff fast mode must not make slow stable ones "marginal"
         unstable = lam[..., j].real >= -1e-12 * np.abs(lam[..., j])
         if not unstable.any():
             continue
+        mu = lam[unstable, j]
+        a = np.maximum(np.maximum(size[unstable], np.abs(mu)), np.finfo(float).tiny)[:, None, None]
         M = np.concatenate(
-            [A[unstable].astype(complex) - lam[unstable, j, None, None] * np.eye(n),
-             B[unstable].astype(complex)], axis=-1)
+            [(A[unstable].astype(complex) - mu[:, None, None] * np.eye(n)) / a,
+             Bs[unstable].astype(complex)], axis=-1)
         s = np.linalg.svd(M, compute_uv=False)
         rank_ok = s[..., -1] > rtol * s[..., 0]
         sub = ok[unstable]
