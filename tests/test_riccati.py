@@ -565,3 +565,19 @@ def test_the_stabilisability_test_does_not_depend_on_the_size_of_a_against_b(s):
         pytest.fail(f"called not stabilisable: {error}")
     except av.RiccatiError:
         pass
+
+
+def test_an_r_with_widely_spread_eigenvalues_is_named_as_the_cause_or_solved_at_a_larger_rtol():
+    """R = diag(1, 1e-14): the message names R's spread (not an imaginary-axis eigenvalue); at rtol = 1e-6 the
+    solution agrees with SciPy, whose own residual is above the default rtol too."""
+    rng = np.random.default_rng(1)
+    A, B = rng.standard_normal((4, 4)), rng.standard_normal((4, 2))
+    Q, R = np.eye(4), np.diag([1.0, 1e-14])
+    Ps = sl.solve_continuous_are(A, B, Q, R)
+    assert av.care_residual(A, B, Q, R, None, Ps) > 1e-10
+    for batch in (False, True):
+        with pytest.raises(av.RiccatiError, match=r"R is near-singular relative to its own scale "
+                                                  r"\(its eigenvalues span a ratio of 1\.0e\+14\)"):
+            av.solve_care(A[None] if batch else A, B, Q, R)
+    P = av.solve_care(A, B, Q, R, rtol=1e-6)
+    np.testing.assert_allclose(P, Ps, rtol=1e-6, atol=1e-8 * np.abs(Ps).max())

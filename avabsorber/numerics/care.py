@@ -272,10 +272,14 @@ _KINDS = (
                    "accepts it", max),
     (RiccatiError, "no stabilising solution of the Riccati equation was found{at}: neither the doubling "
                    "algorithm nor SciPy's Schur method converged to one", None),
+    (RiccatiError, "the Riccati equation could not be solved to rtol={rtol:g}{at}: R is near-singular relative "
+                   "to its own scale (its eigenvalues span a ratio of {detail:.1e}), so B R^-1 B^T is dominated by "
+                   "the cheapest input direction and the rest of the problem is lost in its rounding; weight the "
+                   "inputs more evenly, or a larger rtol accepts it", max),
 )
 # codes (1-based positions in _KINDS) of the checks before solving and of the diagnoses after
 _FINITE, _QSYM, _RSYM, _RPD, _COST = 1, 6, 7, 8, 9
-_DIAGNOSES = dict(zip(("scale", "R", "stabilisable", "axis", "accuracy", "none"), range(10, 16)))
+_DIAGNOSES = dict(zip(("scale", "R", "stabilisable", "axis", "accuracy", "none", "R spread"), range(10, 17)))
 
 
 def _verdicts(code: np.ndarray, detail: np.ndarray, shape: tuple, rtol: float) -> _Verdicts:
@@ -374,6 +378,7 @@ def _care_chunk(A, B, Q, R, N, rtol: float, lqr: bool, small: bool = False) -> t
         sub = (A, B, Q, R, N) if idx.size == b else (A[idx], B[idx], Q[idx], R[idx], N[idx])
         Pm, rm, codes, details = (_solve_small if small else _solve_flat)(*sub, rtol)
         code[idx], detail[idx] = codes, details
+        _blame_spread_R(R, code, detail)
         keep = codes == 0
         P[idx[keep]], res[idx[keep]] = Pm[keep], rm[keep]
     G = None
@@ -381,6 +386,25 @@ def _care_chunk(A, B, Q, R, N, rtol: float, lqr: bool, small: bool = False) -> t
         with np.errstate(invalid="ignore"):
             G = _rsolve(R, _transpose(P @ B + N))
     return P, res, code, detail, G
+
+
+# Ratio of R's largest to smallest eigenvalue above which a member that could not be solved accurately (or whose
+# stability rounding decides) is blamed on R.  Taken on the user's R: the solver works with inputs scaled to a
+# unit diagonal of R, where R = diag(1, 1e-14) is the identity, but the spread is what makes B R^-1 B^T one
+# input direction's and lets the others drown in its rounding.
+_R_SPREAD = 1e10
+
+
+def _blame_spread_R(R, code, detail) -> None:
+    """Re-code the "accuracy" and "axis" failures whose R spreads its eigenvalues beyond ``_R_SPREAD``; in place."""
+    idx = np.flatnonzero((code == _DIAGNOSES["accuracy"]) | (code == _DIAGNOSES["axis"]))
+    if idx.size == 0 or R.shape[-1] == 1:
+        return
+    w = np.linalg.eigvalsh(R[idx])
+    with np.errstate(all="ignore"):
+        spread = w[:, -1] / w[:, 0]
+    hit = spread > _R_SPREAD
+    code[idx[hit]], detail[idx[hit]] = _DIAGNOSES["R spread"], spread[hit]
 
 
 def _run(A, B, Q, R, N, shape: tuple, rtol: float, lqr: bool, workers) -> tuple:
