@@ -78,3 +78,15 @@ def test_blocks_over_frequencies_give_the_same_response_and_name_the_right_pole(
     undamped = np.array([[0.0, 1.0], [-4.0, 0.0]])
     with pytest.raises(ValueError, match=r"pole on the imaginary axis at omega = 2 rad/s .* at batch index 1"):
         av.frequency_response(np.stack([A, undamped]), B, C, omega=w)
+
+
+def test_omega_is_keyword_only_and_the_positional_call_is_refused():
+    """frequency_response(A, B, C, w) would read w as D: refused with the keyword spelled out, and five
+    positional arguments are refused by the signature; with omega= the closed form 1 / (jw + 1)."""
+    A, B, C = np.array([[-1.0]]), np.array([[1.0]]), np.array([[1.0]])
+    w = np.array([0.5])
+    with pytest.raises(TypeError, match=r"takes omega only by keyword: frequency_response\(A, B, C, omega=w\)"):
+        av.frequency_response(A, B, C, w)
+    with pytest.raises(TypeError, match="positional"):
+        av.frequency_response(A, B, C, None, w)
+    np.testing.assert_allclose(av.frequency_response(A, B, C, omega=w)[:, 0, 0], 1 / (1j * w + 1), rtol=1e-14)

@@ -46,7 +46,7 @@ def _pole_error(M: np.ndarray, w: np.ndarray, start: int, shape: tuple) -> Value
     )
 
 
-def frequency_response(A, B=None, C=None, D=None, omega=None) -> np.ndarray:
+def frequency_response(A, B=None, C=None, D=None, *, omega=None) -> np.ndarray:
     """H(jw) = C (jw I - A)^-1 B + D for a batch of systems, or of a closed loop.
 
     ``frequency_response(closed_loop, omega=w)`` is the response of a
@@ -65,7 +65,9 @@ def frequency_response(A, B=None, C=None, D=None, omega=None) -> np.ndarray:
     C : array_like, shape (*S, p, n)
     D : array_like, shape (*S, p, q), optional
     omega : array_like, shape (F,)
-        Angular frequencies [rad/s], finite and nonnegative.
+        Angular frequencies [rad/s], finite and nonnegative; keyword-only
+        (a fourth positional argument is D, so ``frequency_response(A, B,
+        C, w)`` is refused rather than read as D = w).
 
     Returns
     -------
@@ -85,6 +87,10 @@ def frequency_response(A, B=None, C=None, D=None, omega=None) -> np.ndarray:
         if hasattr(loop, "exact") and loop.exact:  # a DelayedClosedLoop: the exact delay
             return loop.frequency_response(omega)
         return frequency_response(loop.A, loop.B1, loop.C, omega=omega)
+    if omega is None and D is not None:
+        raise TypeError("frequency_response takes omega only by keyword: frequency_response(A, B, C, omega=w) or "
+                        "frequency_response(A, B, C, D, omega=w); the fourth positional argument is D, and "
+                        "omega was not given")
     A = _array("A", A, 2)
     n = _square("A", A)
     B = _input_matrix("B", B, n)
