@@ -154,3 +154,17 @@ def test_covariance_cost_does_not_depend_on_extreme_state_units(lightly_damped_a
     np.testing.assert_allclose(J, J_ref, rtol=1e-8)
     # and one member alone gives the same as within the batch
     np.testing.assert_array_equal(av.state_covariance(A[0], B[0]), X[0])
+
+
+def test_a_noise_input_matrix_without_columns_gives_zero_covariance_for_single_designs_and_batches():
+    """B of shape (n, 0): B W B^T = 0, so X = 0 (SciPy's Lyapunov solver on a zero right-hand side agrees);
+    A must still be Hurwitz for a steady state."""
+    A = np.array([[-1.0, 2.0], [0.0, -3.0]])
+    np.testing.assert_array_equal(sl.solve_continuous_lyapunov(A, np.zeros((2, 2))), np.zeros((2, 2)))
+    np.testing.assert_array_equal(av.state_covariance(A, np.zeros((2, 0))), np.zeros((2, 2)))
+    for B, W in [(np.zeros((2, 0)), np.ones(3)), (np.zeros((3, 2, 0)), 1.0)]:
+        X = av.state_covariance(np.stack([A, 2 * A, A]), B, W)
+        assert X.shape == (3, 2, 2)
+        np.testing.assert_array_equal(X, 0.0)
+    with pytest.raises(av.NotStableError, match="A must be Hurwitz"):
+        av.state_covariance(-A, np.zeros((2, 0)))

@@ -234,7 +234,8 @@ def _block(M: np.ndarray, shape: tuple, part: slice) -> np.ndarray:
     """
     core = M.shape[len(shape):]
     if M.flags.c_contiguous:
-        return M.reshape((-1,) + core)[part]
+        # the member count given, not -1: a member of size zero (B of shape (n, 0)) leaves -1 undetermined
+        return M.reshape((int(np.prod(shape, dtype=np.int64)),) + core)[part]
     if not shape:
         return np.ascontiguousarray(M)[None][part]
     idx = np.unravel_index(np.arange(part.start, part.stop), shape)

@@ -336,6 +336,9 @@ def _lyapunov_chunk(A, Q, check: bool) -> tuple:
 
 def _covariance_chunk(A, B, W) -> tuple:
     """One block of :func:`state_covariance`: (X, code) with codes of ``_COVARIANCE`` (0: solved)."""
+    if B.shape[-1] == 0:
+        # no noise input: B W B^T = 0 and X = 0, found (with A's stability checked) as for one silent input
+        B, W = np.zeros(B.shape[:-1] + (1,)), np.zeros(W.shape[:-2] + (1, 1))
     A, B, W = np.ascontiguousarray(A), np.ascontiguousarray(B), np.ascontiguousarray(W)
     code = np.zeros(A.shape[0], dtype=np.int8)
     for k, M in enumerate((A, B, W)):
