@@ -112,3 +112,30 @@ def test_the_default_workers_serve_a_script_without_a_main_guard(tmp_path):
     res = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=120)
     assert res.returncode == 0, res.stderr[-2000:]
     assert res.stdout.strip() == "1"
+
+
+def test_process_pools_are_shut_down_at_exit_without_leaked_semaphores(tmp_path):
+    """workers=2, then workers=3 (the pool replaced), then a call whose member fails while chunks are in
+    flight: the interpreter exits with no resource-tracker warning, and the results equal workers=1's."""
+    import subprocess
+    import sys
+
+    script = tmp_path / "pools.py"
+    script.write_text(
+        "import numpy as np, avabsorber as av\n"
+        "if __name__ == '__main__':\n"
+        "    rng = np.random.default_rng(3)\n"
+        "    A = np.array([[0., 1.], [-1., -1.]]) + 0.1 * rng.standard_normal((4500, 2, 2))\n"
+        "    B = np.array([[0.], [1.]])\n"
+        "    P = av.solve_care(A, B, np.eye(2), np.eye(1), workers=1)\n"
+        "    same = [np.array_equal(P, av.solve_care(A, B, np.eye(2), np.eye(1), workers=w)) for w in (2, 3)]\n"
+        "    A[4000] = np.nan\n"
+        "    try:\n"
+        "        av.solve_care(A, B, np.eye(2), np.eye(1), workers=2)\n"
+        "    except ValueError:\n"
+        "        pass\n"
+        "    print(int(all(same)))\n")
+    res = subprocess.run([sys.executable, "-W", "always", str(script)], capture_output=True, text=True, timeout=120)
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert res.stdout.strip() == "1"
+    assert "leaked" not in res.stderr and "resource_tracker" not in res.stderr, res.stderr[-2000:]

@@ -18,6 +18,7 @@ Two levels:
 
 from __future__ import annotations
 
+import atexit
 import multiprocessing
 import numbers
 import os
@@ -105,7 +106,9 @@ def _processes(count: int) -> ProcessPoolExecutor:
     global _PROCESSES
     if _PROCESSES is None or _PROCESSES._max_workers < count:
         if _PROCESSES is not None:
-            _PROCESSES.shutdown(wait=False)
+            # joined, not abandoned: a pool left running holds its queues' semaphores until the
+            # interpreter exits, which the resource tracker then reports as leaked
+            _PROCESSES.shutdown(wait=True, cancel_futures=True)
         methods = multiprocessing.get_all_start_methods()
         context = multiprocessing.get_context("forkserver" if "forkserver" in methods else "spawn")
         if "forkserver" in methods:
@@ -115,6 +118,16 @@ def _processes(count: int) -> ProcessPoolExecutor:
 
 
 _CHUNK_THREADS: ThreadPoolExecutor | None = None
+
+
+@atexit.register
+def _shutdown() -> None:
+    """Join the pools at interpreter exit, the process pool first (its workers and queues released in order)."""
+    global _PROCESSES, _CHUNK_THREADS, _POOL
+    for pool in (_PROCESSES, _CHUNK_THREADS, _POOL):
+        if pool is not None:
+            pool.shutdown(wait=True, cancel_futures=True)
+    _PROCESSES = _CHUNK_THREADS = _POOL = None
 
 
 def _threads_pool(count: int) -> ThreadPoolExecutor:
@@ -150,6 +163,15 @@ def _map_chunks(task: Callable, inputs: Callable, write: Callable, size: int, wo
     big = min(16 * chunk, max(chunk, -(-share // chunk) * chunk))
     front, back = 0, size
     inflight: dict = {}
+    try:
+        _feed(task, inputs, write, pool, count, chunk, big, front, back, inflight)
+    finally:  # an error in a chunk (or an interrupt): nothing of this call is left queued in the pool
+        for future in inflight:
+            future.cancel()
+
+
+def _feed(task, inputs, write, pool, count, chunk, big, front, back, inflight) -> None:
+    """The loop of :func:`_map_chunks`: the caller works from the front while the pool takes chunks from the back."""
     while front < back or inflight:
         while front < back and len(inflight) < count - 1:
             part = slice(max(front, back - big), back)
