@@ -586,3 +586,30 @@ def test_the_memory_estimate_that_limits_the_starts_bounds_an_evaluations_peak(m
         tracemalloc.stop()
     assert peak <= 256 * module._design_bytes(problem), (peak / 256, module._design_bytes(problem))
     assert module._max_starts(problem) * module._design_bytes(problem) <= module._MEMORY_BUDGET
+
+
+def test_an_optimum_outside_the_default_bounds_is_reported_on_its_bound(classical, capsys):
+    """Warburton's cd (force on the primary, mu = 0.1) is below the default bounds cd0 / 10 .. 10 cd0 when
+    the start cd0 is 30 times it: the start converges on the lower bound of cd, and the result, its
+    message, the summary and the CLI's table say so; kd stays interior."""
+    from avabsorber.apps.cli import _print_optimum
+
+    mu = 0.1
+    fo, zo = warburton("force", mu)
+    kd_opt, cd_opt = _kd_cd(mu, fo, zo)
+    model, noise, output = _noise("force", mu)
+    result = optimise(classical[model], ["kd", "cd"], None, f"var:{output}", noise=noise, starts=1, seed=1,
+                      M=1.0, K=1.0, m=mu, kd=kd_opt, cd=30 * cd_opt)
+    low = result.bounds["cd"][0]
+    assert low == pytest.approx(3 * cd_opt) and cd_opt < low
+    assert result.x[0, 1] == pytest.approx(low, rel=1e-12)
+    assert result.active_bounds == ({"cd": "lower"},)
+    assert "optimum on the lower bound of cd, not an interior optimum" in result.messages[0]
+    assert result.to_dict()["best"]["active_bounds"] == {"cd": "lower"}
+    _print_optimum(result)
+    out = capsys.readouterr().out
+    assert "on the lower bound" in out and "not an interior optimum" in out
+    # an interior optimum has none
+    inner = optimise(classical[model], ["kd", "cd"], None, f"var:{output}", noise=noise, starts=1, seed=1,
+                     M=1.0, K=1.0, m=mu, kd=kd_opt, cd=cd_opt)
+    assert inner.active_bounds == ({},) and "bound" not in inner.messages[0]

@@ -467,7 +467,9 @@ def _print_optimum(result) -> None:
     print(f"{'name':12s} {'start':>14s} {'optimum':>14s}   bounds")
     for j, name in enumerate(result.vary):
         lo, hi = result.bounds[name]
-        print(f"{name:12s} {result.x0[b, j]:14.6g} {result.x[b, j]:14.6g}   [{lo:.4g}, {hi:.4g}]")
+        side = result.active_bounds[b].get(name) if result.active_bounds else None
+        note = f"   on the {side} bound" if side else ""
+        print(f"{name:12s} {result.x0[b, j]:14.6g} {result.x[b, j]:14.6g}   [{lo:.4g}, {hi:.4g}]{note}")
     print(f"{'objective':12s} {result.fun0[b]:14.6g} {result.fun[b]:14.6g}   "
           f"{result.improvement[b]:.3f} % lower")
     converged = int(result.converged.sum())

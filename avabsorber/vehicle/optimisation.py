@@ -126,6 +126,11 @@ class OptimisationResult:
         The values of the parameters and weights that were not varied.
     bounds : dict
         name -> (low, high).
+    active_bounds : tuple of dict, one per start
+        {name: "lower" or "upper"} for the parameters whose optimum ended on a
+        bound (empty where the optimum is interior).  A converged start with
+        an active bound is stationary only within the bounds: its message says
+        "optimum on the bound of ..., not an interior optimum".
     """
 
     model: Model
@@ -143,6 +148,7 @@ class OptimisationResult:
     evaluations: int
     fixed: dict
     bounds: dict = field(default_factory=dict)
+    active_bounds: tuple = ()
 
     @property
     def best(self) -> int:
@@ -172,7 +178,8 @@ class OptimisationResult:
             "vary": list(self.vary), "bounds": {k: list(v) for k, v in self.bounds.items()},
             "best": {"start": b, "optimum": self.optimum, "objective": float(self.fun[b]),
                      "objective_at_start": float(self.fun0[b]), "improvement_percent": float(self.improvement[b]),
-                     "converged": bool(self.converged[b]), "message": self.messages[b]},
+                     "converged": bool(self.converged[b]), "message": self.messages[b],
+                     "active_bounds": dict(self.active_bounds[b]) if self.active_bounds else {}},
             "starts": [{"start": dict(zip(self.vary, map(float, self.x0[i]))),
                         "optimum": dict(zip(self.vary, map(float, self.x[i]))),
                         "objective_at_start": float(self.fun0[i]), "objective": float(self.fun[i]),
@@ -677,6 +684,22 @@ def _verdicts(stop: np.ndarray, pg: np.ndarray, maxiter: int) -> tuple:
     return np.array(converged, dtype=bool), tuple(messages)
 
 
+def _active_bounds(vary: tuple, z: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> dict:
+    """{name: "lower" / "upper"} where the optimiser's coordinate z sits on a bound (the projection puts it there
+    exactly; a relative 1e-12 of the span allows for the round trip through parameter units)."""
+    tol = 1e-12 * (hi - lo)
+    return {name: side for name, zj, l, h, t in zip(vary, z, lo, hi, tol)
+            for side, on in (("lower", zj <= l + t), ("upper", zj >= h - t)) if on}
+
+
+def _bound_note(active: dict) -> str:
+    """The message's note on active bounds ("" for an interior optimum)."""
+    if not active:
+        return ""
+    which = ", ".join(f"the {side} bound of {name}" for name, side in active.items())
+    return f"; optimum on {which}, not an interior optimum (widen bounds to look beyond it)"
+
+
 # --------------------------------------------------------------------------- starts
 
 
@@ -838,10 +861,12 @@ def optimise(model, vary: Sequence, bounds: Mapping | None = None, objective="J"
     messages = ["the design fails at this start (not finite)"] * N
     converged[idx], verdicts = _verdicts(stop, _projected_gradient(z, g, lo, hi), int(maxiter))
     nit[idx] = iterations
+    active = [{} for _ in range(N)]
     for k, i in enumerate(idx):
-        messages[i] = verdicts[k]
+        active[i] = _active_bounds(problem.vary, z[k], lo, hi)
+        messages[i] = verdicts[k] + _bound_note(active[i])
     return OptimisationResult(
         model=problem.model, vary=problem.vary, design=design, objective=problem.texts[0], noise=problem.texts[1],
         x0=X0, x=X, fun0=F0, fun=F, converged=converged, messages=tuple(messages), iterations=nit,
-        evaluations=calls + 1, fixed=dict(problem.fixed), bounds={n: (float(lo), float(hi)) for n, lo, hi in
+        evaluations=calls + 1, fixed=dict(problem.fixed), active_bounds=tuple(active), bounds={n: (float(lo), float(hi)) for n, lo, hi in
                                                               zip(problem.vary, problem.low, problem.high)})
