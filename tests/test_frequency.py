@@ -98,3 +98,15 @@ def test_frequency_response_of_every_shipped_model_matches_python_control(name, 
         expected = system(1j * w)  # (p, q, F)
         scale = np.maximum(np.abs(expected).max(axis=-1, keepdims=True), 1e-300)  # per output
         np.testing.assert_allclose(np.moveaxis(H[i], 0, -1) / scale, expected / scale, atol=1e-10)
+
+
+def test_omega_is_keyword_only_and_the_positional_call_is_refused():
+    """frequency_response(A, B, C, w) would read w as D: refused with the keyword spelled out, and five
+    positional arguments are refused by the signature; with omega= the closed form 1 / (jw + 1)."""
+    A, B, C = np.array([[-1.0]]), np.array([[1.0]]), np.array([[1.0]])
+    w = np.array([0.5])
+    with pytest.raises(TypeError, match=r"takes omega only by keyword: frequency_response\(A, B, C, omega=w\)"):
+        av.frequency_response(A, B, C, w)
+    with pytest.raises(TypeError, match="positional"):
+        av.frequency_response(A, B, C, None, w)
+    np.testing.assert_allclose(av.frequency_response(A, B, C, omega=w)[:, 0, 0], 1 / (1j * w + 1), rtol=1e-14)

@@ -202,3 +202,17 @@ def test_a_lyapunov_equation_that_neither_method_solves_is_a_failure_not_a_zero(
         X, outcome = numerics.solve_lyapunov(A, np.eye(2), errors="nan", return_outcome=True)
     assert outcome.indices == [(1,)] and np.isnan(X[1]).all()
     np.testing.assert_allclose(X[0], np.eye(2) / 2, rtol=1e-12)
+
+
+def test_a_noise_input_matrix_without_columns_gives_zero_covariance_for_single_designs_and_batches():
+    """B of shape (n, 0): B W B^T = 0, so X = 0 (SciPy's Lyapunov solver on a zero right-hand side agrees);
+    A must still be Hurwitz for a steady state."""
+    A = np.array([[-1.0, 2.0], [0.0, -3.0]])
+    np.testing.assert_array_equal(sl.solve_continuous_lyapunov(A, np.zeros((2, 2))), np.zeros((2, 2)))
+    np.testing.assert_array_equal(av.state_covariance(A, np.zeros((2, 0))), np.zeros((2, 2)))
+    for B, W in [(np.zeros((2, 0)), np.ones(3)), (np.zeros((3, 2, 0)), 1.0)]:
+        X = av.state_covariance(np.stack([A, 2 * A, A]), B, W)
+        assert X.shape == (3, 2, 2)
+        np.testing.assert_array_equal(X, 0.0)
+    with pytest.raises(av.NotStableError, match="A must be Hurwitz"):
+        av.state_covariance(-A, np.zeros((2, 0)))

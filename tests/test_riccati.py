@@ -773,3 +773,82 @@ def test_ordinary_designs_skip_the_rounding_test(monkeypatch):
     assert calls == []
     av.solve_care(A, B, Q, R, N)
     assert sum(calls) <= 0.03 * 400
+
+
+def _zero_cost_plant():
+    """A Hurwitz, non-normal and controllable; Q = 0, N = 0."""
+    A = np.array([[-1.0, 2.0, 0.0], [0.0, -2.0, 1.0], [0.0, 0.0, -3.0]])
+    B = np.array([[0.0], [1.0], [1.0]])
+    return A, B, np.zeros((3, 3)), np.eye(1)
+
+
+def test_zero_state_cost_with_a_hurwitz_plant_gives_the_zero_solution():
+    """Q = 0, N = 0, A Hurwitz: P = 0 solves eq. (15) and A - B R^-1 B^T 0 = A is stable, so it is the answer."""
+    A, B, Q, R = _zero_cost_plant()
+    Ps = sl.solve_continuous_are(A, B, Q, R)
+    assert np.abs(Ps).max() < 1e-12  # SciPy agrees with the closed form
+    P, res = av.solve_care(A, B, Q, R, return_residual=True)  # the single-design (Schur) path
+    np.testing.assert_array_equal(P, np.zeros((3, 3)))
+    assert res == 0.0
+    Pb, resb = av.solve_care(np.stack([A, 2 * A]), B, Q, R, np.zeros((3, 1)), return_residual=True)
+    np.testing.assert_array_equal(Pb, np.zeros((2, 3, 3)))
+    np.testing.assert_array_equal(resb, 0.0)
+    # an unstable plant with the same zero cost: P mirrors the unstable mode (SciPy directly)
+    Au = A + np.diag([0.0, 0.0, 4.0])
+    np.testing.assert_allclose(av.solve_care(Au, B, Q, R), sl.solve_continuous_are(Au, B, Q, R),
+                               rtol=1e-9, atol=1e-12)
+
+
+@pytest.mark.parametrize("s", [1e20, 1e-20])
+def test_verdict_and_solution_do_not_change_with_time_state_or_input_units_of_1e20(s):
+    """A fixed stabilisable plant (one unstable mode) in time units s (A, B -> s A, s B: P -> P / s),
+    state units T = diag(s, 1, 1/s) and input units S = diag(s, 1): the same P (transformed) as SciPy on
+    the unscaled problem, single design and batch alike."""
+    A = np.array([[0.0, 1.0, 0.0], [2.0, -1.0, 1.0], [0.0, 0.0, 0.5]])
+    B = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]])
+    Q, R = np.eye(3), np.eye(2)
+    P0 = sl.solve_continuous_are(A, B, Q, R)
+    T, Ti = np.diag([s, 1.0, 1 / s]), np.diag([1 / s, 1.0, s])
+    Si = np.diag([1 / s, 1.0])
+    cases = [((s * A, s * B, Q, R), P0 / s),
+             ((T @ A @ Ti, T @ B, Ti @ Q @ Ti, R), Ti @ P0 @ Ti),
+             ((A, B @ Si, Q, Si @ R @ Si), P0)]
+    for (A2, B2, Q2, R2), expected in cases:
+        for P in (av.solve_care(A2, B2, Q2, R2), av.solve_care(A2[None], B2, Q2, R2)[0]):
+            np.testing.assert_allclose(P, expected, rtol=1e-8, atol=1e-10 * np.abs(expected).max())
+
+
+@pytest.mark.parametrize("s", [1e20, 1e-20])
+def test_the_stabilisability_test_does_not_depend_on_the_size_of_a_against_b(s):
+    """PBH rank of [A - lambda I, B] is that of [(A - lambda I) / a, B / b]: A in other time units (s A)
+    or B in other input units (B / s) stays stabilisable, and an uncontrollable unstable mode stays not."""
+    from avabsorber.numerics._stabilisability import _stabilisable
+    A = np.array([[0.0, 1.0, 0.0], [2.0, -1.0, 1.0], [0.0, 0.0, 0.5]])
+    B = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]])
+    assert _stabilisable(np.stack([A, s * A, A]), np.stack([B, B, B / s])).all()
+    Au = np.diag([1.0, -1.0, -2.0])  # mode 1 unstable, B does not reach it
+    Bu = np.array([[0.0], [1.0], [1.0]])
+    assert not _stabilisable(np.stack([Au, s * Au]), np.stack([Bu, Bu / s])).any()
+    # the solver does not call s A "not stabilisable" (the solution itself is ill-conditioned at s = 1e20)
+    try:
+        av.solve_care(s * A, B, np.eye(3), np.eye(2))
+    except av.NotStabilisableError as error:
+        pytest.fail(f"called not stabilisable: {error}")
+    except av.RiccatiError:
+        pass
+
+
+def test_an_r_with_widely_spread_eigenvalues_is_named_as_the_cause_or_solved_at_a_larger_rtol():
+    """R = diag(1, 1e-14): the message names R's spread (not an imaginary-axis eigenvalue); at rtol = 1e-6 the
+    solution agrees with SciPy, whose own residual is above the default rtol too."""
+    rng = np.random.default_rng(1)
+    A, B = rng.standard_normal((4, 4)), rng.standard_normal((4, 2))
+    Q, R = np.eye(4), np.diag([1.0, 1e-14])
+    Ps = sl.solve_continuous_are(A, B, Q, R)
+    assert av.care_residual(A, B, Q, R, None, Ps) > 1e-10
+    for batch in (False, True):
+        with pytest.raises(av.RiccatiError, match=r"R is near-singular relative to its own scale "
+                                                  r"\(its eigenvalues span a ratio of 1\.0e\+14\)"):
+            av.solve_care(A[None] if batch else A, B, Q, R)
+    P = av.solve_care(A, B, Q, R, rtol=1e-6)
+    np.testing.assert_allclose(P, Ps, rtol=1e-6, atol=1e-8 * np.abs(Ps).max())
