@@ -194,3 +194,39 @@ def test_sine_sweep_frequency_goes_from_start_to_end():
     # a constant frequency is a plain sine
     road = pr.sine_sweep(a, 0.5, 0.5, V, 1e-3, 1.0)
     np.testing.assert_allclose(road.elevation[:, 0], a * np.sin(2 * np.pi * 0.5 * V * road.t), atol=1e-15)
+
+
+_BEYOND_BUDGET = {
+    "iso8608 dt typo": lambda: pr.iso8608_profile("C", 25.0, 1e-9, 1.0),
+    "iso8608 duration": lambda: pr.iso8608_profile("C", 25.0, 1e-3, 1e6),
+    "iso8608 band[0]": lambda: pr.iso8608_profile("C", 25.0, 1e-3, 1.0, band=(1e-9, 2.83)),
+    "bump": lambda: pr.bump(0.05, 0.5, 10.0, 1e-9, 1.0),
+    "pothole": lambda: pr.pothole(0.05, 0.5, 10.0, 1e-3, 1e6),
+    "step": lambda: pr.step(0.05, 10.0, 1e-9, 1.0),
+    "sine sweep": lambda: pr.sine_sweep(0.01, 0.1, 2.0, 10.0, 1e-3, 1e7),
+}
+
+
+@pytest.mark.parametrize("build", list(_BEYOND_BUDGET.values()), ids=list(_BEYOND_BUDGET))
+def test_a_record_beyond_the_memory_budget_is_refused_before_allocating(build):
+    with pytest.raises(ValueError, match=r"(duration / dt|band\[0\]) = .* gives \d.* samples, about [\d.e+]+ GiB "
+                                         r"of working arrays, more than the memory budget of 1 GiB"):
+        build()
+
+
+def test_the_profiles_memory_estimate_bounds_the_measured_peak_and_uses_the_shared_budget(monkeypatch):
+    """The widest builder (four ISO 8608 tracks) stays within its estimate; the budget is the runtime's one."""
+    import tracemalloc
+
+    from avabsorber.numerics import _checks
+
+    samples = 200_000
+    tracemalloc.start()
+    pr.iso8608_profile("C", 25.0, 1e-3, samples * 1e-3, wheelbase=2.5, left_right=True, rng=0)
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    assert peak <= 8 * pr._DOUBLES_PER_SAMPLE * samples
+    monkeypatch.setattr(_checks, "_MEMORY_BUDGET", 8 * pr._DOUBLES_PER_SAMPLE * samples)
+    pr.bump(0.05, 0.5, 10.0, 1e-3, (samples - 2) * 1e-3)  # just within
+    with pytest.raises(ValueError, match=r"memory budget of 0.035\d* GiB"):
+        pr.bump(0.05, 0.5, 10.0, 1e-3, (samples + 2) * 1e-3)

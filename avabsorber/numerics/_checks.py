@@ -12,6 +12,12 @@ import numpy as np
 
 __all__: list = []  # private helpers
 
+# The most working memory one call may ask for.  A mistyped step or length (dt = 1e-9 for 1e-3, a
+# duration of 1e6 s) would otherwise ask the system for tens of gigabytes and get the process killed;
+# it is refused by name instead, before anything is allocated.
+_MEMORY_BUDGET = 2**30
+
+
 
 def _indices(mask: np.ndarray, limit: int = 8) -> str:
     """The batch indices where ``mask`` is true, for messages."""

@@ -57,6 +57,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..numerics._checks import _MEMORY_BUDGET
 from ..numerics.outcome import BatchMemberWarning
 from .gradient import J_gradient, h2_cost_gradient, variance_gradient
 from .model import Model, load_model
@@ -93,9 +94,8 @@ _FLAT_STEPS = 10  # consecutive steps that change F by its rounding only: no pro
 # states, p outputs, V varied: the matrices, their V derivatives, the Lyapunov and Riccati solutions,
 # the gains' derivatives for variances of an LQR loop, the solvers' work; measured up to 0.55 of it
 # for the full car with absorbers, and tests/test_optimise.py checks it bounds the measured peak);
-# the starts of one call must fit _MEMORY_BUDGET.
+# the starts of one call must fit _MEMORY_BUDGET (the runtime's one budget, numerics._checks).
 _BYTES_PER_DESIGN = 8
-_MEMORY_BUDGET = 2**30
 
 
 @dataclass(frozen=True)

@@ -29,6 +29,13 @@ Single events (:func:`bump`, :func:`pothole`, :func:`step`, :func:`sine_sweep`)
     speed; optionally a rear track delayed by the wheelbase.  A smooth
     feature must be resolved by at least 8 samples (``MIN_SAMPLES``), or it
     is refused with the step that would resolve it.
+
+Memory
+    A record must fit the runtime's memory budget (1 GiB, ``_MEMORY_BUDGET``
+    of :mod:`avabsorber.numerics._checks`) at ``_DOUBLES_PER_SAMPLE`` float64
+    working values a sample (of the time grid, or of the ISO 8608 spatial
+    grid when that is longer): a mistyped dt or duration is refused, naming
+    them, before anything is allocated.
 """
 
 from __future__ import annotations
@@ -38,6 +45,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..numerics import _checks
 from ..numerics._checks import _real_option
 from .road import ISO_GD, N0, _generator, _lookup
 
@@ -46,6 +54,11 @@ __all__ = ["RoadInput", "ISO8608_BAND", "MIN_SAMPLES", "iso8608_psd", "iso8608_p
 
 ISO8608_BAND = (0.011, 2.83)  # cycle/m: the band over which ISO 8608 classifies roads
 MIN_SAMPLES = 8  # samples needed over a smooth feature (a bump, an edge, one period of a sweep)
+# The peak of the float64 working arrays a sample needs, an upper estimate: measured with tracemalloc on
+# 1e6 samples, 23.3 for an ISO 8608 profile of four tracks (per grid point: the phases, each track's
+# coefficients, two inverse transforms, the stacked elevation and velocity), 11.1 for an event with a
+# rear track.
+_DOUBLES_PER_SAMPLE = 24
 
 
 @dataclass(frozen=True)
@@ -92,8 +105,18 @@ def _grid(V, dt, duration) -> tuple:
     duration = _real_option("duration", duration)
     if duration < dt:
         raise ValueError(f"duration must be at least one step dt = {dt:g} s; got {duration:g} s")
+    _within_budget(f"duration / dt = {duration:g} s / {dt:g} s", duration / dt + 1,
+                   "check dt and duration (a longer step or a shorter record)")
     T = int(math.floor(duration / dt * (1 + 1e-12))) + 1
     return V, dt, duration, np.arange(T) * dt
+
+
+def _within_budget(what: str, samples: float, fix: str) -> None:
+    """Refuse ``samples`` samples (set by ``what``) whose working arrays would exceed the memory budget."""
+    nbytes = 8.0 * _DOUBLES_PER_SAMPLE * samples
+    if nbytes > _checks._MEMORY_BUDGET:
+        raise ValueError(f"{what} gives {samples:.4g} samples, about {nbytes / 2**30:.3g} GiB of working arrays, "
+                         f"more than the memory budget of {_checks._MEMORY_BUDGET / 2**30:g} GiB; {fix}")
 
 
 def _wheelbase(wheelbase) -> float | None:
@@ -181,6 +204,9 @@ def iso8608_profile(road_class: str, V: float, dt: float, duration: float, *, wa
         raise ValueError(f"band[1] = {hi:g} cycle/m is above the spatial Nyquist frequency 1/(2 V dt) = "
                          f"{1 / (2 * dx):.4g} cycle/m at V = {V:g} m/s and dt = {dt:g} s; use dt <= "
                          f"{1 / (2 * hi * V):.3g} s or a lower band[1]")
+    if 1.0 / lo > V * duration + dx:  # the longest wavelength, not the record, sets the grid
+        _within_budget(f"band[0] = {lo:g} cycle/m (a road of 1/band[0] = {1 / lo:.4g} m) at V dt = {dx:g} m",
+                       1.0 / (lo * dx), "raise band[0] (ISO 8608 starts at 0.011 cycle/m) or dt")
     nx = fft.next_fast_len(int(math.ceil(max(V * duration + dx, 1.0 / lo) / dx)) + 1, real=True)
     dn = 1.0 / (nx * dx)
     k = np.arange(nx // 2 + 1)
