@@ -65,6 +65,12 @@ def _user_files() -> Path:
         (root / name).write_text(json.dumps(data))
     (root / "nan.json").write_text('{"my_car.py": {"ms": NaN}}')
     (root / "broken.json").write_text('{"my_car.py": ')
+    (root / "huge_int.json").write_text('{"my_car.py": {"ms": 1' + "0" * 400 + "}}")
+    (root / "deep.json").write_text("[" * 100_000 + "]" * 100_000)
+    (root / "duplicate.json").write_text('{"my_car.py": {"ms": 400.0, "ms": 450.0}}')
+    (root / "duplicate_model.json").write_text('{"absorber": {}, "absorber": {}}')
+    (root / "large.json").write_text('{"my_car.py": {"ms": 400.0}}' + " " * (2**20))
+    (root / "misspelt.json").write_text(json.dumps({"absorbr": {"ms": 454.5}}))
     return root
 
 
@@ -119,6 +125,30 @@ def _response(**kwargs):
 
 
 CASES = [
+    # --values files that are not a small, regular, flat JSON object
+    pytest.param(lambda: _cli("plot", "absorber", "--values", _u("huge_int.json"), "--out", _folder() / "new"),
+                 Refused, r"exit 2: .*huge_int.json: 'my_car.py': 'ms' must be a finite number; got a number too large",
+                 id="cli-values-400-digit-integer"),
+    pytest.param(lambda: _cli("plot", "absorber", "--values", _u("deep.json"), "--out", _folder() / "new"),
+                 Refused, r"exit 2: .*deep.json: nested too deeply; expected \{model: \{parameter or weight: "
+                 r"number\}\}$", id="cli-values-nested-too-deeply"),
+    pytest.param(lambda: _cli("plot", "absorber", "--values", "/dev/zero", "--out", _folder() / "new"),
+                 Refused, r"exit 2: .*--values /dev/zero: not a regular file \(a device, pipe or socket\)",
+                 id="cli-values-device"),
+    pytest.param(lambda: _cli("plot", "absorber", "--values", _u("large.json"), "--out", _folder() / "new"),
+                 Refused, r"exit 2: .*large.json: 1048604 bytes; a values file must be at most 1024 KiB",
+                 id="cli-values-too-large"),
+    pytest.param(lambda: _resolve([str(_u("my_car.py"))], _u("duplicate.json")), ValueError,
+                 r"duplicate.json: the key 'ms' appears twice in one object", id="values-duplicate-key"),
+    pytest.param(lambda: _resolve(["absorber"], _u("duplicate_model.json")), ValueError,
+                 r"duplicate_model.json: the key 'absorber' appears twice", id="values-duplicate-model"),
+    pytest.param(lambda: _cli("plot", "absorber", "--values", _u("misspelt.json"), "--out", _folder() / "new"),
+                 Refused, r"exit 2: avabsorber plot: --values .*misspelt.json: no entry for the model 'absorber' "
+                 r"\(keyed 'absorber'\); the file's entries are 'absorbr', none of which names it",
+                 id="cli-plot-values-misspelt-entry"),
+    pytest.param(lambda: _cli("optimise", "absorber", "--vary", "c", "--values", _u("misspelt.json")),
+                 Refused, r"exit 2: avabsorber optimise: --values .*no entry for the model 'absorber'",
+                 id="cli-optimise-values-misspelt-entry"),
     pytest.param(lambda: _claim("C99"), KeyError, "claim must be one of C1, .*C13; got 'C99'", id="claim-unknown"),
     pytest.param(lambda: _claim(7), KeyError, "claim must be one of .*got 7", id="claim-by-position"),
     pytest.param(lambda: _claim("C11").threshold("very_much"), KeyError, "claim C11 has no threshold 'very_much'",

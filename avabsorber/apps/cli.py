@@ -95,7 +95,8 @@ entry per model, keyed by the model as given, its file name or its NAME:
 
 Each entry holds every parameter and weight of its model, finite numbers, no
 others; compare refuses an entry naming no model given, plot takes its
-model's entry and leaves the others.  A model of the equal-terms comparison
+model's entry and leaves the others (a file without one is refused).  The
+file is a regular file of at most 1 MiB, no key given twice.  A model of the equal-terms comparison
 ({compared}) without an entry takes its design there (`avabsorber compare`);
 any other model needs an entry; with one, a model is evaluated at exactly
 those values."""

@@ -21,8 +21,11 @@ comparison does not hold) without one is refused with the names it needs.
 ``compare`` evaluates a model of several road contacts whose positions are
 recorded (a half or full car) at its values as it does the cars: with the
 wheelbase delay at the comparison's speed.  For ``compare`` an entry that names no model given is
-refused too (a typo would otherwise be ignored); ``plot`` takes one model's
-entry from a file that may hold several.
+refused too (a typo would otherwise be ignored); ``plot`` and ``optimise``
+take one model's entry from a file that may hold several, and refuse a file
+without an entry for their model (a misspelt key would otherwise leave the
+file unused).  A values file is a regular file of at most
+:data:`MAX_VALUES_BYTES` (1 MiB), and no JSON object in it repeats a key.
 """
 
 from __future__ import annotations
@@ -30,10 +33,11 @@ from __future__ import annotations
 import json
 import math
 import os
+import stat
 from dataclasses import dataclass
 from pathlib import Path
 
-__all__ = ["ValuesError", "ModelSpec", "read_values", "resolve_models"]
+__all__ = ["MAX_VALUES_BYTES", "ValuesError", "ModelSpec", "read_values", "resolve_models"]
 
 
 class ValuesError(ValueError):
@@ -52,23 +56,75 @@ class ModelSpec:
     values: dict | None
 
 
+# A values file holds a few numbers per model: anything larger is not one (a log, a device, a mistake).
+MAX_VALUES_BYTES = 2**20
+
+
 def _reject_constant(name: str):
     raise ValueError(f"{name} is not JSON (strict JSON has no NaN or Infinity)")
 
 
-def read_values(path) -> dict:
-    """The ``--values`` file: ``{model: {name: float}}``, every number finite; a :class:`ValuesError` otherwise."""
-    path = Path(path)
+class _DuplicateKey(ValueError):
+    pass
+
+
+def _unique_object(pairs: list) -> dict:
+    """A JSON object whose keys are distinct (``json`` keeps the last of two silently)."""
+    out = {}
+    for key, value in pairs:
+        if key in out:
+            raise _DuplicateKey(key)
+        out[key] = value
+    return out
+
+
+def _read_text(path: Path) -> str:
+    """The text of a regular file of at most MAX_VALUES_BYTES, read without following it forever."""
     try:
-        text = path.read_text(encoding="utf-8")
+        info = path.stat()
     except FileNotFoundError:
         raise ValuesError(f"--values {path}: no such file") from None
-    except IsADirectoryError:
-        raise ValuesError(f"--values {path}: is a folder, not a JSON file") from None
+    except OSError as exc:
+        raise ValuesError(f"--values {path}: cannot be read ({exc.strerror or exc})") from None
+    if stat.S_ISDIR(info.st_mode):
+        raise ValuesError(f"--values {path}: is a folder, not a JSON file")
+    if not stat.S_ISREG(info.st_mode):  # /dev/zero, a pipe, a socket: could be read forever
+        raise ValuesError(f"--values {path}: not a regular file (a device, pipe or socket); give a JSON file")
+    limit = f"at most {MAX_VALUES_BYTES // 2**10} KiB"
+    if info.st_size > MAX_VALUES_BYTES:
+        raise ValuesError(f"--values {path}: {info.st_size} bytes; a values file must be {limit}")
+    try:
+        with open(path, "rb") as fh:
+            data = fh.read(MAX_VALUES_BYTES + 1)  # the file may grow after stat
+    except OSError as exc:
+        raise ValuesError(f"--values {path}: cannot be read ({exc.strerror or exc})") from None
+    if len(data) > MAX_VALUES_BYTES:
+        raise ValuesError(f"--values {path}: more than {MAX_VALUES_BYTES} bytes; a values file must be {limit}")
+    try:
+        return data.decode("utf-8")
     except UnicodeDecodeError:
         raise ValuesError(f"--values {path}: not a UTF-8 text file") from None
+
+
+def read_values(path) -> dict:
+    """The ``--values`` file: ``{model: {name: float}}``, every number finite; a :class:`ValuesError` otherwise.
+
+    The file must be a regular file of at most :data:`MAX_VALUES_BYTES` (1 MiB) and
+    its objects must not repeat a key.
+    """
+    path = Path(path)
+    text = _read_text(path)
     try:
-        data = json.loads(text, parse_constant=_reject_constant)
+        # Integers are read as floats: a 400-digit one becomes inf (refused below as not finite),
+        # not an OverflowError.
+        data = json.loads(text, parse_constant=_reject_constant, parse_int=float,
+                          object_pairs_hook=_unique_object)
+    except _DuplicateKey as exc:
+        raise ValuesError(f"--values {path}: the key {exc.args[0]!r} appears twice in one object; "
+                          "give each model and each value once") from None
+    except RecursionError:
+        raise ValuesError(f"--values {path}: nested too deeply; expected {{model: {{parameter or weight: "
+                          "number}}") from None
     except ValueError as exc:
         raise ValuesError(f"--values {path}: not valid JSON ({exc})") from None
     if not isinstance(data, dict) or not data:
@@ -82,7 +138,8 @@ def read_values(path) -> dict:
         values = {}
         for name, value in entry.items():
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-                raise ValuesError(f"--values {path}: {model!r}: {name!r} must be a finite number; got {value!r}")
+                shown = repr(value) if not isinstance(value, float) or math.isfinite(value) else "a number too large"
+                raise ValuesError(f"--values {path}: {model!r}: {name!r} must be a finite number; got {shown}")
             values[name] = float(value)
         out[model] = values
     return out
@@ -138,6 +195,11 @@ def resolve_models(given, values_path=None, *, every_entry_used: bool = True) ->
         model = _load(name)
         entry = _entry(name, model, values, values_path)
         used.update(k for k in _keys(name, model) if k in values)
+        if entry is None and values_path is not None and not every_entry_used:
+            # one model taken from a shared file: a file without its entry (a misspelt key) would be ignored
+            raise ValuesError(f"--values {values_path}: no entry for the model {name!r} (keyed "
+                              f"{' or '.join(map(repr, _keys(name, model)))}); the file's entries are "
+                              f"{', '.join(map(repr, values))}, none of which names it")
         if entry is None and name not in compared_models():
             needed = ", ".join(model.parameters + model.weights)
             hint = f"--values {values_path} has no entry for it" if values_path else "give --values FILE.json"
