@@ -16,7 +16,8 @@ differ only in case (``Absorber`` and ``absorber``) would be one file on a
 case-insensitive file system (macOS, Windows), so one run refuses them, and a
 file is not written beside another that differs from it only in case.
 
-Files are written atomically (a temporary file, then :func:`os.replace`) with
+Files are written atomically (a temporary file, named by a hash of the
+file's name so that its length is bounded, then :func:`os.replace`) with
 the mode an ordinary new file gets, ``0o666 & ~umask`` (``mkstemp`` alone
 would leave them 0600, unreadable to other users of a shared install).
 """
@@ -24,6 +25,7 @@ would leave them 0600, unreadable to other users of a shared install).
 from __future__ import annotations
 
 import difflib
+import hashlib
 import importlib
 import importlib.util
 import os
@@ -99,10 +101,79 @@ def _catalogue_imports(module) -> list:
 
 
 def render_layout_files(paths: list) -> list:
-    """Render the user's layout files; every file is rendered before any is written."""
+    """Render the user's layout files; every file is rendered before any is written.
+
+    The files run in a child process (forked where the system can, so SymPy
+    is not imported twice): a layout that ends its process (``os._exit``)
+    cannot end ``derive`` with it, so that is reported as an error naming the
+    file, never a success with nothing written.  A Ctrl-C (or a
+    ``KeyboardInterrupt`` raised by a layout) is a :class:`KeyboardInterrupt`
+    here.  Each layout runs with its own folder first on ``sys.path``, so it
+    can import a helper module beside it; the helper's source is hashed
+    with the layout's (``derive --check`` sees it change).
+    """
+    import multiprocessing
+    import warnings
+
+    paths = [Path(p) for p in paths]
+    context = multiprocessing.get_context("fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn")
+    receive, send = context.Pipe(duplex=False)
+    child = context.Process(target=_render_child, args=(paths, send), daemon=True)
+    with warnings.catch_warnings():  # Python >= 3.12 warns of fork with threads; the child only renders
+        warnings.simplefilter("ignore", DeprecationWarning)
+        child.start()
+    send.close()
+    loading = None
+    try:
+        while True:
+            try:
+                kind, value = receive.recv()
+            except EOFError:  # the child ended without a verdict
+                break
+            if kind == "loading":
+                loading = value
+                continue
+            child.join()
+            if kind == "done":
+                return value
+            if kind == "interrupted":
+                raise KeyboardInterrupt
+            raise value
+    finally:
+        receive.close()
+        if child.is_alive():
+            child.kill()
+        child.join()
+    where = loading if loading is not None else ", ".join(map(str, paths))
+    raise LayoutError(f"{where}: it ended the process (exit status {child.exitcode}) while being loaded, "
+                      "so no module was rendered; a layout file must define LAYOUT and return")
+
+
+def _render_child(paths: list, send) -> None:
+    """The child of :func:`render_layout_files`: render ``paths`` and send the verdict through ``send``."""
+    try:
+        send.send(("done", _render_layouts(paths, lambda path: send.send(("loading", str(path))))))
+    except KeyboardInterrupt:
+        send.send(("interrupted", None))
+    except LayoutError as exc:
+        if isinstance(exc.__context__, KeyboardInterrupt):  # load_layout_file names the file; Ctrl-C is not bad input
+            send.send(("interrupted", None))
+        else:
+            send.send(("error", LayoutError(str(exc))))
+    except BaseException as exc:  # anything else the parent would have raised itself
+        try:
+            send.send(("error", exc))
+        except Exception:  # not picklable: its type and message
+            send.send(("error", RuntimeError(f"{type(exc).__name__}: {exc}")))
+    finally:
+        send.close()
+
+
+def _render_layouts(paths: list, loading) -> list:
     files, seen = [], {}
     for path in paths:
-        layout, source = load_layout_file(path)
+        loading(path)
+        layout, source = _load_beside(path)
         key = layout.name.casefold()
         if key in seen:
             other, where = seen[key]
@@ -114,6 +185,35 @@ def render_layout_files(paths: list) -> list:
         except LayoutError as exc:
             raise LayoutError(f"{path}: {exc}") from None
     return files
+
+
+def _load_beside(path: Path) -> tuple:
+    """:func:`load_layout_file` with the layout's folder first on ``sys.path``; both restored after.
+
+    Returns ``(LAYOUT, source)``, the source followed by that of every module
+    the layout imported from its folder (a helper's change changes the hash).
+    Those modules leave ``sys.modules`` again, so the next layout's helper of
+    the same name is its own.
+    """
+    import sys
+
+    folder = str(Path(path).resolve().parent)
+    saved_path, before = list(sys.path), set(sys.modules)
+    sys.path.insert(0, folder)
+    try:
+        layout, source = load_layout_file(path)
+        helpers = sorted((name, module) for name, module in sys.modules.items() if name not in before)
+        for name, module in helpers:
+            file = getattr(module, "__file__", None)
+            if file and Path(file).resolve().is_relative_to(folder):
+                source += b"\0" + name.encode() + b"\0" + Path(file).read_bytes()
+    finally:
+        sys.path[:] = saved_path
+        for name in set(sys.modules) - before:
+            file = getattr(sys.modules[name], "__file__", None)
+            if file and Path(file).resolve().is_relative_to(folder):
+                del sys.modules[name]
+    return layout, source
 
 
 def _read(path: Path) -> str | None:
@@ -252,7 +352,9 @@ def _file_mode() -> int:
 
 
 def _write_atomic(path: Path, text: str) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    # Named by a hash of the name, not the name: any name that fits the file system fits its temporary file.
+    digest = hashlib.sha256(path.name.encode("utf-8", "surrogateescape")).hexdigest()[:16]
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".avabsorber-{digest}.", suffix=".tmp")
     try:
         os.chmod(tmp, _file_mode())
         with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as fh:

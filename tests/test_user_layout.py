@@ -135,7 +135,8 @@ def derive_in_process(capsys, *args):
 @pytest.mark.parametrize("source, match", [
     ("import sys\nsys.exit(0)\n", r"mine\.py: it called exit \(0\)"),
     ("raise SystemExit\n", r"mine\.py: it called exit"),
-    ("raise KeyboardInterrupt\n", r"mine\.py: interrupted while being loaded"),
+    ("import os\nos._exit(0)\n", r"mine\.py: it ended the process \(exit status 0\) while being loaded"),
+    ("import os\nos._exit(3)\n", r"mine\.py: it ended the process \(exit status 3\)"),
     ("raise GeneratorExit('x')\n", r"mine\.py: GeneratorExit"),
 ])
 def test_a_layout_that_exits_is_a_layout_error(tmp_path, capsys, source, match):
@@ -210,3 +211,64 @@ def test_load_model_checks_every_route(tmp_path, monkeypatch):
     monkeypatch.setattr(model_module, "_catalogue_file", lambda name: truncated)
     with pytest.raises(ValueError, match=r"model 'absorber' .*edited by hand or truncated"):
         av.load_model("absorber")
+
+
+@pytest.mark.parametrize("source", [
+    "raise KeyboardInterrupt\n",
+    "import os, signal, time\nos.kill(os.getpid(), signal.SIGINT)\ntime.sleep(5)\n",
+], ids=["raised", "signalled"])
+def test_a_layout_interrupted_while_it_runs_exits_130(tmp_path, capsys, source):
+    path = tmp_path / "mine.py"
+    path.write_text(source)
+    code, _, err = derive_in_process(capsys, path, "--out", tmp_path / "out")
+    assert code == 130 and "interrupted" in err, err
+    assert not (tmp_path / "out").exists()
+
+
+def test_ctrl_c_in_the_terminal_while_a_layout_runs_exits_130(tmp_path):
+    """Ctrl-C signals the whole foreground process group: derive and the child loading the layout."""
+    import signal
+    import subprocess
+
+    path = tmp_path / "mine.py"
+    path.write_text("import os, signal, time\nos.killpg(os.getpgid(0), signal.SIGINT)\ntime.sleep(30)\n")
+    res = subprocess.run([sys.executable, "-m", "avabsorber", "derive", str(path), "--out", str(tmp_path / "out")],
+                         capture_output=True, text=True, timeout=120, start_new_session=True)
+    assert res.returncode == 130, res.stderr
+    assert "interrupted" in res.stderr and "Traceback" not in res.stderr
+    assert not (tmp_path / "out").exists()
+    assert signal.SIGINT == 2  # the status is 128 + SIGINT, as shells report it
+
+
+def test_a_layout_imports_a_helper_module_beside_it(tmp_path, capsys):
+    """The layout's folder is on sys.path while it loads (and only then); the helper is part of its inputs."""
+    parts, body = TINY.split("LAYOUT = ", 1)
+    for folder, spring in (("a", "'k'"), ("b", "'kb'")):
+        (tmp_path / folder).mkdir()
+        (tmp_path / folder / "mylib.py").write_text(f"SPRING = {spring}\n")
+        (tmp_path / folder / f"tiny_{folder}.py").write_text(
+            parts + "from mylib import SPRING\nLAYOUT = " + body.replace("'tiny'", f"'tiny_{folder}'")
+            .replace("Spring('k', 's', 'road', 'k')", "Spring('k', 's', 'road', SPRING)"))
+    saved = list(sys.path)
+    out = tmp_path / "out"
+    code, _, err = derive_in_process(capsys, tmp_path / "a" / "tiny_a.py", tmp_path / "b" / "tiny_b.py", "--out", out)
+    assert code == 0, err
+    assert sys.path == saved and "mylib" not in sys.modules
+    # each layout got the helper beside it, not the first one imported
+    assert av.load_model(out / "tiny_a.py").parameters == ("ms", "k")
+    assert av.load_model(out / "tiny_b.py").parameters == ("ms", "kb")
+    code, _, err = derive_in_process(capsys, tmp_path / "a" / "tiny_a.py", "--out", out, "--check")
+    assert code == 0, err
+    (tmp_path / "a" / "mylib.py").write_text("SPRING = 'k'  # the same spring, another file\n")
+    code, _, err = derive_in_process(capsys, tmp_path / "a" / "tiny_a.py", "--out", out, "--check")
+    assert code == 1 and "tiny_a.py" in err
+
+
+def test_a_layout_name_of_240_characters_is_written(tmp_path, capsys):
+    """Temporary files are named by a hash, so any layout name whose module name the system allows works."""
+    name = "t" * 240
+    path = tmp_path / "long.py"
+    path.write_text(TINY.replace("'tiny'", repr(name)))
+    code, _, err = derive_in_process(capsys, path, "--out", tmp_path / "out")
+    assert code == 0, err
+    assert [p.name for p in (tmp_path / "out").iterdir()] == [f"{name}.py"]
