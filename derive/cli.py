@@ -11,6 +11,8 @@ import sys
 import time
 from pathlib import Path
 
+from avabsorber.apps.cli import out_folder
+
 __all__ = ["register", "run"]
 
 
@@ -22,11 +24,15 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description=(
             "Derive the equations of motion, state space, outputs and cost of each layout "
             "with SymPy and render its numpy module. Without LAYOUT files, regenerates "
-            "the shipped catalogue into the avabsorber.generated package."
+            "the shipped catalogue into the avabsorber.generated package (or --out: a new or "
+            "empty folder, or one that holds the catalogue already; never a folder of your own "
+            "models, which a forgotten LAYOUT would otherwise overwrite)."
         ),
     )
     p.add_argument("layouts", nargs="*", metavar="LAYOUT", help="layout files (Python, defining LAYOUT)")
-    p.add_argument("--out", type=Path, help="output folder (required with LAYOUT files)")
+    p.add_argument("--out", type=out_folder,
+                   help="output folder (required with LAYOUT files; without them: the package's generated "
+                        "folder by default, or a new or empty folder, or one that holds the catalogue)")
     p.add_argument("--check", action="store_true",
                    help="render in memory and fail with a diff if the output folder is stale (writes nothing)")
     p.add_argument("--force", action="store_true",
@@ -64,6 +70,10 @@ def _run(args: argparse.Namespace) -> int:
                 return 2
             files, out, complete = render_layout_files(args.layouts), args.out, False
         else:
+            refusal = _not_for_the_catalogue(args.out)
+            if refusal:
+                print(f"avabsorber derive: {refusal}", file=sys.stderr)
+                return 2
             files, out, complete = render_catalogue(), args.out or GENERATED_DIR, True
     except LayoutError as exc:
         print(f"avabsorber derive: layout error: {exc}", file=sys.stderr)
@@ -95,6 +105,29 @@ def _run(args: argparse.Namespace) -> int:
     print(f"{len(report.written)} written, {len(report.unchanged)} unchanged "
           f"({time.perf_counter() - start:.2f} s)")
     return 0
+
+
+def _not_for_the_catalogue(out: Path | None) -> str | None:
+    """Why the shipped catalogue must not be regenerated into ``out`` (no LAYOUT files given), or None.
+
+    The catalogue goes into the package's generated folder (no ``--out``), a
+    folder that does not exist yet or is empty, or one that already holds it
+    (its generated ``__init__.py``).  Any other folder is most likely the
+    user's own models with the layout file forgotten: regenerating would add
+    the catalogue there, and ``--force`` would remove their models.
+    """
+    from .regenerate import GENERATED_DIR, _is_generated
+
+    if out is None or not out.is_dir() or out.resolve() == GENERATED_DIR.resolve():
+        return None
+    present = sorted(p.name for p in out.iterdir())
+    if not present or _is_generated(out / "__init__.py"):
+        return None
+    shown = ", ".join(present[:5]) + (", ..." if len(present) > 5 else "")
+    return (f"no LAYOUT files given, so this would regenerate the shipped catalogue into {out}, which holds "
+            f"other files ({shown}), not the catalogue; did you forget the layout file? "
+            f"`avabsorber derive LAYOUT.py --out {out}` (the catalogue goes into the package's generated "
+            "folder without --out, or into a new or empty folder)")
 
 
 def _hint(args: argparse.Namespace, report) -> str:

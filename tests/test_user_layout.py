@@ -272,3 +272,28 @@ def test_a_layout_name_of_240_characters_is_written(tmp_path, capsys):
     code, _, err = derive_in_process(capsys, path, "--out", tmp_path / "out")
     assert code == 0, err
     assert [p.name for p in (tmp_path / "out").iterdir()] == [f"{name}.py"]
+
+
+def test_derive_without_the_layout_file_refuses_a_folder_of_user_models(tmp_path, capsys):
+    """A forgotten LAYOUT would regenerate the catalogue into the user's folder (and --force remove their models)."""
+    layout = tmp_path / "tiny.py"
+    layout.write_text(TINY)
+    mine = tmp_path / "mine"
+    assert derive_in_process(capsys, layout, "--out", mine)[0] == 0
+    before = {p.name: p.read_bytes() for p in mine.iterdir()}
+    for extra in ((), ("--force",), ("--check",)):
+        code, out, err = derive_in_process(capsys, "--out", mine, *extra)
+        assert code == 2, err
+        assert re.search(r"no LAYOUT files given, so this would regenerate the shipped catalogue into .*mine, which "
+                         r"holds other files \(tiny\.py\), not the catalogue; did you forget the layout file\? "
+                         r"`avabsorber derive LAYOUT\.py --out .*mine`", err), err
+        assert {p.name: p.read_bytes() for p in mine.iterdir()} == before
+
+
+@pytest.mark.parametrize("layouts", [(), ("tiny.py",)], ids=["catalogue", "layout"])
+def test_derive_refuses_an_empty_out(tmp_path, capsys, monkeypatch, layouts):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "tiny.py").write_text(TINY)
+    code, _, err = derive_in_process(capsys, *layouts, "--out", "")
+    assert code == 2 and "--out: must name a folder; got ''" in err, err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["tiny.py"]

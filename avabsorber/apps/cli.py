@@ -21,7 +21,7 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
-__all__ = ["EXIT_OK", "EXIT_FAILURE", "EXIT_USAGE", "EXIT_INTERRUPTED", "main", "build_parser"]
+__all__ = ["EXIT_OK", "EXIT_FAILURE", "EXIT_USAGE", "EXIT_INTERRUPTED", "main", "build_parser", "out_folder"]
 
 EXIT_OK = 0
 EXIT_FAILURE = 1
@@ -59,8 +59,11 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _out_folder(text: str) -> Path:
-    """--out: a non-empty path (an empty one would silently mean the current folder)."""
+def out_folder(text: str) -> Path:
+    """An argparse type for --out: a non-empty path (an empty one would silently mean the current folder).
+
+    Every command's --out takes it, ``derive``'s (a plug-in) included.
+    """
     if not text.strip():
         raise argparse.ArgumentTypeError(f"must name a folder; got {text!r}")
     return Path(text)
@@ -78,7 +81,7 @@ def _add_results_command(sub, name: str, help: str, description: str, func):
     """A sub-command that writes results into --out (refusing to overwrite without --force)."""
     p = sub.add_parser(name, help=help, description=_wrapped(description), epilog=_EPILOG,
                        formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--out", type=_out_folder, default=Path("results"), help="output folder (default ./results)")
+    p.add_argument("--out", type=out_folder, default=Path("results"), help="output folder (default ./results)")
     p.add_argument("--force", action="store_true", help="overwrite results already in the folder")
     p.set_defaults(func=func)
     return p
