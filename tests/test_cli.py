@@ -8,6 +8,7 @@ the test if called, so that "fails before computing" is checked, not timed.
 import json
 import os
 import stat
+import sys
 from importlib.metadata import version
 
 import pytest
@@ -17,7 +18,7 @@ from avabsorber.apps import cli
 from avabsorber.apps.compare import OUTPUT_FILES
 from avabsorber.apps.figures import FIGURES
 from avabsorber.apps.paper import reproduce as reproduce_module
-from conftest import call_main
+from conftest import call_main, run_cli
 
 # One worker computes the session's reproduction for both files (pytest-xdist --dist loadgroup).
 pytestmark = pytest.mark.xdist_group("reproduction")
@@ -289,3 +290,73 @@ def test_ctrl_c_during_plot_leaves_no_results_folder(tmp_path, monkeypatch):
     code, _, err = call_main("plot", "conventional", "--out", tmp_path / "new")
     assert code == cli.EXIT_INTERRUPTED and "is as it was" in err
     assert not (tmp_path / "new").exists() and list(tmp_path.iterdir()) == []
+
+
+_HOLD_RESULTS = """
+import pathlib, sys
+from avabsorber.apps.results import results_folder
+
+with results_folder(pathlib.Path(sys.argv[1]), ["report.json"]) as staging:
+    (staging / "report.json").write_text("first run")
+    print("writing", flush=True)
+    sys.stdin.readline()
+"""
+
+
+def _holder(out):
+    """A second process inside results_folder(out), until told to finish (a line on its stdin)."""
+    import subprocess
+
+    holder = subprocess.Popen([sys.executable, "-c", _HOLD_RESULTS, str(out)], stdin=subprocess.PIPE,
+                              stdout=subprocess.PIPE, text=True)
+    assert holder.stdout.readline().strip() == "writing"
+    return holder
+
+
+def test_a_second_run_into_a_folder_being_written_is_refused_at_once(tmp_path):
+    from avabsorber.apps.results import LOCK_NAME
+
+    out = tmp_path / "results"
+    holder = _holder(out)
+    try:
+        res = run_cli("reproduce", "--out", out)
+        assert res.returncode == 1, res.stderr
+        assert (f"avabsorber reproduce: --out {out} is being written by another avabsorber run (process "
+                f"{holder.pid}, which holds {out / LOCK_NAME}); wait for it to finish or give another --out"
+                in res.stderr), res.stderr
+        assert "[" not in res.stdout  # refused before computing anything
+    finally:
+        holder.communicate("\n", timeout=60)
+    assert holder.returncode == 0
+    assert (out / "report.json").read_text() == "first run"
+    assert sorted(p.name for p in out.iterdir()) == ["report.json"]  # no lock, no staging left
+
+
+def test_a_run_killed_while_writing_leaves_no_lock_behind(tmp_path):
+    import signal
+
+    from avabsorber.apps.results import ResultsBusyError, results_folder
+
+    out = tmp_path / "results"
+    holder = _holder(out)
+    with pytest.raises(ResultsBusyError, match=f"process {holder.pid}"):
+        with results_folder(out, ["report.json"]):
+            pass
+    holder.send_signal(signal.SIGKILL)
+    holder.wait(timeout=60)
+    with results_folder(out, ["report.json"], force=True) as staging:
+        (staging / "report.json").write_text("second run")
+    assert (out / "report.json").read_text() == "second run"
+
+
+def test_a_failed_run_leaves_no_folder_it_created(tmp_path):
+    from avabsorber.apps.results import results_folder
+
+    out = tmp_path / "new" / "results"
+    with pytest.raises(RuntimeError, match="computation failed"):
+        with results_folder(out, ["report.json"]):
+            raise RuntimeError("computation failed")
+    assert not out.exists()
+    with results_folder(out, ["report.json"]) as staging:  # nor a lock that blocks the next run
+        (staging / "report.json").write_text("x")
+    assert sorted(p.name for p in out.iterdir()) == ["report.json"]
