@@ -297,3 +297,40 @@ def test_derive_refuses_an_empty_out(tmp_path, capsys, monkeypatch, layouts):
     code, _, err = derive_in_process(capsys, *layouts, "--out", "")
     assert code == 2 and "--out: must name a folder; got ''" in err, err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["tiny.py"]
+
+
+def test_a_crlf_copy_of_a_shipped_model_loads_and_is_the_same_model(tmp_path):
+    """A Windows checkout (every line end CRLF) holds the same code; its hashes are read with LF line ends."""
+    import numpy as np
+
+    from avabsorber.vehicle.model import _catalogue_file
+
+    lf = _catalogue_file("absorber").read_bytes()
+    assert b"\r" not in lf
+    crlf = tmp_path / "absorber.py"
+    crlf.write_bytes(lf.replace(b"\n", b"\r\n"))
+    model, shipped = av.load_model(crlf), av.load_model("absorber")
+    p = dict(ms=454.5, mn=45.45, md=22.725, k=27625.0, c=2801.0, kp=221000.0, kd=1272.3, cd=95.2)
+    for ours, theirs in zip(model.state_space(**p), shipped.state_space(**p)):
+        np.testing.assert_array_equal(ours, theirs)
+    # an edit is still an edit, whatever the line ends
+    crlf.write_bytes(lf.replace(b"_A[0, 1] = 1", b"_A[0, 1] = 2").replace(b"\n", b"\r\n"))
+    with pytest.raises(ValueError, match="edited by hand"):
+        av.load_model(crlf)
+    # and a lone carriage return in the header (a statement Python would run) is no header
+    crlf.write_bytes(lf.replace(b"\n", b"\rimport os\n", 3))
+    with pytest.raises(ValueError, match="no valid header"):
+        av.load_model(crlf)
+
+
+def test_generated_files_and_their_hashed_inputs_are_checked_out_with_lf():
+    import shutil
+    import subprocess
+
+    if not (ROOT / ".git").exists() or shutil.which("git") is None:
+        pytest.skip("not a git checkout")
+    paths = ["generated/absorber.py", "generated/__init__.py", "derive/templates/model.py.j2",
+             "derive/layouts/absorber.py", "derive/codegen.py"]
+    res = subprocess.run(["git", "-C", str(ROOT), "check-attr", "eol", "--", *paths], capture_output=True,
+                         text=True, check=True)
+    assert res.stdout.splitlines() == [f"{p}: eol: lf" for p in paths]
