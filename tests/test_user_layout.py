@@ -135,7 +135,8 @@ def derive_in_process(capsys, *args):
 @pytest.mark.parametrize("source, match", [
     ("import sys\nsys.exit(0)\n", r"mine\.py: it called exit \(0\)"),
     ("raise SystemExit\n", r"mine\.py: it called exit"),
-    ("raise KeyboardInterrupt\n", r"mine\.py: interrupted while being loaded"),
+    ("import os\nos._exit(0)\n", r"mine\.py: it ended the process \(exit status 0\) while being loaded"),
+    ("import os\nos._exit(3)\n", r"mine\.py: it ended the process \(exit status 3\)"),
     ("raise GeneratorExit('x')\n", r"mine\.py: GeneratorExit"),
 ])
 def test_a_layout_that_exits_is_a_layout_error(tmp_path, capsys, source, match):
@@ -210,3 +211,126 @@ def test_load_model_checks_every_route(tmp_path, monkeypatch):
     monkeypatch.setattr(model_module, "_catalogue_file", lambda name: truncated)
     with pytest.raises(ValueError, match=r"model 'absorber' .*edited by hand or truncated"):
         av.load_model("absorber")
+
+
+@pytest.mark.parametrize("source", [
+    "raise KeyboardInterrupt\n",
+    "import os, signal, time\nos.kill(os.getpid(), signal.SIGINT)\ntime.sleep(5)\n",
+], ids=["raised", "signalled"])
+def test_a_layout_interrupted_while_it_runs_exits_130(tmp_path, capsys, source):
+    path = tmp_path / "mine.py"
+    path.write_text(source)
+    code, _, err = derive_in_process(capsys, path, "--out", tmp_path / "out")
+    assert code == 130 and "interrupted" in err, err
+    assert not (tmp_path / "out").exists()
+
+
+def test_ctrl_c_in_the_terminal_while_a_layout_runs_exits_130(tmp_path):
+    """Ctrl-C signals the whole foreground process group: derive and the child loading the layout."""
+    import signal
+    import subprocess
+
+    path = tmp_path / "mine.py"
+    path.write_text("import os, signal, time\nos.killpg(os.getpgid(0), signal.SIGINT)\ntime.sleep(30)\n")
+    res = subprocess.run([sys.executable, "-m", "avabsorber", "derive", str(path), "--out", str(tmp_path / "out")],
+                         capture_output=True, text=True, timeout=120, start_new_session=True)
+    assert res.returncode == 130, res.stderr
+    assert "interrupted" in res.stderr and "Traceback" not in res.stderr
+    assert not (tmp_path / "out").exists()
+    assert signal.SIGINT == 2  # the status is 128 + SIGINT, as shells report it
+
+
+def test_a_layout_imports_a_helper_module_beside_it(tmp_path, capsys):
+    """The layout's folder is on sys.path while it loads (and only then); the helper is part of its inputs."""
+    parts, body = TINY.split("LAYOUT = ", 1)
+    for folder, spring in (("a", "'k'"), ("b", "'kb'")):
+        (tmp_path / folder).mkdir()
+        (tmp_path / folder / "mylib.py").write_text(f"SPRING = {spring}\n")
+        (tmp_path / folder / f"tiny_{folder}.py").write_text(
+            parts + "from mylib import SPRING\nLAYOUT = " + body.replace("'tiny'", f"'tiny_{folder}'")
+            .replace("Spring('k', 's', 'road', 'k')", "Spring('k', 's', 'road', SPRING)"))
+    saved = list(sys.path)
+    out = tmp_path / "out"
+    code, _, err = derive_in_process(capsys, tmp_path / "a" / "tiny_a.py", tmp_path / "b" / "tiny_b.py", "--out", out)
+    assert code == 0, err
+    assert sys.path == saved and "mylib" not in sys.modules
+    # each layout got the helper beside it, not the first one imported
+    assert av.load_model(out / "tiny_a.py").parameters == ("ms", "k")
+    assert av.load_model(out / "tiny_b.py").parameters == ("ms", "kb")
+    code, _, err = derive_in_process(capsys, tmp_path / "a" / "tiny_a.py", "--out", out, "--check")
+    assert code == 0, err
+    (tmp_path / "a" / "mylib.py").write_text("SPRING = 'k'  # the same spring, another file\n")
+    code, _, err = derive_in_process(capsys, tmp_path / "a" / "tiny_a.py", "--out", out, "--check")
+    assert code == 1 and "tiny_a.py" in err
+
+
+def test_a_layout_name_of_240_characters_is_written(tmp_path, capsys):
+    """Temporary files are named by a hash, so any layout name whose module name the system allows works."""
+    name = "t" * 240
+    path = tmp_path / "long.py"
+    path.write_text(TINY.replace("'tiny'", repr(name)))
+    code, _, err = derive_in_process(capsys, path, "--out", tmp_path / "out")
+    assert code == 0, err
+    assert [p.name for p in (tmp_path / "out").iterdir()] == [f"{name}.py"]
+
+
+def test_derive_without_the_layout_file_refuses_a_folder_of_user_models(tmp_path, capsys):
+    """A forgotten LAYOUT would regenerate the catalogue into the user's folder (and --force remove their models)."""
+    layout = tmp_path / "tiny.py"
+    layout.write_text(TINY)
+    mine = tmp_path / "mine"
+    assert derive_in_process(capsys, layout, "--out", mine)[0] == 0
+    before = {p.name: p.read_bytes() for p in mine.iterdir()}
+    for extra in ((), ("--force",), ("--check",)):
+        code, out, err = derive_in_process(capsys, "--out", mine, *extra)
+        assert code == 2, err
+        assert re.search(r"no LAYOUT files given, so this would regenerate the shipped catalogue into .*mine, which "
+                         r"holds other files \(tiny\.py\), not the catalogue; did you forget the layout file\? "
+                         r"`avabsorber derive LAYOUT\.py --out .*mine`", err), err
+        assert {p.name: p.read_bytes() for p in mine.iterdir()} == before
+
+
+@pytest.mark.parametrize("layouts", [(), ("tiny.py",)], ids=["catalogue", "layout"])
+def test_derive_refuses_an_empty_out(tmp_path, capsys, monkeypatch, layouts):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "tiny.py").write_text(TINY)
+    code, _, err = derive_in_process(capsys, *layouts, "--out", "")
+    assert code == 2 and "--out: must name a folder; got ''" in err, err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["tiny.py"]
+
+
+def test_a_crlf_copy_of_a_shipped_model_loads_and_is_the_same_model(tmp_path):
+    """A Windows checkout (every line end CRLF) holds the same code; its hashes are read with LF line ends."""
+    import numpy as np
+
+    from avabsorber.vehicle.model import _catalogue_file
+
+    lf = _catalogue_file("absorber").read_bytes()
+    assert b"\r" not in lf
+    crlf = tmp_path / "absorber.py"
+    crlf.write_bytes(lf.replace(b"\n", b"\r\n"))
+    model, shipped = av.load_model(crlf), av.load_model("absorber")
+    p = dict(ms=454.5, mn=45.45, md=22.725, k=27625.0, c=2801.0, kp=221000.0, kd=1272.3, cd=95.2)
+    for ours, theirs in zip(model.state_space(**p), shipped.state_space(**p)):
+        np.testing.assert_array_equal(ours, theirs)
+    # an edit is still an edit, whatever the line ends
+    crlf.write_bytes(lf.replace(b"_A[0, 1] = 1", b"_A[0, 1] = 2").replace(b"\n", b"\r\n"))
+    with pytest.raises(ValueError, match="edited by hand"):
+        av.load_model(crlf)
+    # and a lone carriage return in the header (a statement Python would run) is no header
+    crlf.write_bytes(lf.replace(b"\n", b"\rimport os\n", 3))
+    with pytest.raises(ValueError, match="no valid header"):
+        av.load_model(crlf)
+
+
+def test_generated_files_and_their_hashed_inputs_are_checked_out_with_lf():
+    import shutil
+    import subprocess
+
+    if not (ROOT / ".git").exists() or shutil.which("git") is None:
+        pytest.skip("not a git checkout")
+    paths = ["generated/absorber.py", "generated/__init__.py", "derive/templates/model.py.j2",
+             "derive/layouts/absorber.py", "derive/codegen.py"]
+    res = subprocess.run(["git", "-C", str(ROOT), "check-attr", "eol", "--", *paths], capture_output=True,
+                         text=True, check=True)
+    assert res.stdout.splitlines() == [f"{p}: eol: lf" for p in paths]
