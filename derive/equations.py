@@ -86,7 +86,7 @@ from sympy.polys.rings import sring
 
 from .kinematics import height_row
 from .layout import (
-    Acceleration, Actuator, AngularAcceleration, Body, Deflection, Inerter, Layout, LayoutError,
+    Acceleration, Actuator, AngularAcceleration, Body, Damper, Deflection, Inerter, Layout, LayoutError,
     Node, RelativeVelocity, RigidBody, Spring, OUTPUT_UNITS, owner,
 )
 
@@ -383,7 +383,8 @@ class _Hanging:
             raise LayoutError(
                 f"body {body!r}: the elements it hangs from ({', '.join(e.name for e, *_ in rows)}) "
                 "do not fix its degrees of freedom (attach them at points that pitch and roll move "
-                "differently)")
+                "differently; a spring and a damper in parallel between the same points fix one: "
+                "hang the body from one element per leg)")
         inverse = (E.adjugate() / det).applyfunc(sp.expand)
         rhs_T = sp.zeros(len(own), self.Tq.cols)
         rhs_H = sp.zeros(len(own), self.Th.cols)
@@ -487,10 +488,7 @@ def derive_model(layout: Layout) -> SymbolicModel:
         row, definition = _output_row(layout, o, z, hanging, G_all, Qw, Vw, Hw, Hdw, Uw, E, shaped)
         row = _clean(row)
         if any(row[0, n + i] != 0 for i in range(nr)):
-            raise LayoutError(
-                f"output {o.name!r}: it depends directly on the road velocity, so its "
-                "variance under white-noise road velocity would be infinite"
-            )
+            _refuse_feedthrough(layout, o)
         rows.append(row)
         units.append(OUTPUT_UNITS[type(o)])
         definitions.append(definition)
@@ -548,6 +546,21 @@ def derive_model(layout: Layout) -> SymbolicModel:
         numeric_cost=numeric_cost,
         weight_vector=sp.Matrix([W[i, i] for i in range(W.rows)]),
         node_states=tuple((nd.name, roles[nd.name], owned[nd.name]) for nd in layout.nodes),
+    )
+
+
+def _refuse_feedthrough(layout: Layout, o: object) -> None:
+    """Refuse an output that contains the white road velocity, naming the dampers that carry it."""
+    roads = {r.name for r in layout.roads}
+    dampers = [e.name for e in layout.elements
+               if isinstance(e, Damper) and (owner(e.a) in roads or owner(e.b) in roads)]
+    why = (f": dampers {dampers} connect straight to a road, so their force c*(h' - z') carries the road "
+           "velocity h' into every acceleration it causes (with or without road_cutoff, h' contains the "
+           "white noise d); measure a deflection or relative velocity instead, or put a wheel (a mass on a "
+           "tyre spring) between those dampers and the road" if dampers else "")
+    raise LayoutError(
+        f"output {o.name!r}: it depends directly on the road velocity, so its "
+        f"variance under white-noise road velocity would be infinite{why}"
     )
 
 

@@ -341,8 +341,10 @@ class Road:
     Without a road cut-off ``d = h'`` (white noise in the paper); with the
     layout's ``road_cutoff`` w0, ``h' = -w0*h + d`` and ``h`` is a state.
     ``position`` is the contact's lever arm along the vehicle (``"a"``,
-    ``"-b"`` or ``""``, a length symbol of the layout's points), from which
-    the runtime computes the wheelbase delay of each road.
+    ``"-b"`` or ``""``, a longitudinal length symbol of the layout's points,
+    one of their ``x``), from which the runtime computes the wheelbase delay
+    of each road; a lateral arm (a ``y`` only) is refused, since it would
+    become a delay.
     """
 
     name: str
@@ -821,15 +823,31 @@ def _check_roads(layout: Layout, names: _Names, body_nodes: dict) -> dict:
         if not isinstance(r.position, str):
             raise LayoutError(f"road {r.name!r}: position must be a str, got {r.position!r}")
         if r.position:
-            match = _LEVER.match(r.position)
-            lengths = {arm.lstrip("-") for b in body_nodes.values() for p in getattr(b, "points", ())
-                       for arm in (p.x, p.y) if arm}
-            if not match or match.group(2) not in lengths:
-                raise LayoutError(
-                    f"road {r.name!r}: position must be '', or a length symbol of the layout's points "
-                    f"({', '.join(sorted(lengths)) or 'none'}) with an optional '-', got {r.position!r}")
+            _check_road_position(r, body_nodes)
         nodes[r.name] = r
     return nodes
+
+
+def _check_road_position(r: Road, body_nodes: dict) -> None:
+    """A road position is a longitudinal lever arm (a points' ``x``), never a lateral one.
+
+    The runtime turns positions into wheelbase delays (``(x_max - x) / V``,
+    :func:`avabsorber.vehicle.delay.model_tracks`); a lateral arm ``y`` taken
+    as a position would become a delay between a left and a right wheel.
+    """
+    arms = [(axis, arm.lstrip("-")) for b in body_nodes.values() for p in getattr(b, "points", ())
+            for axis, arm in (("x", p.x), ("y", p.y)) if arm]
+    longitudinal = {sym for axis, sym in arms if axis == "x"}
+    match = _LEVER.match(r.position)
+    if match and match.group(2) not in longitudinal and (("y", match.group(2)) in arms):
+        raise LayoutError(
+            f"road {r.name!r}: position {r.position!r} is a lateral lever arm (a point's y); position is "
+            "where the contact lies along the vehicle, from which the wheelbase delay is computed: give "
+            f"a longitudinal arm ({', '.join(sorted(longitudinal)) or 'none'}) or ''")
+    if not match or match.group(2) not in longitudinal:
+        raise LayoutError(
+            f"road {r.name!r}: position must be '', or a longitudinal length symbol of the layout's points "
+            f"(their x: {', '.join(sorted(longitudinal)) or 'none'}) with an optional '-', got {r.position!r}")
 
 
 def _check_nodes(layout: Layout, names: _Names) -> dict:
@@ -955,7 +973,7 @@ def _check_ends(kind: str, e: Element, nodes: dict) -> None:
 
 
 def _check_tree(layout: Layout) -> None:
-    """Each body (and positioned node) hangs from springs or dampers attached to it; no loops; every road used."""
+    """Each body (and positioned node) hangs from springs or dampers attached to it; no loops; every road moves something."""
     elements = {e.name: e for e in layout.elements}
     hanging = layout.hanging()
     fixed = {b.name for b in hanging} | {r.name for r in layout.roads}
@@ -991,10 +1009,14 @@ def _check_tree(layout: Layout) -> None:
     parents = layout.parent_nodes()
     for b in hanging:
         _check_no_loop(b.name, parents, [b.name])
-    used_roads = set().union(*(layout.roots(b.name) for b in hanging))
+    # A road need not be a root of the hanging tree: a one-degree-of-freedom body (pitch only) on
+    # two roads hangs from one of them, the other acts through its element alone (its elevation
+    # then enters the forces, which equations.py refuses without a road cut-off, naming it).
+    attached = {owner(end) for e in layout.elements if isinstance(e, (Spring, Damper)) for end in (e.a, e.b)}
     for r in layout.roads:
-        if r.name not in used_roads:
-            raise LayoutError(f"road {r.name!r}: no body hangs from it")
+        if r.name not in attached:
+            raise LayoutError(f"road {r.name!r}: no spring or damper attaches to it, so it moves nothing; "
+                              "connect a spring or damper to it or drop it")
 
 
 def _check_no_loop(node: str, parents: dict, path: list) -> None:

@@ -62,7 +62,7 @@ def test_quarter_car_is_valid():
          r"damper 'c': symbol 'k' is already a stiffness"),
         ({"elements": (Spring("k", "s", "n", "k"), Spring("kp", "n", "road", "kp"), Inerter("b", "n", "road", "b"))},
          r"inerter 'b': an inerter on a road node"),
-        ({"roads": (Road("road"), Road("road2", "h2", "d2"))}, r"road 'road2': no body hangs from it"),
+        ({"roads": (Road("road"), Road("road2", "h2", "d2"))}, r"road 'road2': no spring or damper attaches to it"),
         ({"elements": (Spring("k", "s", "n", "k"), Spring("kp", "n", "road", "kp"), Actuator("u", "s", "s"))},
          r"actuator 'u': both ends are node 's'"),
     ],
