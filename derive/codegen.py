@@ -425,6 +425,7 @@ def _context(model: SymbolicModel, inputs: str) -> dict:
         "output_names": list(model.outputs),
         "output_definitions": list(model.output_definitions),
         "output_units": list(model.output_units),
+        "output_roles": [layout.output_roles()[o] for o in model.outputs],
         "outputs": list(zip(model.outputs, model.output_definitions, model.output_units,
                             [o.description for o in layout.outputs])),
         "cost": [(o, w if isinstance(w, str) else float(w)) for o, w in layout.cost],

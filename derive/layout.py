@@ -75,6 +75,8 @@ import sys
 from dataclasses import dataclass
 from typing import Union
 
+from avabsorber.vehicle.contract import ROLES
+
 __all__ = [
     "LayoutError",
     "SAFE_TEXT",
@@ -95,6 +97,7 @@ __all__ = [
     "RelativeVelocity",
     "ActuatorForce",
     "AngularAcceleration",
+    "OUTPUT_ROLES",
     "Layout",
     "owner",
 ]
@@ -400,6 +403,7 @@ class Acceleration:
     name: str
     body: str
     description: str = ""
+    role: str = ""
 
 
 @dataclass(frozen=True)
@@ -410,6 +414,7 @@ class Deflection:
     a: str
     b: str
     description: str = ""
+    role: str = ""
 
 
 @dataclass(frozen=True)
@@ -420,6 +425,7 @@ class RelativeVelocity:
     a: str
     b: str
     description: str = ""
+    role: str = ""
 
 
 @dataclass(frozen=True)
@@ -429,6 +435,7 @@ class ActuatorForce:
     name: str
     actuator: str
     description: str = ""
+    role: str = ""
 
 
 @dataclass(frozen=True)
@@ -439,7 +446,13 @@ class AngularAcceleration:
     body: str
     axis: str = "pitch"
     description: str = ""
+    role: str = ""
 
+
+# What an output is for, so that defaults (r.m.s. tables, a_w, tyre load, comparisons, plots) come from
+# roles, not names.  Every output element takes ``role=`` one of these; "" infers it (Layout.output_roles).
+# The vocabulary is the runtime's, which reads the roles back from the generated OUTPUT_ROLES.
+OUTPUT_ROLES = ROLES
 
 Element = Union[Spring, Damper, Inerter, Actuator]
 Output = Union[Acceleration, Deflection, RelativeVelocity, ActuatorForce, AngularAcceleration]
@@ -623,6 +636,31 @@ class Layout:
         if self.road_cutoff:
             kinds.setdefault(self.road_cutoff, "frequency")
         return kinds
+
+    def output_roles(self) -> dict:
+        """Output name -> its role (one of :data:`OUTPUT_ROLES`): the given ``role=``, else inferred.
+
+        Inferred where the layout says it unambiguously: a vertical
+        acceleration of a body (or a point of one) is comfort; a deflection
+        between a body and a road is the tyre's, road holding; a deflection
+        between two bodies (or nodes) is travel; an actuator force is control
+        effort.  Angular accelerations and relative velocities get ``"none"``
+        (give ``role=`` to count them).
+        """
+        roads = {r.name for r in self.roads}
+        out = {}
+        for o in self.outputs:
+            if o.role:
+                out[o.name] = o.role
+            elif isinstance(o, Acceleration):
+                out[o.name] = "comfort"
+            elif isinstance(o, ActuatorForce):
+                out[o.name] = "control_effort"
+            elif isinstance(o, Deflection):
+                out[o.name] = "road_holding" if {owner(o.a), owner(o.b)} & roads else "travel"
+            else:
+                out[o.name] = "none"
+        return out
 
     def weights(self) -> tuple:
         """Weight symbols of the cost, in order of first use."""
@@ -1039,6 +1077,9 @@ def _check_outputs(layout: Layout, names: _Names, nodes: dict) -> None:
             raise LayoutError(f"layout {layout.name!r}: unknown output {o!r}")
         _check_name(f"output {type(o).__name__}", o.name)
         _check_text("output", o.name, o.description)
+        if not isinstance(o.role, str) or (o.role and o.role not in OUTPUT_ROLES):
+            raise LayoutError(f"output {o.name!r}: role must be '' (inferred) or one of "
+                              f"{', '.join(OUTPUT_ROLES)}; got {o.role!r}")
         names.claim(o.name, "output", "output")
         if isinstance(o, Acceleration):
             if not isinstance(o.body, str) or o.body not in nodes or owner(o.body) not in bodies:

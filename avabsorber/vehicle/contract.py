@@ -73,6 +73,8 @@ import numpy as np
 __all__ = [
     "HEADER_LINES",
     "REQUIRED",
+    "ROLES",
+    "infer_output_roles",
     "literal",
     "ContractError",
     "Header",
@@ -102,6 +104,51 @@ REQUIRED = (
     "STATE_UNITS", "CONTROLS", "DISTURBANCES", "OUTPUTS", "OUTPUT_UNITS", "COST",
     "INPUTS_SHA256", "state_space", "outputs", "cost",
 )
+
+
+# What each output is for (``OUTPUT_ROLES``, one per output): comfort (a ride acceleration), road_holding
+# (a tyre deflection), travel (a suspension or absorber stroke), control_effort (an actuator force), none.
+ROLES = ("comfort", "road_holding", "travel", "control_effort", "none")
+
+
+def infer_output_roles(module: ModuleType) -> tuple:
+    """The roles of a module generated before ``OUTPUT_ROLES`` existed, from its units and definitions.
+
+    The same rule the layout applies (:meth:`avabsorber.derive.layout.Layout.output_roles`),
+    read back from what such a module records: ``OUTPUT_DEFINITIONS`` print
+    a vertical acceleration as ``z<body>''`` (unit m/s^2: comfort), a
+    deflection as ``<a> - <b>`` (unit m), an actuator force as its control
+    name (unit N: control effort).  A deflection is road holding when an
+    end is a road elevation, which such a module names only where the
+    elevations are states (``STATE_DEFINITIONS``: a deflection state
+    ``z... - h`` of a body over a road); otherwise travel.  Anything else
+    (angular accelerations, relative velocities) is ``"none"``.
+    """
+    outputs = tuple(module.OUTPUTS)
+    units = tuple(getattr(module, "OUTPUT_UNITS", ()))
+    definitions = tuple(getattr(module, "OUTPUT_DEFINITIONS", ()))
+    if len(units) != len(outputs) or len(definitions) != len(outputs):
+        return ("none",) * len(outputs)
+    controls = set(module.CONTROLS)
+    # Road elevations: the far ends of deflection states that are no body coordinate ("zn - h" -> "h").
+    coordinates = set(getattr(module, "COORDINATES", ()))
+    elevations = set()
+    for d in getattr(module, "STATE_DEFINITIONS", ()):
+        parts = d.split(" - ")
+        if len(parts) == 2 and parts[1] not in coordinates and not parts[1].startswith("z("):
+            elevations.add(parts[1])
+    roles = []
+    for unit, definition in zip(units, definitions):
+        ends = definition.split(" - ")
+        if unit == "m/s^2" and definition.endswith("''"):
+            roles.append("comfort")
+        elif unit == "N" and definition in controls:
+            roles.append("control_effort")
+        elif unit == "m" and len(ends) == 2:
+            roles.append("road_holding" if set(ends) & elevations else "travel")
+        else:
+            roles.append("none")
+    return tuple(roles)
 
 
 class ContractError(ValueError):

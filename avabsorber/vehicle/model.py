@@ -60,6 +60,7 @@ class Model:
         self.outputs: tuple = tuple(module.OUTPUTS)
         self.output_units: tuple = tuple(getattr(module, "OUTPUT_UNITS", ()))
         self.cost_terms: tuple = tuple(getattr(module, "COST", ()))
+        self.output_roles: dict = dict(zip(self.outputs, _output_roles(module)))
         # Generalised coordinates q = T x + E h and the road of each disturbance
         # column (absent from modules generated before they existed).
         self.coordinate_names: tuple = tuple(getattr(module, "COORDINATES", ()))
@@ -73,6 +74,19 @@ class Model:
             f"Model({self.name!r}: {len(self.states)} states, {len(self.controls)} controls, "
             f"parameters {', '.join(self.parameters)})"
         )
+
+    def outputs_with_role(self, role: str) -> tuple:
+        """The outputs whose role (``output_roles``) is ``role``, in output order (possibly none).
+
+        Parameters
+        ----------
+        role : str
+            One of ``"comfort"``, ``"road_holding"``, ``"travel"``,
+            ``"control_effort"``, ``"none"`` (:data:`~avabsorber.vehicle.contract.ROLES`).
+        """
+        if not isinstance(role, str) or role not in contract.ROLES:
+            raise ValueError(f"role must be one of {', '.join(contract.ROLES)}; got {role!r:.80}")
+        return tuple(o for o in self.outputs if self.output_roles[o] == role)
 
     @property
     def n(self) -> int:
@@ -167,6 +181,19 @@ class Model:
         """Weight of each output in the cost J of eq. (12), shape (*S, p)."""
         w = self._pick(self.weights, weights, "weight")
         return contract.output_weights(self.cost_terms, self.outputs, w)
+
+
+def _output_roles(module: ModuleType) -> tuple:
+    """The module's ``OUTPUT_ROLES``, checked; inferred for a module generated before they existed."""
+    roles = getattr(module, "OUTPUT_ROLES", None)
+    if roles is None:
+        return contract.infer_output_roles(module)
+    where = getattr(module, "NAME", "?")
+    if type(roles) is not tuple or len(roles) != len(module.OUTPUTS) or any(r not in contract.ROLES for r in roles):
+        raise contract.ContractError(
+            f"{where}: OUTPUT_ROLES must be one role ({', '.join(contract.ROLES)}) per output "
+            f"({len(module.OUTPUTS)}); got {roles!r:.120}")
+    return roles
 
 
 def load_model(model: str | os.PathLike | ModuleType | Model) -> Model:

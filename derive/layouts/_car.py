@@ -61,10 +61,10 @@ def comfort_outputs(roll: bool) -> tuple:
 
     out = (
         Acceleration("heave_acceleration", "s", "comfort: heave acceleration zs'' at the centre of mass"),
-        AngularAcceleration("pitch_acceleration", "s", "pitch", "comfort: pitch acceleration thetas''"),
+        AngularAcceleration("pitch_acceleration", "s", "pitch", "comfort: pitch acceleration thetas''", role="comfort"),
     )
     if roll:
-        out += (AngularAcceleration("roll_acceleration", "s", "roll", "comfort: roll acceleration phis''"),)
+        out += (AngularAcceleration("roll_acceleration", "s", "roll", "comfort: roll acceleration phis''", role="comfort"),)
     return out + (Acceleration("seat_acceleration", "s.seat", "comfort of the driver at the seat"),)
 
 
