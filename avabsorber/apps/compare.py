@@ -94,6 +94,7 @@ class LayoutResult:
     extra: dict
     values: dict = field(default_factory=dict)
     a_w: dict = field(default_factory=dict)
+    roles: dict = field(default_factory=dict)  # output -> role (Model.output_roles): what each column reads
 
 
 @dataclass(frozen=True)
@@ -159,10 +160,15 @@ def road_intensity() -> float:
 
 
 def _a_w(closed_loop, W: float) -> dict:
-    """ISO 2631-1 Wk a_w of every acceleration output (unit m/s^2) of a single design."""
+    """ISO 2631-1 Wk a_w of every comfort output that is a vertical acceleration (unit m/s^2) of a single design."""
     m = closed_loop.model
-    return {o: float(weighted_rms(closed_loop, W, o, "Wk")) for o, u in zip(m.outputs, m.output_units)
-            if u == "m/s^2"}
+    return {o: float(weighted_rms(closed_loop, W, o, "Wk")) for o in _comfort_accelerations(m.output_roles,
+                                                                                             m.output_units, m.outputs)}
+
+
+def _comfort_accelerations(roles: dict, units: tuple, outputs: tuple) -> tuple:
+    """The comfort outputs in m/s^2 (ISO 2631's vertical accelerations; angular ones are rad/s^2), in order."""
+    return tuple(o for o, u in zip(outputs, units) if roles.get(o) == "comfort" and u == "m/s^2")
 
 
 def _design(model, active: bool, values: dict):
@@ -221,7 +227,7 @@ def compare_layouts(xi=paper.XI_GRID, models=None) -> list:
         best = {k: float(v) for k, v in values.items()} | {"c": float(c[i])} | weights
         a_w = _a_w(_design(model, active, best), W)
         results.append(LayoutResult(label, model, active, added, xi, res.J / W, res.rms, float(xi[i]), extra,
-                                    best, a_w))
+                                    best, a_w, load_model(model).output_roles))
     return results + compare_cars(models=CAR_MODELS if models is None else tuple(m for m in models
                                                                                   if m in CAR_MODELS))
 
@@ -377,7 +383,7 @@ def _at_values(given: str, model, values: dict, active: bool, W: float) -> Layou
     J = np.atleast_1d(float(cl.J(W=W)) / W)
     kind = "LQR" if active else "passive"
     return LayoutResult(f"{given}, {kind} at given values", model.name, active, float("nan"),
-                        np.array([np.nan]), J, rms, float("nan"), {}, dict(values), _a_w(cl, W))
+                        np.array([np.nan]), J, rms, float("nan"), {}, dict(values), _a_w(cl, W), model.output_roles)
 
 
 def _several_contacts(model) -> bool:
@@ -440,23 +446,44 @@ def _cars(results: list) -> list:
 def table(results: list) -> list:
     """Rows of the quarter-car layouts at each one's J-optimal xi (NaN where a layout has no such output).
 
+    Each column reads the output of a role (``Model.output_roles``), never a
+    name: acceleration and a_w the body's comfort acceleration, driver the
+    driver's (:func:`_quarter_accelerations`), tyre the first road_holding
+    output, stroke the first travel output (the suspension's, listed before
+    an absorber's in the shipped layouts), force the first control_effort.
+
     The :class:`CarResult` rows of ``results`` are left to :func:`car_table`.
     """
     rows = []
     for r in _layouts(results):
         i = _optimum(r)
         get = lambda o: float(r.rms[o][i]) if o in r.rms else float("nan")
+        body, driver = _quarter_accelerations(r)
+        first = lambda role: next((o for o in r.rms if r.roles.get(o) == role), None)  # noqa: E731
         rows.append({
             "layout": r.label, "model": r.model, "added_mass_kg": r.added_mass, "xi_opt": r.xi_opt,
-            "J_per_unit_W": float(r.J[i]), "rms_acceleration": get("sprung_acceleration"),
-            "rms_driver_acceleration": get("driver_acceleration"), "rms_tyre_deflection": get("tyre_deflection"),
-            "rms_suspension_stroke": get("suspension_stroke"), "rms_force": get("actuator_force"),
-            "aw_sprung_acceleration": r.a_w.get("sprung_acceleration", float("nan")),
-            "aw_driver_acceleration": r.a_w.get("driver_acceleration", float("nan")),
+            "J_per_unit_W": float(r.J[i]), "rms_acceleration": get(body),
+            "rms_driver_acceleration": get(driver), "rms_tyre_deflection": get(first("road_holding")),
+            "rms_suspension_stroke": get(first("travel")), "rms_force": get(first("control_effort")),
+            "aw_sprung_acceleration": r.a_w.get(body, float("nan")),
+            "aw_driver_acceleration": r.a_w.get(driver, float("nan")),
             **{f"aw_{o}": v for o, v in r.a_w.items()},
             **{f"param_{k}": v for k, v in r.extra.items()},
         })
     return rows
+
+
+def _quarter_accelerations(r: LayoutResult) -> tuple:
+    """``(body, driver)``: the outputs of the quarter-car table's acceleration columns, by role.
+
+    The body's is the first comfort acceleration (m/s^2, the outputs' order),
+    the driver's the last one when there are several (a seat on the body:
+    the driver's acceleration follows the body's); None where there is none.
+    """
+    comfort = [o for o in r.rms if r.roles.get(o) == "comfort" and o in r.a_w] or \
+        [o for o in r.rms if r.roles.get(o) == "comfort"]
+    body = comfort[0] if comfort else None
+    return body, (comfort[-1] if len(comfort) > 1 else None)
 
 
 # (row key, column heading, format); lengths in mm (see _SCALE).

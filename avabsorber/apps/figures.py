@@ -185,6 +185,8 @@ def write_comparison_figure(results: list, out: Path) -> Path:
 
 
 def _write_comparison_figure(results: list, out: Path) -> Path:
+    from .compare import _quarter_accelerations
+
     fig, ax = _subplots(figsize=(7.2, 5.2))
     markers = "os^vDP*Xh<>"
     skipped = []
@@ -193,11 +195,13 @@ def _write_comparison_figure(results: list, out: Path) -> Path:
         ax.text(0.5, 0.5, "no quarter-car layout in this comparison (see compare_cars.png)",
                 transform=ax.transAxes, ha="center")
     for i, r in enumerate(results):
-        if "tyre_deflection" not in r.rms or "sprung_acceleration" not in r.rms:
-            skipped.append(r.label)  # a user model without these outputs has no place on these axes
+        tyre_output = next((o for o in r.rms if r.roles.get(o) == "road_holding"), None)
+        acc_output = _quarter_accelerations(r)[0]
+        if tyre_output is None or acc_output is None:
+            skipped.append(r.label)  # a model without these roles has no place on these axes
             continue
-        tyre = r.rms["tyre_deflection"] * 1e3
-        acc = r.rms["sprung_acceleration"]
+        tyre = r.rms[tyre_output] * 1e3
+        acc = r.rms[acc_output]
         marker = markers[i % len(markers)]
         if r.xi.size == 1:  # one design at given values: a point, no curve
             ax.plot(tyre, acc, marker, markersize=8, mfc="none", mew=1.6, label=r.label)
@@ -207,10 +211,10 @@ def _write_comparison_figure(results: list, out: Path) -> Path:
         j = int(np.argmin(np.abs(r.xi - r.xi_opt)))
         ax.plot([tyre[j]], [acc[j]], marker, color=line.get_color(), markersize=7)
     if skipped:
-        ax.text(0.01, 0.01, "not shown (no sprung_acceleration or tyre_deflection): " + ", ".join(skipped),
+        ax.text(0.01, 0.01, "not shown (no comfort or road_holding output): " + ", ".join(skipped),
                 transform=ax.transAxes, fontsize=7, va="bottom")
-    ax.set_xlabel("r.m.s. tyre deflection [mm]")
-    ax.set_ylabel("r.m.s. sprung-mass acceleration [m/s²]")
+    ax.set_xlabel("r.m.s. tyre deflection (road_holding output) [mm]")
+    ax.set_ylabel("r.m.s. body acceleration (comfort output) [m/s²]")
     given = any(r.xi.size == 1 for r in results)
     ax.set_title("Layouts on equal terms, ξ from 0.05 to 1.5 (markers: least J)\nclass C road at 25 m/s, "
                  "the paper's weights; absorbers add ms/20"
@@ -252,6 +256,13 @@ def _write_cars_figure(results: list, out: Path) -> Path:
     from .compare import car_table
 
     rows = car_table(results)
+    path = out / CARS_FIGURE
+    if not rows:  # a message, not four empty panels under it
+        fig = _figure(figsize=(7.2, 2.0))
+        fig.text(0.5, 0.5, "no half or full car in this comparison (see compare_layouts.png)", ha="center",
+                 va="center")
+        fig.savefig(path)
+        return path
     height = 1.6 + 0.32 * max(len(rows), 4) * 2
     fig = _figure(figsize=(11.0, height))
     fig.subplots_adjust(left=0.27, right=0.98, bottom=1.0 / height, top=1 - 0.9 / height, wspace=0.08,
@@ -268,11 +279,8 @@ def _write_cars_figure(results: list, out: Path) -> Path:
         ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.1), ncol=len(bars), frameon=False)
     for ax in axes[:, 0]:
         ax.set_yticks(y, [row["layout"] for row in rows], fontsize=8)
-    if not rows:
-        fig.text(0.5, 0.5, "no half or full car in this comparison", ha="center")
     fig.suptitle("Half and full cars on the comparison's road, wheelbase delay, independent left and right "
                  "tracks (exact)\nfront and rear: the larger of left and right; roll: full car only", fontsize=10)
-    path = out / CARS_FIGURE
     fig.savefig(path)
     return path
 
