@@ -39,6 +39,15 @@ Inside the generated functions every template name starts with ``_``.
 use there; :func:`render_model` refuses a layout parameter or weight in that
 set, so the set is derived from the templates, not kept by hand.
 
+Runtime helpers
+---------------
+A generated module prints its matrices and imports the checks of its
+arguments, the refusal of non-finite results and the solve for ``G`` from
+:mod:`avabsorber.vehicle.generated_support`; it records the helpers' version
+as ``SUPPORT_API``, which :func:`inputs_hash` covers and
+:func:`avabsorber.vehicle.contract.check_support` checks before a module is
+imported.
+
 Mass matrix
 -----------
 When inerters make the mass matrix non-diagonal, the model's matrices refer to
@@ -62,7 +71,7 @@ from pathlib import Path
 import jinja2
 import sympy as sp
 
-from avabsorber.vehicle import contract
+from avabsorber.vehicle import contract, generated_support
 
 from .equations import SymbolicModel, derive_model
 from .layout import PARAMETER_KINDS, SAFE_TEXT, Layout, LayoutError
@@ -204,9 +213,11 @@ def _sources() -> list:
 
 
 def inputs_hash(layout_source: bytes) -> str:
-    """SHA-256 of the layout source, the templates and the derive modules that shape the code."""
+    """SHA-256 of the layout source, the templates, the derive modules that shape the code
+    and the version of the runtime helpers the code imports (``generated_support.SUPPORT_API``)."""
     h = hashlib.sha256()
     h.update(b"layout\0" + layout_source + b"\0")
+    h.update(b"support-api\0" + str(generated_support.SUPPORT_API).encode() + b"\0")
     for path in _sources():
         h.update(path.name.encode() + b"\0" + path.read_bytes() + b"\0")
     return h.hexdigest()
@@ -397,6 +408,7 @@ def _context(model: SymbolicModel, inputs: str) -> dict:
         "title": description[:1].upper() + description[1:],
         "reference_lines": textwrap.wrap(reference, 76),
         "inputs_hash": inputs,
+        "support_api": generated_support.SUPPORT_API,
         "name": layout.name,
         "parameters": param_info,
         "parameter_names": params,
