@@ -75,6 +75,8 @@ import sys
 from dataclasses import dataclass
 from typing import Union
 
+from avabsorber.vehicle.generated_support import HUGE, TINY
+
 __all__ = [
     "LayoutError",
     "SAFE_TEXT",
@@ -110,8 +112,8 @@ _IDENTIFIER = re.compile(r"[A-Za-z][A-Za-z0-9_]*\Z")
 # is on sys.path (a layout named "numpy" breaks "import numpy" there).
 _MODULE_NAMES = frozenset(sys.stdlib_module_names) | {"numpy", "scipy", "avabsorber"}
 # Numeric weights: magnitudes whose squares and products stay finite floats
-# (the generated functions' own range, see the templates' _TINY and _HUGE).
-WEIGHT_RANGE = (1e-150, 1e150)
+# (the generated functions' own range of parameter magnitudes).
+WEIGHT_RANGE = (TINY, HUGE)
 # Free text lands in docstrings and comments; keep it to one printable line
 # without quotes or backslashes so it cannot close a string literal.
 SAFE_TEXT = re.compile(r"[A-Za-z0-9 _.,;:()+\-*/=<>'^%&\[\]{}|~?!@#$²³·−–—αβγδεζηθλμνξπρστφψωΔ]*\Z")
