@@ -16,12 +16,11 @@ from __future__ import annotations
 
 import sympy as sp
 
+from avabsorber.citations import PAPER as CITATION
+
 from .equations import TIME
 
 __all__ = ["CITATION", "PRINTED", "printed"]
-
-# The one record of the citation is the runtime's paper data.
-from avabsorber.apps.paper.data import CITATION  # noqa: E402
 
 # Each entry: (equation number(s), the printed object).
 PRINTED = {

@@ -26,13 +26,13 @@ from typing import Mapping
 
 import numpy as np
 
+from avabsorber.citations import PAPER
+
 __all__ = ["CITATION", "TABLE_1", "WEIGHTS_PASSIVE", "WEIGHTS_ACTIVE", "ABSORBER_MASS_RATIO",
            "ROAD", "XI_GRID", "Threshold", "Claim", "CLAIMS", "claim", "reference_parameters"]
 
-CITATION = (
-    "Reina, G. and Delle Rose, G. (2016) 'Active vibration absorber for automotive "
-    "suspensions: a theoretical study', Int. J. Heavy Vehicle Systems 23(1), 21-39"
-)
+# The citation's one record is shared with the symbolic side (avabsorber.derive.paper).
+CITATION = PAPER
 
 # Table 1: the reference quarter car.
 TABLE_1 = MappingProxyType({"ms": 454.5, "mn": 45.45, "k": 27625.0, "copt": 2801.0, "kp": 221000.0})
