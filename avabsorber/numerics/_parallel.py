@@ -24,6 +24,8 @@ import os
 from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
 from typing import Callable
 
+import numpy as np
+
 __all__: list = []
 
 _POOL: ThreadPoolExecutor | None = None
@@ -164,3 +166,18 @@ def _map_chunks(task: Callable, inputs: Callable, write: Callable, size: int, wo
             write(inflight.pop(future), future.result())
         for future in [f for f in inflight if f.done()]:
             write(inflight.pop(future), future.result())
+
+
+def _block(M: np.ndarray, shape: tuple, part: slice) -> np.ndarray:
+    """Members ``part`` (flat C-order indices) of a broadcast (*shape, r, c) array, as a contiguous stack.
+
+    Only the block is copied: a broadcast view (a Q shared by the batch) is
+    never expanded to the whole batch.
+    """
+    core = M.shape[len(shape):]
+    if M.flags.c_contiguous:
+        return M.reshape((-1,) + core)[part]
+    if not shape:
+        return np.ascontiguousarray(M)[None][part]
+    idx = np.unravel_index(np.arange(part.start, part.stop), shape)
+    return np.ascontiguousarray(M[idx])

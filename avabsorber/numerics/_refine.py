@@ -39,6 +39,51 @@ def _residual_matrix(A, B, Q, R, N, P) -> tuple:
     return _transpose(PA) + PA - KRK + Q, KRK, PA
 
 
+def _natural_scale(A, Q, P, KRK) -> np.ndarray:
+    """d_i = (|Q_ii| + 2 sum_k |A_ki| |P_ki| + (K R^-1 K^T)_ii)^-1/2, per member.
+
+    Under x -> T x (T diagonal), u -> S u and J -> c J, D Res D is unchanged:
+    measuring in these units makes the residual independent of the user's.
+    """
+    den = np.abs(_diagonal(Q)) + 2 * np.vecdot(np.abs(A), np.abs(P), axis=-2) + np.abs(_diagonal(KRK))
+    floor = np.maximum(np.maximum.reduce(den, axis=-1, keepdims=True), np.finfo(float).tiny) * 1e-300
+    return 1.0 / np.sqrt(np.maximum(den, floor))
+
+
+def _diagonal(M: np.ndarray) -> np.ndarray:
+    """The diagonals of a stack (a strided view of a C-contiguous stack; np.diagonal costs ten times more)."""
+    n = M.shape[-1]
+    if M.flags.c_contiguous:
+        return M.reshape(M.shape[:-2] + (n * n,))[..., :: n + 1]
+    return np.diagonal(M, axis1=-2, axis2=-1)
+
+
+def _dscaled(M: np.ndarray, d: np.ndarray) -> np.ndarray:
+    return M * d[..., :, None] * d[..., None, :]
+
+
+def _care_error_estimate(A, B, Q, R, N, P, polish: float = 1e-12) -> np.ndarray:
+    """First-order estimate of the relative error of P, per batch member.
+
+    A small residual does not imply an accurate P when the Riccati operator is
+    ill-conditioned (closed-loop modes near the imaginary axis, nearly
+    unobservable modes).  The error E = P_exact - P satisfies, to first order,
+    the Newton equation Acl^T E + E Acl + Res(P) = 0 (Acl = A - B R^-1 K^T),
+    so this returns ||D E D|| / ||D P D|| (Frobenius, D of :func:`care_residual`):
+    the residual amplified by the condition of the closed loop's Lyapunov
+    operator.  inf where the closed loop is not stable.  ``polish``: the
+    Lyapunov residual above which SciPy solves a member again (the solver's
+    own test, "estimate below one", needs only the order of magnitude).
+    """
+    with np.errstate(all="ignore"):
+        res, KRK, _ = _residual_matrix(A, B, Q, R, N, P)
+        Acl = A - B @ _rsolve(R, _transpose(P @ B + N))
+        E, ok = _solve_stable(_transpose(Acl), (res + _transpose(res)) / 2, polish=polish)
+        d = _natural_scale(A, Q, P, KRK)
+        est = _fro(_dscaled(E, d)) / np.maximum(_fro(_dscaled(P, d)), np.finfo(float).tiny)
+    return np.where(ok | ~np.isfinite(P).all(axis=(-1, -2)), est, np.inf)
+
+
 # Units-free Lyapunov residual above which a Newton correction is solved again by SciPy.
 _STEP_RTOL = 1e-8
 
@@ -214,8 +259,6 @@ def _cayley_certified(M: np.ndarray, g: np.ndarray, squarings: int = 24) -> np.n
 
 
 def _error_estimate(A, B, Q, R, N, P) -> np.ndarray:
-    from .care import _care_error_estimate  # care builds on this module
-
     return _care_error_estimate(A, B, Q, R, N, P, polish=1e-3)
 
 

@@ -46,12 +46,12 @@ from ._axis import _slow, _within_rounding
 from ._balance import _input_scaling, _scale, _state_scaling, _unscale_P
 from ._checks import (_array, _asymmetric, _broadcast, _flag, _fro, _input_matrix, _nonfinite,
                       _real_option, _square, _transpose)
-from ._refine import _cayley_certified, _refine, _residual_matrix, _rsolve, _scipy, _stabilising
+from ._refine import (_care_error_estimate, _cayley_certified, _natural_scale, _refine, _rsolve, _scipy,
+                      _stabilising)
 from ._schur import _schur_care
 from ._sda import _sda
 from ._stabilisability import _diagnose
-from .lyapunov import _solve_stable
-from ._parallel import _check_workers, _map_chunks
+from ._parallel import _block, _check_workers, _map_chunks
 from .outcome import _check_errors, _Verdicts
 
 __all__ = ["RiccatiError", "NotStabilisableError", "solve_care", "care_residual", "care_error_estimate"]
@@ -78,29 +78,6 @@ _GOOD = 1e-12
 # Newton steps at most for the members of the balanced path (strongly non-normal closed loops, where
 # the Lyapunov corrections are inexact and each step gains less than its quadratic rate).
 _HARD_STEPS = 8
-
-
-def _natural_scale(A, Q, P, KRK) -> np.ndarray:
-    """d_i = (|Q_ii| + 2 sum_k |A_ki| |P_ki| + (K R^-1 K^T)_ii)^-1/2, per member.
-
-    Under x -> T x (T diagonal), u -> S u and J -> c J, D Res D is unchanged:
-    measuring in these units makes the residual independent of the user's.
-    """
-    den = np.abs(_diagonal(Q)) + 2 * np.vecdot(np.abs(A), np.abs(P), axis=-2) + np.abs(_diagonal(KRK))
-    floor = np.maximum(np.maximum.reduce(den, axis=-1, keepdims=True), np.finfo(float).tiny) * 1e-300
-    return 1.0 / np.sqrt(np.maximum(den, floor))
-
-
-def _diagonal(M: np.ndarray) -> np.ndarray:
-    """The diagonals of a stack (a strided view of a C-contiguous stack; np.diagonal costs ten times more)."""
-    n = M.shape[-1]
-    if M.flags.c_contiguous:
-        return M.reshape(M.shape[:-2] + (n * n,))[..., :: n + 1]
-    return np.diagonal(M, axis1=-2, axis2=-1)
-
-
-def _dscaled(M: np.ndarray, d: np.ndarray) -> np.ndarray:
-    return M * d[..., :, None] * d[..., None, :]
 
 
 def care_residual(A, B, Q, R, N, P) -> np.ndarray:
@@ -179,28 +156,6 @@ def care_error_estimate(A, B, Q, R, N, P) -> np.ndarray:
     return _care_error_estimate(*_measured(A, B, Q, R, N, P))
 
 
-def _care_error_estimate(A, B, Q, R, N, P, polish: float = 1e-12) -> np.ndarray:
-    """First-order estimate of the relative error of P, per batch member.
-
-    A small residual does not imply an accurate P when the Riccati operator is
-    ill-conditioned (closed-loop modes near the imaginary axis, nearly
-    unobservable modes).  The error E = P_exact - P satisfies, to first order,
-    the Newton equation Acl^T E + E Acl + Res(P) = 0 (Acl = A - B R^-1 K^T),
-    so this returns ||D E D|| / ||D P D|| (Frobenius, D of :func:`care_residual`):
-    the residual amplified by the condition of the closed loop's Lyapunov
-    operator.  inf where the closed loop is not stable.  ``polish``: the
-    Lyapunov residual above which SciPy solves a member again (the solver's
-    own test, "estimate below one", needs only the order of magnitude).
-    """
-    with np.errstate(all="ignore"):
-        res, KRK, _ = _residual_matrix(A, B, Q, R, N, P)
-        Acl = A - B @ _rsolve(R, _transpose(P @ B + N))
-        E, ok = _solve_stable(_transpose(Acl), (res + _transpose(res)) / 2, polish=polish)
-        d = _natural_scale(A, Q, P, KRK)
-        est = _fro(_dscaled(E, d)) / np.maximum(_fro(_dscaled(P, d)), np.finfo(float).tiny)
-    return np.where(ok | ~np.isfinite(P).all(axis=(-1, -2)), est, np.inf)
-
-
 def _validate(A, B, Q, R, N) -> tuple:
     """Shapes and types (always raised); returns the broadcast arrays (views) and the batch shape."""
     A = _array("A", A, 2, finite=False)
@@ -219,21 +174,6 @@ def _validate(A, B, Q, R, N) -> tuple:
     given = {"A": A, "B": B, "Q": Q, "R": R, "N": N}
     named, shape = _broadcast(given, dict.fromkeys(given, 2))
     return tuple(named[k] for k in "ABQRN"), shape
-
-
-def _block(M: np.ndarray, shape: tuple, part: slice) -> np.ndarray:
-    """Members ``part`` (flat C-order indices) of a broadcast (*shape, r, c) array, as a contiguous stack.
-
-    Only the block is copied: a broadcast view (a Q shared by the batch) is
-    never expanded to the whole batch.
-    """
-    core = M.shape[len(shape):]
-    if M.flags.c_contiguous:
-        return M.reshape((-1,) + core)[part]
-    if not shape:
-        return np.ascontiguousarray(M)[None][part]
-    idx = np.unravel_index(np.arange(part.start, part.stop), shape)
-    return np.ascontiguousarray(M[idx])
 
 
 # What can go wrong with a member, in the order errors="raise" reports it: (error type, message

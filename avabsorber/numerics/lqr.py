@@ -15,7 +15,8 @@ from functools import cached_property
 
 import numpy as np
 
-from .care import _care_error_estimate, _options, _run, _validate
+from ._refine import _care_error_estimate
+from .care import _options, _run, _validate
 from .outcome import BatchOutcome
 
 __all__ = ["LQRResult", "lqr"]

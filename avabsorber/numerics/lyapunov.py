@@ -30,7 +30,7 @@ from ._checks import (_array, _asymmetric, _broadcast, _eigen_scale, _flag, _fro
                       _nonfinite, _square, _symmetric, _at, _transpose)
 from ._balance import _osborne
 from ._iterate import _converge, _inv, _run_blocks
-from ._parallel import _check_workers, _map_chunks
+from ._parallel import _block, _check_workers, _map_chunks
 from .outcome import _check_errors, _Verdicts
 
 __all__ = ["solve_lyapunov", "solve_discrete_lyapunov", "state_covariance", "lyapunov_residual", "NotStableError"]
@@ -381,8 +381,6 @@ def _solve_members(A, code, unstable_code: int, Q=None, F=None) -> np.ndarray:
 
 def _run(kinds: tuple, arrays: tuple, shape: tuple, option, workers) -> tuple:
     """A batch block by block (:func:`._parallel._map_chunks`); returns (X, verdicts)."""
-    from .care import _block  # care builds on this module
-
     b, n = int(np.prod(shape)), arrays[0].shape[-1]
     X, code = np.empty((b, n, n)), np.empty(b, dtype=np.int8)
     task = _lyapunov_chunk if kinds is _LYAPUNOV else _covariance_chunk
