@@ -624,8 +624,8 @@ def write_comparison(results: list, out) -> list:
     from .strict_json import dumps
 
     out = Path(out)
-    figures = [write_comparison_figure(results, out), write_cars_figure(results, out)]
+    cars = car_table(results)
+    figures = [write_comparison_figure(results, out), write_cars_figure(cars, out)]
     (out / "compare_layouts.md").write_text(markdown(results), encoding="utf-8")
-    (out / "compare_layouts.json").write_text(dumps({"rows": table(results), "cars": car_table(results)}),
-                                              encoding="utf-8")
+    (out / "compare_layouts.json").write_text(dumps({"rows": table(results), "cars": cars}), encoding="utf-8")
     return [*figures, out / "compare_layouts.md", out / "compare_layouts.json"]

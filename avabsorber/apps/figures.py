@@ -234,24 +234,21 @@ _CAR_PANELS = (
 )
 
 
-def write_cars_figure(results: list, out: Path) -> Path:
+def write_cars_figure(rows: list, out: Path) -> Path:
     """The section "half and full cars": r.m.s. and a_w of every car design as bars; the file's path.
 
-    One panel a quantity (comfort, rotation, tyre deflection, stroke), one
-    group of bars a design of :func:`~avabsorber.apps.compare.car_table`
-    (front and rear: the larger of left and right).  Without car rows the
-    figure says so.
+    ``rows`` are the rows of :func:`~avabsorber.apps.compare.car_table`, one
+    group of bars each (front and rear: the larger of left and right); one
+    panel a quantity (comfort, rotation, tyre deflection, stroke).  Without
+    rows the figure says so.
     """
     import matplotlib
 
     with matplotlib.rc_context(RC | {"savefig.bbox": "standard"}):  # fixed margins: a tight box costs time
-        return _write_cars_figure(results, Path(out))
+        return _write_cars_figure(rows, Path(out))
 
 
-def _write_cars_figure(results: list, out: Path) -> Path:
-    from .compare import car_table
-
-    rows = car_table(results)
+def _write_cars_figure(rows: list, out: Path) -> Path:
     height = 1.6 + 0.32 * max(len(rows), 4) * 2
     fig = _figure(figsize=(11.0, height))
     fig.subplots_adjust(left=0.27, right=0.98, bottom=1.0 / height, top=1 - 0.9 / height, wspace=0.08,
