@@ -34,6 +34,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from avabsorber.vehicle.contract import HEADER_LINES, parse_header
+from avabsorber.vehicle.model import _lf_line_ends
 
 from .codegen import load_layout_file, render_model, render_package_index
 from .layout import LayoutError
@@ -226,7 +227,7 @@ def _read(path: Path) -> str | None:
 
 def _is_generated(path: Path) -> bool:
     text = _read(path) if path.suffix == ".py" and path.is_file() else None
-    return text is not None and parse_header(text) is not None
+    return text is not None and parse_header(_lf_line_ends(text)) is not None
 
 
 def _code(text: str) -> str:
@@ -260,7 +261,7 @@ def check(files: list, out: Path, complete: bool) -> Report:
         if _code(old) == _code(new):
             report.unchanged.append(f.name)
             continue
-        header = parse_header(old)
+        header = parse_header(_lf_line_ends(old))  # a CRLF checkout is intact, and stale: rewritten with LF
         (report.stale if header and header.intact else report.edited).append(f.name)
         diffs += difflib.unified_diff(
             old.splitlines(True), new.splitlines(True), str(target), f"{target} (regenerated)"

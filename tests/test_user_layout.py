@@ -334,3 +334,18 @@ def test_generated_files_and_their_hashed_inputs_are_checked_out_with_lf():
     res = subprocess.run(["git", "-C", str(ROOT), "check-attr", "eol", "--", *paths], capture_output=True,
                          text=True, check=True)
     assert res.stdout.splitlines() == [f"{p}: eol: lf" for p in paths]
+
+
+def test_derive_check_calls_a_crlf_copy_stale_and_derive_rewrites_it_with_lf(tmp_path, capsys):
+    layout = tmp_path / "tiny.py"
+    layout.write_text(TINY)
+    out = tmp_path / "out"
+    assert derive_in_process(capsys, layout, "--out", out)[0] == 0
+    module = out / "tiny.py"
+    lf = module.read_bytes()
+    module.write_bytes(lf.replace(b"\n", b"\r\n"))
+    code, _, err = derive_in_process(capsys, layout, "--out", out, "--check")
+    assert code == 1 and f"stale: {module}" in err, err
+    code, _, err = derive_in_process(capsys, layout, "--out", out)  # no --force needed: it is ours
+    assert code == 0, err
+    assert module.read_bytes() == lf

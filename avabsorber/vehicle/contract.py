@@ -32,9 +32,7 @@ Every generated file starts with exactly :data:`HEADER_LINES` comment lines::
 - ``content-sha256`` hashes everything after the header, so a hand edit or a
   truncated file is told from a generated one.
 
-Line ends ``"\\r\\n"`` are read as ``"\\n"`` (a Windows checkout of a generated
-file still loads: Python reads both alike, and the hashes are of the text
-with ``"\\n"``).  Lines are split on ``"\\n"`` only (not :meth:`str.splitlines`, which also
+Lines are split on ``"\\n"`` only (not :meth:`str.splitlines`, which also
 splits on form feeds and Unicode separators).  :func:`parse_header` accepts a
 header only in the form :func:`compose` writes it: every header line printable
 ASCII (a carriage return in the tools line would end the comment for Python
@@ -230,10 +228,6 @@ def parse_header(text: str) -> Header | None:
     """Read the header of a generated file; ``None`` if ``text`` has none in the form :func:`compose` writes."""
     if type(text) is not str:
         return None
-    # A checkout that wrote every line end as "\r\n" (git's core.autocrlf on Windows) holds the same code
-    # for Python; the hashes are of the text as compose writes it, with "\n".  A lone "\r" stays and is
-    # refused in the header (below) or breaks the content hash.
-    text = text.replace("\r\n", "\n")
     parts = text.split("\n", HEADER_LINES)
     if len(parts) <= HEADER_LINES:
         return None
