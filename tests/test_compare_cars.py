@@ -198,6 +198,11 @@ def test_quarter_car_view_is_the_half_car_at_dynamic_index_1(absorbers):
         assert got.rms[mine] == pytest.approx(view.rms[theirs], rel=1e-8), mine
     for o in ("heave_acceleration", "seat_acceleration"):
         assert got.a_w[o] == pytest.approx(view.a_w[o], rel=1e-8), o
+    # the table's columns read roles, the view's (its own module) as the car's
+    mine, theirs = compare.car_table([got, view])
+    for key in ("rms_tyre_front", "rms_tyre_rear", "rms_stroke_front", "rms_stroke_rear", "rms_absorber_stroke"):
+        assert np.isnan(mine[key]) if key == "rms_absorber_stroke" and not absorbers else \
+            mine[key] == pytest.approx(theirs[key], rel=1e-8), key
 
 
 def test_quarter_car_view_rows_are_the_decoupled_model_at_the_cars_corners(rows):

@@ -118,6 +118,7 @@ class CarResult:
     rms: dict
     J: float
     a_w: dict
+    roles: dict = field(default_factory=dict)  # output -> role (Model.output_roles)
 
 
 def _designs(p: dict) -> list:
@@ -331,7 +332,8 @@ def _car_row(label: str, of: str, view: str, model, control: str, values: dict, 
     # order 1: the Pade states serve only J() and rms(), which the row does not use (the exact routes do not)
     loop = wheelbase_design(model, V, order=1, control=control, **values, **weights)
     rms, a_w, J = _exact_measures(loop, _track_intensity(loop, W), _seat_rows(model))
-    return CarResult(label, of, view, control != "passive", dict(values) | weights, rms, J / W, a_w)
+    return CarResult(label, of, view, control != "passive", dict(values) | weights, rms, J / W, a_w,
+                     model.output_roles)
 
 
 def compare_cars(models=None) -> list:
@@ -518,18 +520,20 @@ def _corner_tokens(end: str) -> set:
 def _worst(r: CarResult, kind: str, end: str | None = None) -> float:
     """The largest r.m.s. over the outputs of one kind (at one axle): the worse side of a full car.
 
-    ``kind``: "tyre", "stroke" (suspension; not the absorber's), "absorber"
-    (absorber stroke) or "force"; an output belongs to an axle by a name part
-    front/fl/fr or rear/rl/rr.  NaN where the model has no such output.
+    ``kind``: "tyre" (the road_holding outputs), "force" (control_effort),
+    "stroke" (travel outputs, not the absorber's) or "absorber" (travel
+    outputs named absorber stroke); an output belongs to an axle by a name
+    part front/fl/fr or rear/rl/rr.  NaN where the model has no such output.
+    Roles cannot tell a suspension's travel from an absorber's, nor an axle,
+    so those two still read the name.
     """
+    role = {"tyre": "road_holding", "force": "control_effort", "stroke": "travel", "absorber": "travel"}[kind]
     values = []
     for name, value in r.rms.items():
         parts = set(name.split("_"))
-        if kind == "stroke" and ("stroke" not in parts or "absorber" in parts):
+        if r.roles.get(name) != role:
             continue
-        if kind == "absorber" and not {"absorber", "stroke"} <= parts:
-            continue
-        if kind == "tyre" and "tyre" not in parts or kind == "force" and "force" not in parts:
+        if kind == "stroke" and "absorber" in parts or kind == "absorber" and "absorber" not in parts:
             continue
         if end is not None and not parts & _corner_tokens(end):
             continue

@@ -117,6 +117,7 @@ def decoupled_half_car(quarter="conventional") -> Model:
         CONTROLS=tuple(f"{c}_{e}" for e in _ENDS for c in q.controls),
         DISTURBANCES=("d_front", "d_rear"), ROAD_POSITIONS=("a", "-b"), OUTPUTS=outs,
         OUTPUT_UNITS=q.output_units * 2 + ("m/s^2", "rad/s^2"),
+        OUTPUT_ROLES=tuple(q.output_roles[o] for _ in _ENDS for o in q.outputs) + ("comfort", "comfort"),
         COST=tuple((f"{e}_{o}", w) for e in _ENDS for o, w in q.cost_terms),
         INPUTS_SHA256=getattr(q.module, "INPUTS_SHA256", "0" * 64),
         state_space=state_space, outputs=outputs, cost=cost)
