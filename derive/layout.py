@@ -52,6 +52,11 @@ joined by inerters to no body: a singular, degenerate algebraic loop).
 Dampers of a node without inertance and inerters at a node are positive
 parameters (at zero the node's balance would divide by zero).
 
+Every output has a role (:data:`OUTPUT_ROLES`: comfort, road_holding,
+travel, control_effort or none), given as ``role=`` or inferred by
+:meth:`Layout.output_roles`; the runtime's defaults (tables, a_w, tyre
+load, comparisons) read roles, never output names.
+
 Validation runs part by part (:func:`_validate` calls one short check per
 part); the tree of bodies is the one :meth:`Layout.parents` answers.
 
