@@ -11,7 +11,7 @@ import sys
 import time
 from pathlib import Path
 
-from avabsorber.apps.cli import out_folder
+from avabsorber.folders import out_folder
 
 __all__ = ["register", "run"]
 

@@ -55,7 +55,8 @@ def _complex_step(model, function, values, monkeypatch, h=1e-30):
     args = _arguments(model, function, values)
     with monkeypatch.context() as m:
         # The public check refuses complex input (rightly); the printed arithmetic is analytic.
-        m.setattr(module, "_real", lambda name, value: np.asarray(value, dtype=complex))
+        m.setattr(module, "_batch", lambda rules, names, given: (
+            [np.asarray(v, dtype=complex) for v in given], np.broadcast_shapes(*(np.shape(v) for v in given))))
         m.setattr(module, "_numpy", _ComplexNumpy())
         columns = []
         for p in _names(model, function):

@@ -21,6 +21,8 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
+from ..folders import out_folder
+
 __all__ = ["EXIT_OK", "EXIT_FAILURE", "EXIT_USAGE", "EXIT_INTERRUPTED", "main", "build_parser", "out_folder"]
 
 EXIT_OK = 0
@@ -57,16 +59,6 @@ def build_parser() -> argparse.ArgumentParser:
             seen.add(ep.name)
             ep.load()(sub)
     return parser
-
-
-def out_folder(text: str) -> Path:
-    """An argparse type for --out: a non-empty path (an empty one would silently mean the current folder).
-
-    Every command's --out takes it, ``derive``'s (a plug-in) included.
-    """
-    if not text.strip():
-        raise argparse.ArgumentTypeError(f"must name a folder; got {text!r}")
-    return Path(text)
 
 
 def _wrapped(description: str) -> str:

@@ -450,7 +450,7 @@ def table(results: list) -> list:
 
     Each column reads the output of a role (``Model.output_roles``), never a
     name: acceleration and a_w the body's comfort acceleration, driver the
-    driver's (:func:`_quarter_accelerations`), tyre the first road_holding
+    driver's (:func:`~.figures._quarter_accelerations`), tyre the first road_holding
     output, stroke the first travel output (the suspension's, listed before
     an absorber's in the shipped layouts), force the first control_effort.
 
@@ -460,6 +460,8 @@ def table(results: list) -> list:
     for r in _layouts(results):
         i = _optimum(r)
         get = lambda o: float(r.rms[o][i]) if o in r.rms else float("nan")
+        from .figures import _quarter_accelerations  # figures draws by the same rule
+
         body, driver = _quarter_accelerations(r)
         first = lambda role: next((o for o in r.rms if r.roles.get(o) == role), None)  # noqa: E731
         rows.append({
@@ -473,19 +475,6 @@ def table(results: list) -> list:
             **{f"param_{k}": v for k, v in r.extra.items()},
         })
     return rows
-
-
-def _quarter_accelerations(r: LayoutResult) -> tuple:
-    """``(body, driver)``: the outputs of the quarter-car table's acceleration columns, by role.
-
-    The body's is the first comfort acceleration (m/s^2, the outputs' order),
-    the driver's the last one when there are several (a seat on the body:
-    the driver's acceleration follows the body's); None where there is none.
-    """
-    comfort = [o for o in r.rms if r.roles.get(o) == "comfort" and o in r.a_w] or \
-        [o for o in r.rms if r.roles.get(o) == "comfort"]
-    body = comfort[0] if comfort else None
-    return body, (comfort[-1] if len(comfort) > 1 else None)
 
 
 # (row key, column heading, format); lengths in mm (see _SCALE).

@@ -184,9 +184,20 @@ def write_comparison_figure(results: list, out: Path) -> Path:
         return _write_comparison_figure(results, Path(out))
 
 
-def _write_comparison_figure(results: list, out: Path) -> Path:
-    from .compare import _quarter_accelerations
+def _quarter_accelerations(r) -> tuple:
+    """``(body, driver)``: the outputs of the quarter-car table's acceleration columns, by role.
 
+    The body's is the first comfort acceleration (m/s^2, the outputs' order),
+    the driver's the last one when there are several (a seat on the body:
+    the driver's acceleration follows the body's); None where there is none.
+    """
+    comfort = [o for o in r.rms if r.roles.get(o) == "comfort" and o in r.a_w] or \
+        [o for o in r.rms if r.roles.get(o) == "comfort"]
+    body = comfort[0] if comfort else None
+    return body, (comfort[-1] if len(comfort) > 1 else None)
+
+
+def _write_comparison_figure(results: list, out: Path) -> Path:
     fig, ax = _subplots(figsize=(7.2, 5.2))
     markers = "os^vDP*Xh<>"
     skipped = []
