@@ -18,7 +18,7 @@ from avabsorber.apps import cli
 from avabsorber.apps.compare import OUTPUT_FILES
 from avabsorber.apps.figures import FIGURES
 from avabsorber.apps.paper import reproduce as reproduce_module
-from conftest import call_main, run_cli
+from conftest import call_main
 
 # One worker computes the session's reproduction for both files (pytest-xdist --dist loadgroup).
 pytestmark = pytest.mark.xdist_group("reproduction")
@@ -319,12 +319,12 @@ def test_a_second_run_into_a_folder_being_written_is_refused_at_once(tmp_path):
     out = tmp_path / "results"
     holder = _holder(out)
     try:
-        res = run_cli("reproduce", "--out", out)
-        assert res.returncode == 1, res.stderr
+        code, stdout, stderr = call_main("reproduce", "--out", out)  # this process is the second run
+        assert code == 1, stderr
         assert (f"avabsorber reproduce: --out {out} is being written by another avabsorber run (process "
                 f"{holder.pid}, which holds {out / LOCK_NAME}); wait for it to finish or give another --out"
-                in res.stderr), res.stderr
-        assert "[" not in res.stdout  # refused before computing anything
+                in stderr), stderr
+        assert stdout == ""  # refused before computing anything
     finally:
         holder.communicate("\n", timeout=60)
     assert holder.returncode == 0
