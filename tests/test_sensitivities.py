@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 import avabsorber as av
+from avabsorber.vehicle import generated_support
 from test_review_vehicle import base_values
 
 SEED = 12
@@ -54,8 +55,9 @@ def _complex_step(model, function, values, monkeypatch, h=1e-30):
     module = model.module
     args = _arguments(model, function, values)
     with monkeypatch.context() as m:
-        # The public check refuses complex input (rightly); the printed arithmetic is analytic.
-        m.setattr(module, "_real", lambda name, value: np.asarray(value, dtype=complex))
+        # The public check (the generated helpers' real) refuses complex input (rightly); the printed
+        # arithmetic is analytic.
+        m.setattr(generated_support, "real", lambda rules, name, value: np.asarray(value, dtype=complex))
         m.setattr(module, "_numpy", _ComplexNumpy())
         columns = []
         for p in _names(model, function):
