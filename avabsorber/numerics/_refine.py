@@ -69,7 +69,7 @@ def _care_error_estimate(A, B, Q, R, N, P, polish: float = 1e-12) -> np.ndarray:
     ill-conditioned (closed-loop modes near the imaginary axis, nearly
     unobservable modes).  The error E = P_exact - P satisfies, to first order,
     the Newton equation Acl^T E + E Acl + Res(P) = 0 (Acl = A - B R^-1 K^T),
-    so this returns ||D E D|| / ||D P D|| (Frobenius, D of :func:`care_residual`):
+    so this returns ||D E D|| / ||D P D|| (Frobenius, D of :func:`.care.care_residual`):
     the residual amplified by the condition of the closed loop's Lyapunov
     operator.  inf where the closed loop is not stable.  ``polish``: the
     Lyapunov residual above which SciPy solves a member again (the solver's

@@ -112,7 +112,7 @@ def _care_residual(A, B, Q, R, N, P) -> np.ndarray:
     """Relative residual of eq. (15) in units-free coordinates, per batch member.
 
     With Res = A^T P + P A - K R^-1 K^T + Q, K = P B + N, and the diagonal
-    D = diag(d) of :func:`_natural_scale` (each state measured by the size of
+    D = diag(d) of :func:`._refine._natural_scale` (each state measured by the size of
     its own terms),
 
         ||D Res D|| / (||D Q D|| + 2 ||D A^T P D|| + ||D K R^-1 K^T D||)
@@ -148,7 +148,7 @@ def _residual_terms(A, B, Q, R, N, P) -> np.ndarray:
 
 
 def care_error_estimate(A, B, Q, R, N, P) -> np.ndarray:
-    """First-order estimate of the relative error of P, per batch member (see :func:`_care_error_estimate`).
+    """First-order estimate of the relative error of P, per batch member (see :func:`._refine._care_error_estimate`).
 
     Arguments as in :func:`care_residual`; inf where the closed loop is not
     stable, NaN where P is NaN.
