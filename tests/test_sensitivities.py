@@ -1,4 +1,4 @@
-"""The generated partial derivatives of A, B1, B2, C, D, Q, N, R (issue 12).
+"""The generated partial derivatives of A, B1, B2, C, D, Q, N, R.
 
 Two independent routes for every catalogue model at random valid
 parameters: the complex step of the generated base functions (the same
@@ -13,8 +13,7 @@ import numpy as np
 import pytest
 
 import avabsorber as av
-from avabsorber.vehicle import generated_support
-from test_review_vehicle import base_values
+from helpers import base_values
 
 SEED = 12
 FUNCTIONS = (("state_space", "state_space_derivatives"), ("outputs", "outputs_derivatives"),
@@ -55,9 +54,9 @@ def _complex_step(model, function, values, monkeypatch, h=1e-30):
     module = model.module
     args = _arguments(model, function, values)
     with monkeypatch.context() as m:
-        # The public check (the generated helpers' real) refuses complex input (rightly); the printed
-        # arithmetic is analytic.
-        m.setattr(generated_support, "real", lambda rules, name, value: np.asarray(value, dtype=complex))
+        # The public check refuses complex input (rightly); the printed arithmetic is analytic.
+        m.setattr(module, "_batch", lambda rules, names, given: (
+            [np.asarray(v, dtype=complex) for v in given], np.broadcast_shapes(*(np.shape(v) for v in given))))
         m.setattr(module, "_numpy", _ComplexNumpy())
         columns = []
         for p in _names(model, function):
