@@ -9,7 +9,8 @@ from functools import lru_cache
 import numpy as np
 import pytest
 
-from avabsorber.numerics.kalman import NotDetectableError  # cheap: numerics is loaded by helpers already
+from avabsorber.numerics import intensity_matrix  # cheap: numerics is loaded by helpers already
+from avabsorber.numerics.kalman import NotDetectableError
 from helpers import WEIGHTS_ACTIVE, failed_lqg_design as _failed_lqg, paper_absorber
 
 
@@ -35,8 +36,8 @@ def _lqg_design():
 _A = np.array([[-1.0, 1.0], [0.0, -2.0]])
 _G = np.eye(2)
 _C = np.array([[1.0, 0.0]])
-_W = np.eye(2)
-_V = np.eye(1)
+_W = 1.0  # a scalar intensity on each of the 2 process noises
+_V = 1.0
 
 
 def lqe(**changes):
@@ -61,22 +62,31 @@ CASES = [
     pytest.param(lqe(G=np.ones((3, 1))), ValueError, r"G must have shape \(\.\.\., 2, q\)", id="lqe-G-rows"),
     pytest.param(lqe(C=np.ones((1, 3))), ValueError, r"C must have shape \(\.\.\., p, 2\)", id="lqe-C-cols"),
     pytest.param(lqe(C=np.ones((0, 2))), ValueError, "p >= 1 sensors", id="lqe-C-no-sensor"),
-    pytest.param(lqe(W=np.eye(3)), ValueError, r"W must have shape \(\.\.\., 2, 2\)", id="lqe-W-shape"),
-    pytest.param(lqe(V=np.eye(2)), ValueError, r"V must have shape \(\.\.\., 1, 1\)", id="lqe-V-shape"),
+    pytest.param(lqe(W=intensity_matrix(np.eye(3))), ValueError, r"W \(intensity matrix\) must be 2 x 2 for the 2 disturbance",
+                 id="lqe-W-shape"),
+    pytest.param(lqe(V=intensity_matrix(np.eye(2))), ValueError, r"V \(intensity matrix\) must be 1 x 1 for the 1 disturbance",
+                 id="lqe-V-shape"),
     pytest.param(lqe(S=np.ones((1, 1))), ValueError, r"S must have shape \(\.\.\., 2, 1\)", id="lqe-S-shape"),
-    pytest.param(lqe(W=np.array([[1.0, 0.5], [0.0, 1.0]])), ValueError, "W .process noise intensity. must be symmetric",
-                 id="lqe-W-asymmetric"),
-    pytest.param(lqe(C=np.eye(2), V=np.array([[1.0, 0.3], [0.0, 1.0]])), ValueError,
-                 "V .sensor noise intensity. must be symmetric", id="lqe-V-asymmetric"),
-    pytest.param(lqe(V=np.zeros((1, 1))), ValueError, "V .sensor noise intensity. must be positive definite",
-                 id="lqe-V-zero"),
-    pytest.param(lqe(V=-np.eye(1)), ValueError, "must be positive definite", id="lqe-V-negative"),
-    pytest.param(lqe(C=np.eye(2), V=np.ones((2, 2))), ValueError, "positive definite", id="lqe-V-singular"),
-    pytest.param(lqe(W=-np.eye(2)), ValueError, "joint noise intensity .* must be positive semidefinite",
+    pytest.param(lqe(W=np.eye(2)), ValueError,
+                 r"W of shape \(2, 2\) is ambiguous for the 2 disturbances: .*pass W=intensity_matrix\(W\) .*"
+                 r"or the scalar intensities along axes", id="lqe-W-square-ambiguous"),
+    pytest.param(lqe(A=np.stack([_A] * 3), W=np.stack([np.eye(2)] * 3)), ValueError,
+                 r"W of shape \(3, 2, 2\) is ambiguous", id="lqe-W-stacked-squares-ambiguous"),
+    pytest.param(lqe(C=np.eye(2), V=np.eye(2)), ValueError,
+                 r"V of shape \(2, 2\) is ambiguous for the 2 disturbances: .*pass V=intensity_matrix\(V\)",
+                 id="lqe-V-square-ambiguous"),
+    pytest.param(lambda: intensity_matrix(np.array([[1.0, 0.5], [0.0, 1.0]])), ValueError,
+                 r"W \(intensity matrix\) must be symmetric", id="lqe-W-asymmetric"),
+    pytest.param(lqe(W=np.nan), ValueError, "W must be finite; it has NaN or inf", id="lqe-W-nan"),
+    pytest.param(lqe(V=0.0), ValueError, "V .sensor noise intensity. must be positive definite", id="lqe-V-zero"),
+    pytest.param(lqe(V=-1.0), ValueError, "must be positive definite", id="lqe-V-negative"),
+    pytest.param(lqe(C=np.eye(2), V=intensity_matrix(np.ones((2, 2)))), ValueError, "positive definite",
+                 id="lqe-V-singular"),
+    pytest.param(lqe(W=-1.0), ValueError, "joint noise intensity .* must be positive semidefinite",
                  id="lqe-W-negative"),
-    pytest.param(lqe(W=np.eye(2) * 1e-6, S=np.array([[1.0], [0.0]])), ValueError, "the cross intensity S is larger",
+    pytest.param(lqe(W=1e-6, S=np.array([[1.0], [0.0]])), ValueError, "the cross intensity S is larger",
                  id="lqe-S-too-large"),
-    pytest.param(lqe(A=np.stack([_A, _A]), V=np.ones((3, 1, 1))), ValueError, "batch shapes do not broadcast",
+    pytest.param(lqe(A=np.stack([_A, _A]), V=np.ones(3)), ValueError, "batch shapes do not broadcast",
                  id="lqe-batch"),
     pytest.param(lambda: _kalman().lqe(_A, _G, _C, _W, _V, rtol=-1.0), ValueError,
                  "rtol must be finite and positive", id="lqe-rtol"),

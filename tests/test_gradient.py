@@ -221,7 +221,7 @@ def test_lqg_variance_gradients_match_central_differences_of_the_lqg_designs_rms
 
 def _lqg_weighted(values):
     """a_w^2 of the LQG loop under road and sensor noise, built by hand with append_weighting."""
-    from avabsorber.numerics.lyapunov import state_covariance
+    from avabsorber.numerics import intensity_matrix, state_covariance
     from avabsorber.vehicle.iso2631 import append_weighting
 
     d = lqg_design("absorber", SENSORS, 1.0, **values)
@@ -230,7 +230,7 @@ def _lqg_weighted(values):
     A, Ba, Ca, _ = append_weighting(loop.A, B, loop.C, 0, "Wk")
     noise = np.zeros(B.shape[:-2] + (B.shape[-1],) * 2)
     noise[..., :1, :1], noise[..., 1:, 1:] = 1.0, d.V
-    X = state_covariance(A, Ba, noise)
+    X = state_covariance(A, Ba, intensity_matrix(noise))
     return np.einsum("...i,...ij,...j->...", Ca[..., -1, :], X, Ca[..., -1, :])
 
 

@@ -10,6 +10,7 @@ import pytest
 import scipy.linalg as sl
 
 import avabsorber as av
+from avabsorber.numerics import intensity_matrix
 from avabsorber.numerics.kalman import NotDetectableError, lqe, undetectable_modes
 from avabsorber.numerics.outcome import BatchMemberWarning
 from avabsorber.vehicle.lqg import lqg_design
@@ -72,7 +73,7 @@ def test_lqe_matches_python_control_and_the_dual_care_of_scipy_over_a_batch():
     Cm, _ = _sensor_rows(m, C, D, ("sprung_acceleration", "suspension_stroke", "absorber_stroke"))
     V = np.diag([1e-3, 1e-8, 1e-7])
     W = np.array([[W_ROAD]])
-    k = lqe(A, B1, Cm, W, V)
+    k = lqe(A, B1, Cm, W_ROAD, intensity_matrix(V))
     assert k.L.shape == (4, 6, 3) and k.P.shape == (4, 6, 6)
     for i in range(4):
         L, P, E = control.lqe(A[i], B1[i], Cm[i], W, V)
@@ -85,6 +86,28 @@ def test_lqe_matches_python_control_and_the_dual_care_of_scipy_over_a_batch():
     assert (k.residual < 1e-12).all() and k.outcome.ok
 
 
+def test_lqe_reads_w_and_v_as_scalars_per_member_or_intensity_matrices():
+    """W and V follow the one intensity rule: a number, an array of per-member numbers (times the identity)
+    and intensity_matrix give the filter Riccati solution of SciPy with those matrices."""
+    rng = np.random.default_rng(9)
+    n, q, p = 4, 2, 2
+    M = rng.standard_normal((3, n, n))
+    A = M - (np.abs(np.linalg.eigvals(M)).max(axis=-1) + 0.2)[:, None, None] * np.eye(n)
+    G, C = rng.standard_normal((n, q)), rng.standard_normal((p, n))
+    Wm, Vm = np.array([[2.0, 0.4], [0.4, 0.3]]), np.array([[1e-2, 2e-3], [2e-3, 5e-3]])
+    w, v = np.array([0.5, 1.0, 3.0]), np.array([1e-3, 1e-2, 1e-1])
+    cases = [(0.5, 1e-2, lambda i: (0.5 * np.eye(q), 1e-2 * np.eye(p))),
+             (w, v, lambda i: (w[i] * np.eye(q), v[i] * np.eye(p))),
+             (intensity_matrix(Wm), intensity_matrix(Vm), lambda i: (Wm, Vm))]
+    for W, V, matrices in cases:
+        k = lqe(A, G, C, W, V)
+        for i in range(3):
+            Wi, Vi = matrices(i)
+            Ps = sl.solve_continuous_are(A[i].T, C.T, G @ Wi @ G.T, Vi)
+            np.testing.assert_allclose(k.P[i], Ps, rtol=1e-9, atol=1e-12 * np.abs(Ps).max())
+            np.testing.assert_allclose(k.L[i], Ps @ C.T @ np.linalg.inv(Vi), rtol=1e-8)
+
+
 def test_lqe_with_a_cross_intensity_matches_scipy_and_python_control_on_the_decorrelated_problem():
     rng = np.random.default_rng(5)
     n, q, p = 4, 2, 2
@@ -95,7 +118,7 @@ def test_lqe_with_a_cross_intensity_matches_scipy_and_python_control_on_the_deco
     M = rng.standard_normal((q + p, q + p))
     J = M @ M.T  # a joint intensity [[W, S], [S^T, V]], positive definite
     W, S, V = J[:q, :q], J[:q, q:], J[q:, q:]
-    k = lqe(A, G, C, W, V, S)
+    k = lqe(A, G, C, intensity_matrix(W), intensity_matrix(V), S)
     Ps = sl.solve_continuous_are(A.T, C.T, G @ W @ G.T, V, s=G @ S)
     np.testing.assert_allclose(k.P, Ps, rtol=1e-9, atol=1e-12)
     # python-control has no cross term: the equivalent uncorrelated problem A - G S V^-1 C, W - S V^-1 S^T
@@ -113,7 +136,7 @@ def test_lqe_error_covariance_solves_the_error_lyapunov_equation():
     m, A, B1, B2, C, D = _plant(params)
     Cm, _ = _sensor_rows(m, C, D, ("sprung_acceleration", "absorber_stroke"))
     V = np.diag([1e-2, 1e-6])
-    k = lqe(A, B1, Cm, np.array([[2.0]]), V)
+    k = lqe(A, B1, Cm, 2.0, intensity_matrix(V))
     for i in range(3):
         Ae = A[i] - k.L[i] @ Cm[i]
         X = sl.solve_continuous_lyapunov(Ae, -(2.0 * B1[i] @ B1[i].T + k.L[i] @ V @ k.L[i].T))
@@ -125,11 +148,11 @@ def test_lqe_broadcasts_its_batch_axes_like_lqr():
     m, A, B1, B2, C, D = _plant(params)
     Cm, _ = _sensor_rows(m, C, D, ("sprung_acceleration", "suspension_stroke"))
     V = np.array([np.diag([1e-3, 1e-8]), np.diag([1e-1, 1e-6])])[:, None]  # (2, 1, 2, 2) against A's (3,)
-    k = lqe(A, B1, Cm, np.array([[1.0]]), V)
+    k = lqe(A, B1, Cm, 1.0, intensity_matrix(V))
     assert k.L.shape == (2, 3, 6, 2)
     for a in range(2):
         for b in range(3):
-            one = lqe(A[b], B1[b], Cm[b], np.array([[1.0]]), V[a, 0])
+            one = lqe(A[b], B1[b], Cm[b], 1.0, intensity_matrix(V[a, 0]))
             np.testing.assert_allclose(k.L[a, b], one.L, rtol=1e-12, atol=0)
 
 
@@ -140,9 +163,9 @@ def test_lqe_does_not_depend_on_the_units_of_states_and_sensors():
     V = np.diag([1e-4, 1e-9])
     T = np.diag([1e3, 1.0, 1e-3, 1e2, 1e6, 1e-2])
     Sy = np.diag([1e-2, 1e4])
-    base = lqe(A, B1, Cm, np.eye(1), V)
+    base = lqe(A, B1, Cm, 1.0, intensity_matrix(V))
     Ti = np.linalg.inv(T)
-    scaled = lqe(T @ A @ Ti, T @ B1, Sy @ Cm @ Ti, np.eye(1), Sy @ V @ Sy)
+    scaled = lqe(T @ A @ Ti, T @ B1, Sy @ Cm @ Ti, 1.0, intensity_matrix(Sy @ V @ Sy))
     np.testing.assert_allclose(scaled.P, T @ base.P @ T, rtol=1e-8, atol=1e-12 * np.abs(T @ base.P @ T).max())
     np.testing.assert_allclose(scaled.L, T @ base.L @ np.linalg.inv(Sy), rtol=1e-7,
                                atol=1e-10 * np.abs(T @ base.L @ np.linalg.inv(Sy)).max())
@@ -151,7 +174,7 @@ def test_lqe_does_not_depend_on_the_units_of_states_and_sensors():
     for Tk in (np.eye(6), T):
         Tki = np.linalg.inv(Tk)
         with pytest.raises(NotDetectableError, match=_hidden_frequency(_undetectable_values())):
-            lqe(Tk @ A0 @ Tki, Tk @ B10, 1e-5 * acc @ Tki, np.eye(1), np.eye(1))
+            lqe(Tk @ A0 @ Tki, Tk @ B10, 1e-5 * acc @ Tki, 1.0, 1.0)
 
 
 def test_undetectable_mode_is_named_by_eigenvalue_and_states():
@@ -159,23 +182,23 @@ def test_undetectable_mode_is_named_by_eigenvalue_and_states():
     A[0, 2] = 1.0
     C = np.array([[1.0, 0.0, 1.0]])
     with pytest.raises(NotDetectableError, match=r"eigenvalue 0\.5 .*lives in b(?!,)"):
-        lqe(A, np.eye(3), C, np.eye(3), np.eye(1), state_names=("a", "b", "c"))
+        lqe(A, np.eye(3), C, 1.0, 1.0, state_names=("a", "b", "c"))
     modes = undetectable_modes(A, C)
     assert len(modes) == 1 and modes[0][0] == pytest.approx(0.5)
     np.testing.assert_allclose(modes[0][1], [0.0, 1.0, 0.0], atol=1e-12)
     # a stable mode the sensor cannot see is fine (the filter leaves it alone); a seen unstable mode too
     assert undetectable_modes(np.diag([-1.0, 0.5]), np.array([[0.0, 1.0]])) == []
-    lqe(np.diag([-1.0, 0.5]), np.eye(2), np.array([[0.0, 1.0]]), np.eye(2), np.eye(1))
+    lqe(np.diag([-1.0, 0.5]), np.eye(2), np.array([[0.0, 1.0]]), 1.0, 1.0)
 
 
 def test_lqe_errors_nan_fails_only_the_undetectable_member():
     A = np.stack([np.diag([0.5, -1.0]), np.diag([-0.5, -1.0])])  # member 0: unstable mode in state 0, unseen
     C = np.array([[0.0, 1.0]])
     with pytest.warns(BatchMemberWarning, match="detectable"):
-        k = lqe(A, np.eye(2), C, np.eye(2), np.eye(1), errors="nan")
+        k = lqe(A, np.eye(2), C, 1.0, 1.0, errors="nan")
     assert k.outcome.indices == [(0,)] and np.isnan(k.L[0]).all() and np.isfinite(k.L[1]).all()
     with pytest.raises(NotDetectableError, match="at batch index 0"):
-        lqe(A, np.eye(2), C, np.eye(2), np.eye(1))
+        lqe(A, np.eye(2), C, 1.0, 1.0)
 
 
 # --- vehicle.lqg ----------------------------------------------------------------------------------

@@ -43,8 +43,73 @@ def test_matrix_intensity():
     A = np.array([[-1.0, 0.2], [0.0, -3.0]])
     B = np.eye(2)
     W = np.array([[2.0, 0.5], [0.5, 1.0]])
-    X = av.state_covariance(A, B, W)
+    X = av.state_covariance(A, B, av.intensity_matrix(W))
     np.testing.assert_allclose(X, sl.solve_continuous_lyapunov(A, -W), rtol=1e-12)
+
+
+def _two_input_batch():
+    """Three stable 3-state members driven by two noises, and a correlated 2 x 2 intensity."""
+    rng = np.random.default_rng(31)
+    M = rng.standard_normal((3, 3, 3))
+    A = M - (np.abs(np.linalg.eigvals(M)).max(axis=-1) + 0.5)[:, None, None] * np.eye(3)
+    B = rng.standard_normal((3, 2))
+    return A, B, np.array([[2.0, 0.6], [0.6, 0.5]])
+
+
+def test_intensity_as_a_scalar_per_member_scalars_or_a_matrix_gives_scipys_covariance():
+    """The one rule: a number and an array of per-member numbers scale the identity, intensity_matrix is
+    the matrix; each is SciPy's Bartels-Stewart solution with that B W B^T."""
+    A, B, M = _two_input_batch()
+    w = np.array([0.3, 1.0, 4.0])
+    cases = [(0.7, [0.7 * np.eye(2)] * 3), (w, [wi * np.eye(2) for wi in w]),
+             (av.intensity_matrix(M), [M] * 3), (av.intensity_matrix(np.stack([M, 2 * M, M / 3])), [M, 2 * M, M / 3])]
+    for W, per_member in cases:
+        X = numerics.state_covariance(A, B, W)
+        assert X.shape == (3, 3, 3)
+        for i, Wi in enumerate(per_member):
+            expected = sl.solve_continuous_lyapunov(A[i], -B @ Wi @ B.T)
+            np.testing.assert_allclose(X[i], expected, rtol=1e-10, atol=1e-13 * np.abs(expected).max())
+
+
+def test_a_bare_square_intensity_is_refused_unless_the_batch_already_has_its_axes():
+    """A plain (2, 2) W for two noises reads as one matrix or four scalars: refused, naming both spellings.
+    Where A's batch is (2, 2) already, the same array is per-member scalars, as the rule says."""
+    A, B, M = _two_input_batch()
+    for W in (M, np.stack([M] * 3)):
+        with pytest.raises(ValueError, match=r"W of shape \(.*2, 2\) is ambiguous for the 2 disturbances: .*"
+                                             r"pass W=intensity_matrix\(W\) .*W\.reshape\(-1\)"):
+            numerics.state_covariance(A, B, W)
+    grid = np.stack([A[:2], A[1:]])  # batch (2, 2)
+    X = numerics.state_covariance(grid, B, M)
+    for i in range(2):
+        for j in range(2):
+            expected = sl.solve_continuous_lyapunov(grid[i, j], -M[i, j] * B @ B.T)
+            np.testing.assert_allclose(X[i, j], expected, rtol=1e-10, atol=1e-13 * np.abs(expected).max())
+
+
+def test_discrete_covariance_reads_the_intensity_by_the_same_rule():
+    A, B, M = _two_input_batch()
+    dt = 0.05
+    Phi, Gamma = numerics.discretize(A, np.broadcast_to(B, (3, 3, 2)), dt)
+    w = np.array([0.3, 1.0, 4.0])
+    for W, per_member in [(0.7, [0.7 * np.eye(2)] * 3), (w, [wi * np.eye(2) for wi in w]),
+                          (av.intensity_matrix(M), [M] * 3)]:
+        X = numerics.discrete_covariance(Phi, Gamma, W, dt)
+        for i, Wi in enumerate(per_member):
+            expected = sl.solve_discrete_lyapunov(Phi[i], Gamma[i] @ Wi @ Gamma[i].T / dt)
+            np.testing.assert_allclose(X[i], expected, rtol=1e-9, atol=1e-12 * np.abs(expected).max())
+    with pytest.raises(ValueError, match=r"W of shape \(2, 2\) is ambiguous .*W=intensity_matrix\(W\)"):
+        numerics.discrete_covariance(Phi, Gamma, M, dt)
+
+
+@pytest.mark.parametrize("scale", [1e-12, 1e12])
+def test_covariance_scales_exactly_with_the_intensity(scale):
+    """X is linear in W: W -> s W gives s X to rounding, for a scalar and a matrix intensity alike, with no
+    member judged indefinite or failed at either end of the range."""
+    A, B, M = _two_input_batch()
+    for W, scaled in [(0.7, 0.7 * scale), (av.intensity_matrix(M), av.intensity_matrix(scale * M))]:
+        X = numerics.state_covariance(A, B, W)
+        np.testing.assert_allclose(numerics.state_covariance(A, B, scaled), scale * X, rtol=1e-13, atol=0)
 
 
 def test_slow_members_fall_back_to_scipy(monkeypatch):

@@ -7,6 +7,8 @@ Stacks of small matrices of shape ``(*S, n, n)`` advance together:
 - :mod:`.lyapunov`: Lyapunov equations and steady-state covariances;
 - :mod:`.discretize`: zero- and first-order-hold discretisation, the steady covariance;
 - :mod:`.kalman`: Kalman filters (the dual Riccati equation, batched), detectability;
+- :mod:`.intensity`: the one rule for a noise intensity W (a scalar per
+  member, or ``intensity_matrix(M)``; an ambiguous square is refused);
 - :mod:`.outcome`: per-member outcomes (``errors="raise"`` or ``"nan"``).
 
 Depends on numpy and scipy only; the vehicle layer (:mod:`avabsorber.vehicle`)
@@ -14,6 +16,7 @@ builds on it, never the other way round.
 """
 
 from .discretize import discrete_covariance, discretize, foh_discretize
+from .intensity import IntensityMatrix, intensity_matrix
 from .kalman import KalmanResult, NotDetectableError, lqe, undetectable_modes
 from .lyapunov import NotStableError, lyapunov_residual, solve_discrete_lyapunov, solve_lyapunov, state_covariance
 from .outcome import BatchMemberWarning, BatchOutcome
@@ -21,7 +24,7 @@ from .riccati import (LQRResult, NotStabilisableError, RiccatiError, care_error_
                       solve_care)
 
 __all__ = [
-    "KalmanResult", "NotDetectableError", "foh_discretize", "lqe", "undetectable_modes",
+    "IntensityMatrix", "intensity_matrix", "KalmanResult", "NotDetectableError", "foh_discretize", "lqe", "undetectable_modes",
     "BatchMemberWarning", "BatchOutcome", "LQRResult", "NotStabilisableError", "NotStableError", "RiccatiError",
     "care_error_estimate", "care_residual", "discrete_covariance", "discretize", "lqr", "lyapunov_residual",
     "solve_care", "solve_discrete_lyapunov", "solve_lyapunov", "state_covariance",

@@ -150,6 +150,14 @@ def _broadcast(named: dict, cores: dict) -> tuple:
     return out, shape
 
 
+def _batch(*arrays: np.ndarray) -> tuple:
+    """The broadcast batch shape of stacks of matrices; () when they do not broadcast (refused later, by name)."""
+    try:
+        return np.broadcast_shapes(*(a.shape[:-2] for a in arrays))
+    except ValueError:
+        return ()
+
+
 def _readonly(a: np.ndarray) -> np.ndarray:
     view = a.view()
     view.flags.writeable = False

@@ -12,7 +12,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._checks import _array, _broadcast, _input_matrix, _real_option, _square, _transpose
+from ._checks import _array, _batch, _broadcast, _input_matrix, _real_option, _square, _transpose
+from .intensity import _read_intensity
 from .lyapunov import solve_discrete_lyapunov
 
 __all__ = ["discretize", "foh_discretize", "discrete_covariance"]
@@ -51,19 +52,26 @@ def discrete_covariance(Phi, Gamma, W, dt) -> np.ndarray:
     Phi : array_like, shape (*S, n, n)
         Schur-stable (|eigenvalues| < 1).
     Gamma : array_like, shape (*S, n, q)
-    W : float or array_like, shape S
-        Nonnegative intensity of each of the q white noises (the same for all of them).
+    W : float, array_like of shape (*S,), or IntensityMatrix of shape (*S, q, q)
+        Two-sided intensity of the q white noises, read by the runtime's one
+        rule (:mod:`avabsorber.numerics.intensity`): a number or a plain array
+        is a nonnegative scalar intensity per batch member, the same for all
+        q noises; a matrix is passed as ``intensity_matrix(M)``.  With q > 1
+        a plain W whose last two axes are q x q (axes the batch of Phi and
+        Gamma does not have) is refused as ambiguous.
     dt : float
         The step (positive).
+
+    Returns
+    -------
+    ndarray, shape (*S, n, n)
     """
     Phi = _array("Phi", Phi, 2)
     n = _square("Phi", Phi)
     Gamma = _input_matrix("Gamma", Gamma, n, "q", of="Phi")
-    W = _array("W", W, 0)
-    if (W < 0).any():
-        raise ValueError(f"W must be nonnegative (a noise intensity); got a minimum of {W.min():g}")
+    Wm = _read_intensity(W, Gamma.shape[-1], _batch(Phi, Gamma))
     dt = _real_option("dt", dt)
-    return solve_discrete_lyapunov(Phi, Gamma @ _transpose(Gamma) * (W / dt)[..., None, None])
+    return solve_discrete_lyapunov(Phi, Gamma @ (Wm / dt) @ _transpose(Gamma))
 
 
 def foh_discretize(A, B, dt: float) -> tuple:

@@ -43,8 +43,9 @@ from functools import cached_property
 
 import numpy as np
 
-from ._checks import _array, _broadcast, _input_matrix, _nonfinite, _real_option, _square, _transpose
+from ._checks import _array, _batch, _broadcast, _input_matrix, _nonfinite, _real_option, _square, _transpose
 from .care import RiccatiError, solve_care
+from .intensity import _read_intensity
 from .outcome import BatchMemberWarning, BatchOutcome, _check_errors, _Verdicts
 
 __all__ = ["KalmanResult", "NotDetectableError", "lqe", "undetectable_modes"]
@@ -202,18 +203,14 @@ def _validate(A, G, C, W, V, S) -> tuple:
         raise ValueError(f"C must have shape (..., p, {n}) with p >= 1 sensors, to match the {n} states of A; "
                          f"got {C.shape}")
     p = C.shape[-2]
-    W = _array("W", W, 2, finite=False)
-    if W.shape[-2:] != (q, q):
-        raise ValueError(f"W must have shape (..., {q}, {q}): the intensity of the {q} process noises of G; "
-                         f"got {W.shape}")
-    V = _array("V", V, 2, finite=False)
-    if V.shape[-2:] != (p, p):
-        raise ValueError(f"V must have shape (..., {p}, {p}): the intensity of the noise of the {p} sensors of C; "
-                         f"got {V.shape}")
     S = np.zeros(G.shape[:-2] + (q, p)) if S is None else _array("S", S, 2, finite=False)
     if S.shape[-2:] != (q, p):
         raise ValueError(f"S must have shape (..., {q}, {p}): the cross intensity E[w v^T] of the {q} process "
                          f"and {p} sensor noises; got {S.shape}")
+    # the intensities by the one rule; NaN, inf and negative members are judged per member below
+    batch = _batch(A, G, C, S)
+    W = _read_intensity(W, q, batch, per_member=True)
+    V = _read_intensity(V, p, batch, name="V", per_member=True)
     given = {"A": A, "G": G, "C": C, "W": W, "V": V, "S": S}
     named, shape = _broadcast(given, dict.fromkeys(given, 2))
     verdicts = _Verdicts(shape)
@@ -316,10 +313,17 @@ def lqe(A, G, C, W, V, S=None, *, rtol: float = 1e-10, errors: str = "raise",
         Process-noise input matrix (x' = A x + B u + G w).
     C : array_like, shape (*S, p, n)
         Sensors (y = C x + D u + v, p >= 1); D u is known and plays no part.
-    W : array_like, shape (*S, q, q)
-        Two-sided intensity of w, symmetric positive semidefinite.
-    V : array_like, shape (*S, p, p)
-        Two-sided intensity of the sensor noise v, symmetric positive definite.
+    W : float, array_like of shape (*S,), or IntensityMatrix of shape (*S, q, q)
+        Two-sided intensity of w, read by the runtime's one rule
+        (:mod:`avabsorber.numerics.intensity`): a number or a plain array is
+        a scalar intensity per batch member times the identity on the q
+        noises, a matrix is passed as ``intensity_matrix(M)`` (symmetric
+        positive semidefinite).  With q > 1 a plain W whose last two axes
+        are q x q (axes the batch of A, G, C and S does not have) is refused
+        as ambiguous.
+    V : float, array_like of shape (*S,), or IntensityMatrix of shape (*S, p, p)
+        Two-sided intensity of the sensor noise v, by the same rule (a scalar
+        per member is the same intensity on every sensor); positive definite.
     S : array_like, shape (*S, q, p), optional
         Cross intensity E[w v^T] (zero if omitted).
     rtol : float

@@ -26,11 +26,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._checks import (_array, _asymmetric, _broadcast, _eigen_scale, _flag, _fro, _input_matrix,
+from ._checks import (_array, _asymmetric, _batch, _broadcast, _eigen_scale, _flag, _fro, _input_matrix,
                       _nonfinite, _square, _symmetric, _at, _transpose)
 from ._balance import _osborne
 from ._iterate import _converge, _inv, _run_blocks
 from ._parallel import _block, _check_workers, _map_chunks
+from .intensity import _read_intensity
 from .outcome import _check_errors, _Verdicts
 
 __all__ = ["solve_lyapunov", "solve_discrete_lyapunov", "state_covariance", "lyapunov_residual", "NotStableError"]
@@ -418,10 +419,14 @@ def state_covariance(A, B, W=1.0, *, errors: str = "raise", return_outcome: bool
         Hurwitz state matrix.
     B : array_like, shape (*S, n, q)
         Noise input matrix.
-    W : float or array_like, shape (*S,) or (*S, q, q)
-        Two-sided intensity of the white noise, E[d(t) d(s)^T] = W delta(t - s);
-        a scalar or (*S,) array scales the identity.  Symmetric positive
-        semidefinite.
+    W : float, array_like of shape (*S,), or IntensityMatrix of shape (*S, q, q)
+        Two-sided intensity of the white noise, E[d(t) d(s)^T] = W delta(t - s),
+        read by the runtime's one rule (:mod:`avabsorber.numerics.intensity`):
+        a number or a plain array is a scalar intensity per batch member
+        (times the identity on the q noises; nonnegative), a matrix is
+        passed as ``intensity_matrix(M)`` (symmetric positive semidefinite).
+        With q > 1 a plain W whose last two axes are q x q, axes that the
+        batch of A and B does not have, is refused as ambiguous.
     errors : {"raise", "nan"}
         As in :func:`solve_lyapunov`: raise naming the failing batch indices,
         or NaN for those members with one warning.
@@ -442,16 +447,10 @@ def state_covariance(A, B, W=1.0, *, errors: str = "raise", return_outcome: bool
     A = _array("A", A, 2, finite=False)
     n = _square("A", A)
     B = _input_matrix("B", B, n, "q", finite=False)
-    W = _array("W", W, 0, finite=False)
-    Wm, _ = _intensity(W, B.shape[-1])
+    # NaN, inf and negative members pass the reading: the chunks judge them member by member (errors="nan")
+    Wm = _read_intensity(W, B.shape[-1], _batch(A, B), per_member=True)
     named, shape = _broadcast({"A": A, "B": B, "W": Wm}, {"A": 2, "B": 2, "W": 2})
     X, verdicts = _run(_COVARIANCE, (named["A"], named["B"], named["W"]), shape, None, workers)
     outcome = verdicts.finish("state_covariance", errors)
     return (X, outcome) if return_outcome else X
 
-
-def _intensity(W: np.ndarray, q: int) -> tuple:
-    """W as a (..., q, q) matrix, and the number of W's own trailing (matrix) axes."""
-    if W.ndim >= 2 and W.shape[-2:] == (q, q):
-        return W, 2
-    return W[..., None, None] * np.eye(q), 0

@@ -40,7 +40,7 @@ import numpy as np
 from ..numerics._checks import _array, _at, _broadcast, _flag, _input_matrix, _nonfinite, _square, _transpose
 from ..numerics.lyapunov import state_covariance
 from ..numerics.outcome import BatchMemberWarning, BatchOutcome, _check_errors, _warn
-from .road import _intensity, _not_covariance as _not_psd, _refuse_ambiguous_square
+from .road import IntensityMatrix, _intensity, _not_covariance as _not_psd, _refuse_ambiguous_square
 
 __all__ = ["output_covariance", "output_rms", "h2_cost"]
 
@@ -92,7 +92,7 @@ def _covariance(A, B1, W, errors: str) -> tuple:
     Wm = _intensity(W, B1.shape[-1])
     named, shape = _broadcast({"A": A, "B1": B1, "W": Wm}, {"A": 2, "B1": 2, "W": 2})
     if errors == "raise":
-        X = state_covariance(named["A"], named["B1"], named["W"])
+        X = state_covariance(named["A"], named["B1"], IntensityMatrix(named["W"]))
         _refuse_inaccurate(X)
         return X, BatchOutcome.none(shape)
     bad = np.broadcast_to(bad_A, shape) | np.broadcast_to(bad_B, shape)
@@ -103,7 +103,7 @@ def _covariance(A, B1, W, errors: str) -> tuple:
     if keep.size:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", BatchMemberWarning)
-            X[keep], sub = state_covariance(flat["A"][keep], flat["B1"][keep], flat["W"][keep],
+            X[keep], sub = state_covariance(flat["A"][keep], flat["B1"][keep], IntensityMatrix(flat["W"][keep]),
                                             errors="nan", return_outcome=True)
         outcome = outcome.merge(_scatter(sub, keep, shape))
     X = X.reshape(shape + (n, n))

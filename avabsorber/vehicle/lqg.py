@@ -45,7 +45,7 @@ from ..numerics.riccati import LQRResult
 from .design import ClosedLoop, lqr_design
 from .h2 import _widen
 from .model import Model, load_model
-from .road import _intensity
+from .road import IntensityMatrix, _intensity
 
 __all__ = ["LQGDesign", "NotDetectableError", "lqg_design", "sensor_matrices"]
 
@@ -196,7 +196,7 @@ class LQGDesign:
         if ok.any():
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", BatchMemberWarning)
-                X[ok], sub = state_covariance(self.closed_loop.A[ok], B[ok], noise[ok], errors="nan",
+                X[ok], sub = state_covariance(self.closed_loop.A[ok], B[ok], IntensityMatrix(noise[ok]), errors="nan",
                                               return_outcome=True)
             if not sub.ok:
                 failed = np.zeros(self.shape, dtype=bool)
@@ -316,7 +316,7 @@ def lqg_design(model, sensors: Mapping, W, *, errors: str = "raise", rtol: float
     Wm = _intensity(W, q)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", BatchMemberWarning)
-        kalman = lqe(A, B1, C_m, Wm, V, rtol=rtol, errors=errors, state_names=_state_labels(model))
+        kalman = lqe(A, B1, C_m, IntensityMatrix(Wm), IntensityMatrix(V), rtol=rtol, errors=errors, state_names=_state_labels(model))
     return _assemble(model, names, full, kalman, (C, D, C_m, D_m), errors)
 
 

@@ -252,7 +252,8 @@ def _variance_error(A, B1, C, Wm, dt: float, judged: np.ndarray) -> tuple:
         return error, row, measured
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", BatchMemberWarning)
-        Xc, outcome = state_covariance(A[todo], B1[todo], Wm[todo], errors="nan", return_outcome=True)
+        Xc, outcome = state_covariance(A[todo], B1[todo], IntensityMatrix(Wm[todo]), errors="nan",
+                                       return_outcome=True)
     todo, Xc = todo[~outcome.failed], Xc[~outcome.failed]
     if not todo.size:
         return error, row, measured
