@@ -361,7 +361,7 @@ CASES = [
     pytest.param(lambda: av.output_rms(-np.eye(3), np.ones((3, 2)), np.eye(3), W=np.eye(2)), ValueError,
                  r"W of shape \(2, 2\) is ambiguous for the 2 disturbances", id="vehicle-h2-W-square-ambiguous"),
     pytest.param(lambda: av.sweep(two_roads(), active=False, W=[[1.0, 0.5], [0.5, 1.0]], m=1.0, k=100.0, c=2.0, rho=0.0),
-                 ValueError, r"W of shape \(2, 2\) is ambiguous .*W=road\.intensity_matrix\(W\)", id="vehicle-sweep-W-square-ambiguous"),
+                 ValueError, r"W of shape \(2, 2\) is ambiguous .*W=intensity_matrix\(W\) \(avabsorber\.intensity_matrix, also road\.intensity_matrix\)", id="vehicle-sweep-W-square-ambiguous"),
     pytest.param(lambda: av.simulate_road(active(), 1e-3, 1e-3, 10).std("tyre_deflection", burn_in=-1.0), ValueError,
                  r"burn_in must be finite and nonnegative \[s\]; got -1.0", id="vehicle-std-burn-in-negative"),
     # the road intensity is required, the road named explicitly
