@@ -61,8 +61,8 @@ def test_intensity_as_a_scalar_per_member_scalars_or_a_matrix_gives_scipys_covar
     the matrix; each is SciPy's Bartels-Stewart solution with that B W B^T."""
     A, B, M = _two_input_batch()
     w = np.array([0.3, 1.0, 4.0])
-    cases = [(0.7, [0.7 * np.eye(2)] * 3), (w, [wi * np.eye(2) for wi in w]),
-             (av.intensity_matrix(M), [M] * 3), (av.intensity_matrix(np.stack([M, 2 * M, M / 3])), [M, 2 * M, M / 3])]
+    cases = [(0.7, [0.7 * np.eye(2)] * 3), (w, [wi * np.eye(2) for wi in w]), (av.intensity_matrix(M), [M] * 3),
+             (av.intensity_matrix(np.stack([M, 2 * M, M / 3])), [M, 2 * M, M / 3])]
     for W, per_member in cases:
         X = numerics.state_covariance(A, B, W)
         assert X.shape == (3, 3, 3)

@@ -80,8 +80,8 @@ class IntensityMatrix:
         if asymmetric.any():
             raise ValueError(f"W (intensity matrix) must be symmetric{_at(asymmetric)}")
         if indefinite.any():
-            raise ValueError(f"W (intensity matrix) must be positive semidefinite (a noise intensity){_at(indefinite)}; "
-                             "its correlation matrix has a negative eigenvalue")
+            raise ValueError(f"W (intensity matrix) must be positive semidefinite (a noise intensity)"
+                             f"{_at(indefinite)}; its correlation matrix has a negative eigenvalue")
         object.__setattr__(self, "value", np.array(W))
 
     @property

@@ -10,8 +10,8 @@ the paper's J of eq. (12) for white-noise d (its H2 reading, Section 3).  For
 an LQR design the same J is W trace(B1^T P B1) with P of eq. (15), a second
 route used by the tests.
 
-The intensity ``W`` follows the vehicle layer's one rule
-(:func:`avabsorber.vehicle.road.intensity_matrix`): a number or a plain array
+The intensity ``W`` follows the runtime's one rule (:mod:`avabsorber.numerics.intensity`,
+re-exported as :func:`avabsorber.vehicle.road.intensity_matrix`): a number or a plain array
 is a scalar intensity per batch member, times the identity on the q
 disturbances; a matrix intensity is passed as ``road.intensity_matrix(M)``.
 With q > 1 disturbances a plain W whose last two axes are q x q, axes that

@@ -316,7 +316,8 @@ def lqg_design(model, sensors: Mapping, W, *, errors: str = "raise", rtol: float
     Wm = _intensity(W, q)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", BatchMemberWarning)
-        kalman = lqe(A, B1, C_m, IntensityMatrix(Wm), IntensityMatrix(V), rtol=rtol, errors=errors, state_names=_state_labels(model))
+        kalman = lqe(A, B1, C_m, IntensityMatrix(Wm), IntensityMatrix(V), rtol=rtol, errors=errors,
+                     state_names=_state_labels(model))
     return _assemble(model, names, full, kalman, (C, D, C_m, D_m), errors)
 
 
