@@ -235,7 +235,7 @@ CASES = [
                  id="derive-weight-named-model"),
     # The applications' entry points too (pareto_front(model, ..., weights, **values)).
     pytest.param(lambda: _derive(_qc_with_weight("weights")), ValueError,
-                 r"'weights' \(an argument of avabsorber\.apps\.pareto\.pareto_front\)",
+                 r"'weights' \(an argument of avabsorber\.(apps\.pareto\.pareto_front|vehicle\.design)\)",
                  id="derive-weight-named-weights"),
     pytest.param(lambda: _derive(_qc_with_weight("vary")), ValueError,
                  r"'vary' \(an argument of avabsorber\.vehicle\.", id="derive-weight-named-vary"),

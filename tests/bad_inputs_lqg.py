@@ -122,12 +122,12 @@ CASES = [
     pytest.param(lqg(sensors={"actuator_force": 1.0}), ValueError,
                  "'actuator_force' sees no state .* measures only the known control u", id="lqg-blind-sensor"),
     pytest.param(lqg(W=-1.0), ValueError, r"W \(noise intensity\) must be finite and nonnegative", id="lqg-W-negative"),
-    pytest.param(lqg(W=None), TypeError, r"W \(noise intensity\) must be a real array; got None", id="lqg-W-none"),
+    pytest.param(lqg(W=None), TypeError, r"control='lqg' needs sensors= .* and W=", id="lqg-W-none"),
     pytest.param(lambda: _lqg().lqg_design("absorber", {"x1": 1e-9}, __import__("avabsorber").intensity_matrix(
         np.eye(2)), **paper_absorber(), **WEIGHTS_ACTIVE), ValueError, "must be 1 x 1 for the 1 disturbance",
                  id="lqg-W-matrix-size"),
     pytest.param(lambda: _lqg().lqg_design("absorber", {"x1": 1e-9}, 1e-3, **paper_absorber()), TypeError,
-                 "missing parameter or weight", id="lqg-missing-weights"),
+                 "absorber's cost needs its weights", id="lqg-missing-weights"),
     pytest.param(lqg(errors="skip"), ValueError, 'errors must be "raise" or "nan"', id="lqg-errors"),
     pytest.param(lambda: _lqg().lqg_design("absorber", {"x1": 1e-9}, 1e-3, rtol=0.0, **paper_absorber(),
                                            **WEIGHTS_ACTIVE), ValueError, "rtol must be finite and positive",
@@ -139,6 +139,6 @@ CASES = [
                  id="lqg-J-errors"),
     pytest.param(lambda: _lqg_design().state_covariance(return_outcome="yes"), TypeError,
                  "return_outcome must be True or False", id="lqg-return-outcome"),
-    pytest.param(lambda: _failed_lqg().rms(errors="raise"), ValueError, "LQGDesign.rms: the design failed at batch "
-                 r"index \(0, 0\)|LQGDesign.rms: the design failed at batch index 0", id="lqg-failed-member-rms"),
+    pytest.param(lambda: _failed_lqg().rms(errors="raise"), ValueError, r"rms: the design failed at batch "
+                 r"index \(0, 0\)|rms: the design failed at batch index 0", id="lqg-failed-member-rms"),
 ]

@@ -117,7 +117,7 @@ CASES = [
                  id="road-track-unknown"),
     # --- vehicle.transient ---
     pytest.param(lambda: _tr().simulate_profile("absorber", _bump()), TypeError,
-                 "closed_loop must be a ClosedLoop .* or an LQGDesign; got str", id="transient-loop-type"),
+                 "closed_loop must be a ClosedLoop \\(from design\\); got str", id="transient-loop-type"),
     pytest.param(lambda: _tr().simulate_profile(_active(), np.zeros((10, 1))), TypeError,
                  "road must be a RoadInput", id="transient-road-type"),
     pytest.param(lambda: _tr().simulate_profile(_active(), _bump(), hold="linear"), ValueError,

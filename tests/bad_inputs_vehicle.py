@@ -59,7 +59,7 @@ CASES = [
                                        rho1=1.0, rho2=1.0),
                  ValueError, r"conventional: the model has no actuator", id="vehicle-lqr-no-actuator"),
     pytest.param(lambda: av.lqr_design("absorber", **paper_absorber(), rho1=1.0, rho2=1.0),
-                 TypeError, r"absorber: missing parameter or weight 'rho3'", id="vehicle-lqr-missing-weight"),
+                 TypeError, r"absorber: missing weight\(s\) rho3", id="vehicle-lqr-missing-weight"),
     pytest.param(lambda: av.lqr_design("absorber", errors="ignore", **paper_absorber(), **WEIGHTS_ACTIVE),
                  ValueError, r'errors must be "raise" or "nan"', id="vehicle-lqr-errors-word"),
     pytest.param(lambda: av.passive_design("absorber", errors=None, **paper_absorber(), **WEIGHTS_PASSIVE),

@@ -60,6 +60,23 @@ def tracks():
     return dl.wheelbase(V, L, rear=(False, True))
 
 
+def pade_loop(loop, order):
+    """(A, B, C) of a delayed loop with p Pade states per delayed column, driven by its tracks.
+
+    Not a measure of the library (every measure of a loop is exact in the delay): the finite model the
+    synthesis of a preview controller or a delay-aware filter uses, whose r.m.s. converges to the exact one.
+    """
+    A, B = dl.pade_augment(loop.A, loop.B1, loop.tracks, order)
+    C = np.concatenate([loop.C, np.zeros(loop.C.shape[:-1] + (A.shape[-1] - loop.A.shape[-1],))], axis=-1)
+    return A, B, C
+
+
+def pade_variances(loop, order, W=1.0):
+    A, B, C = pade_loop(loop, order)
+    X = av.numerics.state_covariance(A, B, W)
+    return np.einsum("...pi,...ij,...pj->...p", C, X, C)
+
+
 def row(closed_loop, name):
     return closed_loop.model.output_index(name)
 
@@ -255,21 +272,21 @@ def test_pade_h2_converges_to_the_exact_frequency_integral_within_its_bound():
     Stated bounds: |Var_p - Var| <= (2/pi) int |H_f| |H_r| |P_p(jw) - e^(-j w tau)| dw (rigorous, but
     loose: |H_f| |H_r| falls only as w^-2 while the phase error reaches 2), which falls with the order;
     and, measured at tau = 0.173 s (2.6 m at 15 m/s), the relative error is below 1e-3 from p = 8 and
-    below 1e-6 from p = 12.
+    below 1e-6 from p = 12.  The loop's own r.m.s. is the exact one.
     """
     cl = passive()
     exact = _scalar_integral(cl.A, cl.B1, cl.output_row("pitch_acceleration"), tracks())
-    assert dl.delayed_closed_loop(cl, tracks(), 3).exact_rms(1.0)["pitch_acceleration"] ** 2 == pytest.approx(exact,
-                                                                                                           rel=1e-7)
+    loop = av.design(decoupled_half_car("conventional"), tracks=tracks(), **half_car_values(rho1=5e4, rho2=5e3))
+    assert loop.rms(1.0)["pitch_acceleration"] ** 2 == pytest.approx(exact, rel=1e-7)
     orders = (1, 2, 5, 8, 12)
     bounds = _pitch_bounds(orders)
-    errors = [abs(dl.delayed_closed_loop(cl, tracks(), p).rms(1.0)["pitch_acceleration"] ** 2 - exact) for p in orders]
+    row = loop.output_index("pitch_acceleration")
+    errors = [abs(pade_variances(loop, p)[row] - exact) for p in orders]
     for e, b in zip(errors, bounds):
         assert e <= b
     assert all(b2 < b1 for b1, b2 in zip(bounds, bounds[1:]))
     assert errors[3] < 1e-3 * exact and errors[4] < 1e-6 * exact
     assert errors[0] > 0.1 * exact  # the first order is visibly off: the test can tell
-
 
 # --------------------------------------------------------------------------- exact time simulation
 
@@ -335,33 +352,37 @@ def preview(order):
 def test_preview_lqr_is_optimal_for_the_pade_plant_and_its_cost_is_the_riccati_trace():
     order = 6
     pre = preview(order)
-    plain = dl.delayed_closed_loop(active(), tracks(), order)
-    J = pre.J(1.0)
-    # second route: J = trace(B^T P B) for the LQR of the augmented plant under unit intensity
-    P = pre.lqr.P
-    assert J == pytest.approx(np.trace(pre.B1.T @ P @ pre.B1), rel=1e-8)
-    # previewing the rear road can only help: strictly below the LQR that ignores the delay
-    assert J < plain.J(1.0) * (1 - 1e-3)
-    # the plain LQR's gain does not see the Pade states
-    np.testing.assert_array_equal(plain.G[:, 8:], 0.0)
-    assert np.abs(pre.G[:, 8:]).max() > 0
-
+    design = pre.controller.lqr
+    _, Ba = dl.pade_augment(active().A, active().B1, tracks(), order)  # the tracks into the Pade plant
+    n = active().model.n
+    # the Pade plant's closed loop: its cost by Lyapunov and, second route, trace(B^T P B)
+    C_cl = np.concatenate([pre.plant[3], np.zeros((pre.plant[3].shape[0], Ba.shape[0] - n))], axis=-1) \
+        - pre.plant[4] @ design.G
+    J = float(av.h2_cost(design.A_cl, Ba, C_cl, pre.output_weights, W=1.0))
+    assert J == pytest.approx(np.trace(Ba.T @ design.P @ Ba), rel=1e-8)
+    # previewing the rear road can only help: strictly below the LQR that ignores the delay (its Pade cost)
+    plain = av.design(decoupled_half_car("active_suspension"), "lqr", tracks=tracks(),
+                      **half_car_values(rho1=5e4, rho2=5e3, rho3=1e-5))
+    assert J < float(plain.output_weights @ pade_variances(plain, order)) * (1 - 1e-3)
+    # the plain LQR's gain does not see the Pade states; the preview gain does
+    assert plain.G.shape[-1] == n and np.abs(design.G[:, n:]).max() > 0
 
 def test_preview_lqr_under_the_exact_delay_approaches_its_pade_cost():
     """The preview gain is optimal for the Pade road; under the true delay its filter of the front road is
     wrong above w tau ~ p, so the exact cost exceeds the Pade one by a gap that falls slowly with p
     (0.6 % at p = 8, 0.2 % at p = 16 here), always below the LQR that ignores the delay."""
     orders = (4, 8, 16)
-    pade_J = [preview(p).J(1.0) for p in orders]
-    exact_J = [preview(p).exact_J(1.0) for p in orders]
-    plain = dl.delayed_closed_loop(active(), tracks(), 2).exact_J(1.0)
+    pade_J = [float(np.trace(b.T @ preview(p).controller.lqr.P @ b))
+              for p, b in ((p, dl.pade_augment(active().A, active().B1, tracks(), p)[1]) for p in orders)]
+    exact_J = [preview(p).J(1.0) for p in orders]
+    plain = av.design(decoupled_half_car("active_suspension"), "lqr", tracks=tracks(),
+                      **half_car_values(rho1=5e4, rho2=5e3, rho3=1e-5)).J(1.0)
     assert plain == pytest.approx(active().J(1.0), rel=1e-9)  # the cost of two quarter cars: no delay in it
     assert all(e < plain * 0.99 for e in exact_J)
     gaps = [e / p - 1 for e, p in zip(exact_J, pade_J)]
     assert all(g > 0 for g in gaps) and gaps[0] > gaps[1] > gaps[2] and gaps[2] < 3e-3
     assert exact_J[0] > exact_J[1] > exact_J[2]
     assert pade_J[2] == pytest.approx(pade_J[1], rel=1e-5)  # the Pade cost itself has converged
-
 
 # --------------------------------------------------------------------------- tracks and intensities
 
@@ -490,8 +511,8 @@ def test_a_preview_sweep_is_the_preview_design_under_the_exact_delay():
     res = av.sweep(name, active=True, W=1e-3, V=V_GRID, control="preview", order=3, **values)
     plain = av.sweep(name, active=True, W=1e-3, V=V_GRID, **values)
     assert res.control == "preview" and (res.J < plain.J).all()  # previewing the front road helps
-    loop = dl.wheelbase_design(name, V_GRID[0], order=3, control="preview", **values)
-    A, B, C, tracks = loop.exact
+    loop = av.design(name, "preview", speed=V_GRID[0], order=3, **values)
+    A, B, C, tracks = loop.A, loop.B1, loop.C, loop.tracks
     var = response_integral(A, B, C, tracks.delay, tracks.track, np.eye(1) * 1e-3)
     assert res.J[0] == pytest.approx(float(loop.output_weights @ var), rel=5e-5)
 
@@ -512,19 +533,20 @@ def test_the_decoupled_half_car_swept_over_speed_is_two_quarter_cars_at_its_ends
 def test_simulate_road_and_frequency_response_of_a_delayed_loop_use_the_exact_delay():
 
     values = half_car_values(rho1=5e4, rho2=5e3)
-    loop = dl.wheelbase_design(decoupled_half_car("conventional"), 15.0, order=2, **values)
+    loop = av.design(decoupled_half_car("conventional"), speed=15.0, **values)
     sim = av.simulate_road(loop, 1e-3, 1e-3, 300, rng=5)
-    same = dl.simulate_delayed_road(loop, 1e-3, 1e-3, 300, rng=5)
+    with pytest.warns(DeprecationWarning, match="simulate_road"):
+        same = dl.simulate_delayed_road(loop, 1e-3, 1e-3, 300, rng=5)
     for name in loop.outputs:
         np.testing.assert_array_equal(sim.outputs[name], same.outputs[name])
     w = np.array([0.5, 7.0, 40.0])
-    A, B, C, tracks = loop.exact
+    A, B, C, tracks = loop.A, loop.B1, loop.C, loop.tracks
     H = av.frequency_response(loop, omega=w)
     for f, wf in enumerate(w):
         expected = C @ sl.solve(1j * wf * np.eye(A.shape[0]) - A, B.astype(complex)) @ np.exp(-1j * wf * tracks.delay)
         np.testing.assert_allclose(H[f, :, 0], expected, rtol=1e-10, atol=1e-14 * np.abs(expected).max())
     # the ride measures of a delayed loop are exact in the delay too
-    exact = loop.exact_rms(1e-3)
+    exact = loop.rms(1e-3)
     assert float(loop.travel_exceedance(1e-3, {"front_suspension_stroke": 0.02})["front_suspension_stroke"]) == \
         pytest.approx(math.erfc(0.02 / float(exact["front_suspension_stroke"]) / math.sqrt(2)), rel=1e-9)
     assert loop.rms(road=("iso", "C"))["pitch_acceleration"] == pytest.approx(
@@ -532,23 +554,28 @@ def test_simulate_road_and_frequency_response_of_a_delayed_loop_use_the_exact_de
 
 
 def test_the_ride_measures_of_a_delayed_loop_are_exact_in_the_delay():
-    """a_w with the exact delay is the limit of the Pade loops' a_w (iso2631 on the augmented loop);
+    """a_w with the exact delay is the limit of the Pade models' a_w (the weighting on the augmented loop);
     the tyre load is the exact r.m.s. over the closed-form static deflection of the front tyre."""
     from avabsorber.vehicle import iso2631
 
     values = half_car_values(rho1=5e4, rho2=5e3, rho3=1e-5)
     model = decoupled_half_car("active_suspension")
-    exact = dl.wheelbase_design(model, 15.0, order=2, control="lqr", **values)
+    exact = av.design(model, "lqr", speed=15.0, **values)
     a_w = float(exact.weighted_rms(1e-3, output="heave_acceleration"))
-    gaps = [abs(float(iso2631.weighted_rms(dl.wheelbase_design(model, 15.0, order=p, control="lqr", **values),
-                                           1e-3, output="heave_acceleration")) / a_w - 1) for p in (3, 6, 12)]
+    row = exact.output_index("heave_acceleration")
+    gaps = []
+    for p in (3, 6, 12):
+        A, B, C = pade_loop(exact, p)
+        Aw, Bw, Cw, _ = iso2631.append_weighting(A, B, C, row, "Wk")
+        X = av.numerics.state_covariance(Aw, Bw, 1e-3)
+        gaps.append(abs(np.sqrt(Cw[-1] @ X @ Cw[-1]) / a_w - 1))
     assert gaps[2] < gaps[0] and gaps[2] < 1e-5
     static = -(MS * B_CG / (A_CG + B_CG) + ENDS["mn"]) * 9.81 / ENDS["kp"]
     load = exact.tyre_load(1e-3, tyre="front_tyre_deflection")
     assert float(load.static_deflection) == pytest.approx(static, rel=1e-10)
-    assert float(load.ratio) == pytest.approx(float(exact.exact_rms(1e-3)["front_tyre_deflection"]) / abs(static),
+    assert float(load.ratio) == pytest.approx(float(exact.rms(1e-3)["front_tyre_deflection"]) / abs(static),
                                               rel=1e-12)
+    # the export is exact per contact: the rear column is the front track late by the loop's delay
     sys = exact.to_scipy()
-    assert sys.A.shape == (model.n + 2, model.n + 2) and sys.B.shape == (model.n + 2, 1)  # one track, 2 Pade states
-    X = scipy_covariance(sys.A, sys.B, 1e-3 * np.eye(1))
-    assert float(exact.J(1e-3)) == pytest.approx(float(exact.output_weights @ np.diag(sys.C @ X @ sys.C.T)), rel=1e-9)
+    assert sys.A.shape == (model.n, model.n) and sys.B.shape == (model.n, 2)
+    np.testing.assert_allclose(exact.tracks.delay, [0.0, L / 15.0], rtol=1e-15)

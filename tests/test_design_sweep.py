@@ -169,7 +169,7 @@ def test_a_passive_sweep_with_undamped_points_raises_naming_the_grid_index():
 def test_a_closed_loop_fails_per_member_for_its_covariance():
     design = av.passive_design("absorber", errors="nan", **undamped_grid())
     assert design.outcome.ok  # nothing fails at the design itself
-    with pytest.warns(BatchMemberWarning, match=r"ClosedLoop.J: 1 of 6 members failed"):
+    with pytest.warns(BatchMemberWarning, match=r"\bJ: 1 of 6 members failed"):
         J, outcome = design.J(2e-3, return_outcome=True)
     assert outcome.indices == [(0, 0)] and np.isnan(J[0, 0]) and np.isfinite(J[~outcome.failed]).all()
     with pytest.raises(av.NotStableError, match=r"batch index \(0, 0\)"):
@@ -245,7 +245,7 @@ def test_an_lqr_sweep_with_unstabilisable_points_returns_the_others():
 
 def test_an_lqr_design_with_errors_nan_marks_its_failed_members():
     model = oscillator_model()
-    with pytest.warns(BatchMemberWarning, match=r"lqr_design"):
+    with pytest.warns(BatchMemberWarning, match=r"design: 1 of"):
         design = av.lqr_design(model, errors="nan", m=2.0, k=50.0, c=np.array([-1.0, 1.0]), g=0.0,
                                rho1=10.0, rho3=0.1)
     assert design.outcome.indices == [(0,)] and np.isnan(design.G[0]).all() and np.isfinite(design.G[1]).all()
@@ -253,7 +253,7 @@ def test_an_lqr_design_with_errors_nan_marks_its_failed_members():
         design.J(1.0, errors="raise")
     with pytest.raises(ValueError, match=r"closed_loop: the design failed at batch index 0"):
         av.simulate_road(design, 1e-3, 1e-3, 10)
-    with pytest.warns(BatchMemberWarning, match=r"ClosedLoop.J: 1 of 2 members failed .* stabilisable"):
+    with pytest.warns(BatchMemberWarning, match=r"\bJ: 1 of 2 members failed .* stabilisable"):
         J, outcome = design.J(1.0, return_outcome=True)  # the design's errors="nan" is the default
     assert outcome.indices == [(0,)] and np.isnan(J[0]) and np.isfinite(J[1])
 

@@ -204,7 +204,7 @@ def test_lqg_J_gradient_matches_central_differences_of_the_lqg_designs_J():
     """Stationary in both gains: the explicit derivative of the z-loop is the whole of it."""
     values, u, names = lqg_case()
     J, dJ = gr.J_gradient("absorber", W=1.0, design="lqg", sensors=SENSORS, **values)
-    f = lambda v: lqg_design("absorber", SENSORS, 1.0, **v).J()
+    f = lambda v: lqg_design("absorber", SENSORS, 1.0, **v).J(1.0)
     np.testing.assert_allclose(J, f(values), rtol=1e-11)
     assert (relative(along(dJ, values, names, u), directional(f, values, names, u), J) < 1e-6).all()
 
@@ -213,7 +213,7 @@ def test_lqg_variance_gradients_match_central_differences_of_the_lqg_designs_rms
     """Not stationary: both gains' derivatives (regulator and filter) enter."""
     values, u, names = lqg_case()
     v, dv = gr.variance_gradient("absorber", W=1.0, design="lqg", sensors=SENSORS, **values)
-    f = lambda x: np.stack(list(lqg_design("absorber", SENSORS, 1.0, **x).rms().values()), axis=-1) ** 2
+    f = lambda x: np.stack(list(lqg_design("absorber", SENSORS, 1.0, **x).rms(1.0).values()), axis=-1) ** 2
     np.testing.assert_allclose(v, f(values), rtol=1e-11)
     err = np.abs(along(dv, values, names, u) - directional(f, values, names, u)) / v
     assert err.max() < 1e-5, err

@@ -161,28 +161,25 @@ def _delayed():
                                rho0=1.0, rho1=5e4, rho2=5e3, rho3=1e-5)
 
 
-def test_a_delayed_loop_exports_its_pade_states_and_tracks_by_name():
+def test_a_delayed_loop_exports_every_road_contact_by_name_exactly():
+    """The export holds the plant's states and one input per road contact (a state space cannot hold the
+    delay); tying its columns by e^(-jw tau) gives the loop's exact response to its track."""
     loop = _delayed()
     n = loop.model.n
-    pade = ["pade_drear_1", "pade_drear_2"]  # the rear contact sees the front road later
     for sys in (interop.to_control(loop), loop.to_control()):
-        assert list(sys.state_labels) == list(loop.model.states) + pade
-        assert list(sys.input_labels) == ["dfront"] and list(sys.output_labels) == list(loop.outputs)
-    assert loop.A.shape[-1] == n + 2
+        assert list(sys.state_labels) == list(loop.model.states)
+        assert list(sys.input_labels) == ["dfront", "drear"] and list(sys.output_labels) == list(loop.outputs)
+    assert loop.A.shape[-1] == n
     sys = interop.to_control(loop)
-    H = av.frequency_response(loop.A, loop.B1, loop.C, omega=OMEGA)
-    np.testing.assert_allclose(np.moveaxis(sys(1j * OMEGA), -1, 0), H, rtol=1e-9, atol=1e-12 * np.abs(H).max())
-    w = np.sqrt(loop.output_weights)
-    assert control.norm(control.ss(sys.A, sys.B, w[:, None] * sys.C, sys.D), 2) ** 2 * 1e-3 == pytest.approx(
-        float(loop.J(1e-3)), rel=1e-7)
-    # the weighted loop names the same states, then the filter's, and the tracks
+    tie = np.stack([np.exp(-1j * OMEGA * t) for t in np.atleast_1d(loop.tracks.delay)], axis=-1)[:, :, None]
+    H = np.moveaxis(sys(1j * OMEGA), -1, 0) @ tie
+    np.testing.assert_allclose(H, loop.frequency_response(OMEGA), rtol=1e-9, atol=1e-12 * np.abs(H).max())
+    # the weighted loop names the same states, then the filter's, and the contacts
     ws = iso2631.weight_output(loop, "heave_acceleration", "Wk")
-    assert ws.states == tuple(loop.model.states) + tuple(pade) + tuple(f"Wk_{i}" for i in range(1, 9))
-    assert ws.inputs == ("dfront",) and ws.A.shape[-1] == len(ws.states)
+    assert ws.state_names == tuple(loop.model.states) + tuple(f"Wk_{i}" for i in range(1, 9))
+    assert ws.road_names == ("dfront", "drear") and ws.A.shape[-1] == len(ws.state_names)
     wsys = interop.to_control(ws)
-    assert list(wsys.state_labels) == list(ws.states)
-    a_w = math.sqrt(1e-3) * control.norm(wsys[len(loop.outputs), :], 2)
-    assert float(iso2631.weighted_rms(loop, 1e-3, "heave_acceleration")) == pytest.approx(a_w, rel=1e-7)
+    assert list(wsys.state_labels) == list(ws.state_names)
 
 
 def test_an_lqg_loop_exports_with_its_estimation_errors_named():

@@ -5,6 +5,8 @@ from functools import lru_cache
 
 import re
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 import scipy.linalg as sl
@@ -239,7 +241,7 @@ def _python_control_loop(g, params, sensors):
 def test_lqg_rms_matches_the_loop_python_control_assembles():
     g = _paper_lqg()
     reference = _python_control_loop(g, paper_absorber(), SENSORS)
-    mine = g.rms()
+    mine = g.rms(W_ROAD)
     for name, value in reference.items():
         assert float(mine[name]) == pytest.approx(value, rel=1e-9), name
     # the controller realisation (used by users to implement it) is the same system
@@ -267,7 +269,7 @@ def test_ignoring_the_accelerometer_feedthrough_would_change_the_result():
     assert np.linalg.eigvals(Acl).real.max() < 0  # stable, so its r.m.s. can be compared
     X = sl.solve_continuous_lyapunov(Acl, -Bcl @ sl.block_diag([[W_ROAD]], np.diag(list(SENSORS.values()))) @ Bcl.T)
     wrong = np.sqrt(np.diag(Ccl @ X @ Ccl.T))
-    right = np.array([g.rms()[n] for n in g.outputs], dtype=float)
+    right = np.array([g.rms(W_ROAD)[n] for n in g.outputs], dtype=float)
     assert np.abs(wrong / right - 1).max() > 0.01
 
 
@@ -282,10 +284,10 @@ def test_lqg_cost_is_the_closed_form_of_the_two_riccati_solutions_over_a_batch()
     Pc, Pf, K = g.lqr.P, g.kalman.P, g.K
     expected = (W * np.trace(Pc @ B1 @ np.swapaxes(B1, -1, -2), axis1=-2, axis2=-1)
                 + np.trace(Pf @ np.swapaxes(K, -1, -2) @ R @ K, axis1=-2, axis2=-1))
-    np.testing.assert_allclose(g.J(), expected, rtol=1e-9)
+    np.testing.assert_allclose(g.J(W), expected, rtol=1e-9)
     # and each member is the design made on its own
     one = lqg_design("absorber", SENSORS, float(W[1, 0]), **{k: v[2] for k, v in params.items()}, **WEIGHTS_ACTIVE)
-    assert float(one.J()) == pytest.approx(float(g.J()[1, 2]), rel=1e-10)
+    assert float(one.J(float(W[1, 0]))) == pytest.approx(float(g.J(W)[1, 2]), rel=1e-10)
 
 
 def test_lqg_poles_are_the_lqr_poles_and_the_filter_poles():
@@ -305,7 +307,7 @@ def test_lqg_cost_tends_to_the_lqr_cost_as_full_state_sensor_noise_vanishes():
     gaps = []
     for e in eps:
         g = lqg_design("absorber", {s: e * sd[j] ** 2 for j, s in enumerate(model.states)}, W_ROAD, **_values())
-        gaps.append(float(g.J()) / J_lqr - 1)
+        gaps.append(float(g.J(W_ROAD)) / J_lqr - 1)
     gaps = np.array(gaps)
     assert (gaps > 0).all() and (np.diff(gaps) < 0).all()
     # two decades of noise: a tenth of the gap, once the filter is fast (the sqrt law)
@@ -316,11 +318,10 @@ def test_lqg_cost_tends_to_the_lqr_cost_as_full_state_sensor_noise_vanishes():
 def test_lqg_rms_splits_into_the_road_part_and_the_sensor_noise_part():
     """X(W) = X_road(W) + X_noise: the variance added by doubling the road is the road loop's variance."""
     g = _paper_lqg()
-    base, double = g.rms(), g.rms(2 * W_ROAD)
-    road = g.closed_loop.rms(W_ROAD)
+    base, double = g.rms(W_ROAD), g.rms(2 * W_ROAD)
+    road = replace(g, B_noise=None, V_noise=None, noise_names=()).rms(W_ROAD)  # the loop without sensor noise
     for name in g.outputs:
         assert float(double[name]) ** 2 - float(base[name]) ** 2 == pytest.approx(float(road[name]) ** 2, rel=1e-8)
-    assert float(g.J(W_ROAD)) == pytest.approx(float(g.J()), rel=1e-14)
 
 
 def test_lqg_refuses_a_plant_its_sensors_cannot_see_and_names_the_mode():
@@ -342,7 +343,7 @@ def test_lqg_errors_nan_returns_the_detectable_members():
     assert g.outcome.indices == [(0,)]
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", BatchMemberWarning)
-        J = g.J()
+        J = g.J(W_ROAD)
     assert np.isnan(J[0]) and np.isfinite(J[1])
     with pytest.raises(ValueError, match="the design failed at batch index 0"):
         g.J(errors="raise")

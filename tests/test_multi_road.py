@@ -70,29 +70,31 @@ def test_model_tracks_reads_the_road_positions():
 
 @pytest.mark.parametrize("control", ["passive", "lqr", "preview"])
 def test_wheelbase_design_is_the_design_with_its_tracks(control):
+    """The deprecated wheelbase_design is design(..., speed=V): the same exact loop as with the tracks given."""
     model = decoupled_half_car("active_suspension")
     values = half_car_values(**ACTIVE_W)
-    d = dl.wheelbase_design(model, 15.0, order=5, control=control, **values)
-    assert isinstance(d, dl.DelayedClosedLoop) and d.A.shape[-1] == 8 + 5 and d.B1.shape[-1] == 1
+    with pytest.warns(DeprecationWarning, match="design"):
+        d = dl.wheelbase_design(model, 15.0, order=5, control=control, **values)
+    assert isinstance(d, av.ClosedLoop) and d.delayed and d.control == control
+    assert d.A.shape[-1] == (8 + 5 if control == "preview" else 8)  # Pade states only in a preview controller
     tracks = dl.wheelbase(15.0, L, rear=(False, True))
-    if control == "preview":
-        ref = dl.preview_lqr_design(model, tracks, 5, **values)
-    else:
-        base = av.passive_design(model, **values) if control == "passive" else av.lqr_design(model, **values)
-        ref = dl.delayed_closed_loop(base, tracks, 5)
+    ref = av.design(model, control, tracks=tracks, order=5 if control == "preview" else None, **values)
     np.testing.assert_allclose(d.J(0.5), ref.J(0.5), rtol=1e-12)
-    np.testing.assert_allclose(d.exact_J(0.5), ref.exact_J(0.5), rtol=1e-12)
+    np.testing.assert_allclose(d.rms(0.5)["pitch_acceleration"], ref.rms(0.5)["pitch_acceleration"], rtol=1e-12)
 
 
 def test_delayed_loop_works_with_the_generic_tools():
-    """(A, B1, C) of a DelayedClosedLoop feed frequency_response, output_rms and simulate_road unchanged."""
-    d = dl.delayed_closed_loop(passive(), dl.wheelbase(15.0, L, rear=(False, True)), 10)
+    """A delayed loop's (A, B1, C) are its road columns: frequency_response of them tied by e^(-jw tau) is the
+    loop's; output_rms of them with the columns as independent roads is not the loop's (the tie matters)."""
+    d = av.design(decoupled_half_car("conventional"), tracks=dl.wheelbase(15.0, L, rear=(False, True)),
+                  **half_car_values(rho1=5e4, rho2=5e3))
     w = np.array([0.5, 5.0, 20.0])
-    H_pade = av.frequency_response(d.A, d.B1, d.C, omega=w)
-    H_exact = d.frequency_response(w)
-    np.testing.assert_allclose(H_pade, H_exact, rtol=1e-6, atol=1e-9 * np.abs(H_exact).max())  # p = 10, w tau <= 3.5
-    rms = av.output_rms(d.A, d.B1, d.C, W=0.3)
-    np.testing.assert_allclose(rms, np.array([d.rms(0.3)[n] for n in d.outputs]).T, rtol=1e-12)
+    H_columns = av.frequency_response(d.A, d.B1, d.C, omega=w)
+    H = d.frequency_response(w)
+    tie = np.stack([np.ones(3), np.exp(-1j * w * L / 15.0)], axis=-1)[:, :, None]
+    np.testing.assert_allclose(H, H_columns @ tie, rtol=1e-12, atol=1e-14 * np.abs(H).max())
+    independent = av.output_rms(d.A, d.B1, d.C, W=0.3)
+    assert abs(independent[d.output_index("pitch_acceleration")] / d.rms(0.3)["pitch_acceleration"] - 1) > 1e-3
     sim = av.simulate_road(d, 0.3, 1e-3, 20, rng=1)
     assert sim.outputs["pitch_acceleration"].shape == (1, 20)
 
@@ -151,11 +153,17 @@ def test_generated_full_car_ties_left_and_right_tracks_and_its_pade_covariance_c
     L_car = values["a"] + values["b"]
     assert tracks.track == (0, 1, 0, 1)
     np.testing.assert_allclose(tracks.delay, [0.0, 0.0, L_car / 20.0, L_car / 20.0], rtol=1e-15)
-    cl = av.passive_design("full_car", **values)
+    loop = av.design("full_car", speed=20.0, **values)
     W = dl.left_right_intensity(1.0, 0.5)
-    exact = dl.delayed_closed_loop(cl, tracks, 2).exact_rms(W)
-    errors = [max(abs(dl.delayed_closed_loop(cl, tracks, p).rms(W)[n] / exact[n] - 1)
-                  for n in ("heave_acceleration", "pitch_acceleration", "roll_acceleration")) for p in (2, 6, 12)]
+    exact = loop.rms(W)
+    names = ("heave_acceleration", "pitch_acceleration", "roll_acceleration")
+    rows = [loop.output_index(n) for n in names]
+    errors = []
+    for p in (2, 6, 12):  # the Pade model of the delay, as a synthesis would use it
+        A, B = dl.pade_augment(loop.A, loop.B1, loop.tracks, p)
+        C = np.concatenate([loop.C, np.zeros((loop.C.shape[0], A.shape[0] - loop.A.shape[0]))], axis=-1)
+        rms = av.output_rms(A, B, C, W=W)
+        errors.append(max(abs(rms[r] / exact[n] - 1) for r, n in zip(rows, names)))
     assert errors[0] > errors[1] > errors[2] and errors[2] < 1e-6
 
 

@@ -46,8 +46,8 @@ import numpy as np
 
 from ..vehicle import road
 from ..vehicle.decoupled import decoupled_half_car
-from ..vehicle.delay import delayed_state_covariance, left_right_intensity, wheelbase_design
-from ..vehicle.design import lqr_design, passive_design
+from ..vehicle.delay import delayed_state_covariance, left_right_intensity
+from ..vehicle.design import design as _loop_of
 from ..vehicle.iso2631 import append_weighting, weighted_rms
 from ..vehicle.model import load_model
 from ..vehicle.sweep import sweep
@@ -173,7 +173,7 @@ def _comfort_accelerations(roles: dict, units: tuple, outputs: tuple) -> tuple:
 
 
 def _design(model, active: bool, values: dict):
-    return (lqr_design if active else passive_design)(model, **values)
+    return _loop_of(model, "lqr" if active else "passive", **values)
 
 
 def compared_models() -> tuple:
@@ -311,7 +311,7 @@ def _exact_measures(loop, W, combinations: dict) -> tuple:
     -------
     (rms, a_w, J) : dict {output or combination: r.m.s.}, dict {combination: a_w}, float
     """
-    A, B, C, tracks = loop.exact
+    A, B, C, tracks = loop.A, loop.B1, loop.C, loop.tracks
     p, k = C.shape[-2], len(combinations)
     rows = [sum(w * C[loop.model.output_index(o)] for o, w in combo.items()) for combo in combinations.values()]
     Ca = np.vstack([C, *rows]) if rows else C
@@ -329,8 +329,7 @@ def _car_row(label: str, of: str, view: str, model, control: str, values: dict, 
              W: float) -> CarResult:
     """One design at the wheelbase delay of speed V, everything exact in the delay."""
     model = load_model(model)
-    # order 1: the Pade states serve only J() and rms(), which the row does not use (the exact routes do not)
-    loop = wheelbase_design(model, V, order=1, control=control, **values, **weights)
+    loop = _loop_of(model, control, speed=V, order=4 if control == "preview" else None, **values, **weights)
     rms, a_w, J = _exact_measures(loop, _track_intensity(loop, W), _seat_rows(model))
     return CarResult(label, of, view, control != "passive", dict(values) | weights, rms, J / W, a_w,
                      model.output_roles)

@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..vehicle.design import lqr_design, passive_design
+from ..vehicle.design import design as _loop_of
 from ..vehicle.model import load_model
 from ..vehicle.optimisation import optimise
 
@@ -158,12 +158,9 @@ def pareto_front(model="absorber", vary=("kd", "cd", "c"), outputs=OUTPUTS, weig
 
 def _variances(model, outputs, design, W, values) -> np.ndarray:
     """Each output's variance at ``values``: the design's r.m.s. squared (as the optimiser's objective)."""
-    build = {"passive": passive_design, "lqr": lqr_design}.get(design)
-    if build is None:
+    if design not in ("passive", "lqr"):
         raise ValueError(f"design must be 'passive' or 'lqr'; got {design!r}")
-    if design == "passive":  # the weights move no variance of a passive design: any value serves
-        values = {w: 0.0 for w in model.weights} | dict(values)
-    rms = build(model, **values).rms(W=W)
+    rms = _loop_of(model, design, **values).rms(W=W)
     return np.array([float(rms[name]) ** 2 for name in outputs])
 
 

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..vehicle import road
-from ..vehicle.design import lqr_design, passive_design
+from ..vehicle.design import design as _loop_of
 from ..vehicle.frequency import frequency_response
 from .values import ValuesError
 
@@ -107,7 +107,7 @@ def model_response(model, values: dict, *, outputs=None, road_class: str = "C", 
     if active and model.m == 0:
         raise ValuesError(f"--active: {model.name} has no actuator (CONTROLS is empty); plot it passive")
     W = float(_INTENSITIES[intensity](road_class, speed))
-    cl = (lqr_design if active else passive_design)(model, **values)
+    cl = _loop_of(model, "lqr" if active else "passive", **values)
     chosen = _pick_outputs(model, cl, outputs)
     f = np.asarray(f, dtype=float)
     H_all = frequency_response(cl.A, cl.B1, cl.C, omega=2 * np.pi * f)[..., 0]  # (F, p), per unit h'

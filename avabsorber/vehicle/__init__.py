@@ -33,18 +33,21 @@ It builds on :mod:`avabsorber.numerics` and the generated models; the
 applications (:mod:`avabsorber.apps`) build on it, never the other way round.
 """
 
-from . import cars, delay, interop, iso2631, limits, profiles, road, transient, tuning
+from . import cars, closed_loop, delay, interop, iso2631, limits, profiles, road, tracks, transient, tuning
 from .decoupled import decoupled_half_car
-from .delay import DelayedClosedLoop, RoadTracks, left_right_intensity, wheelbase, wheelbase_design
-from .design import ClosedLoop, lqr_design, passive_design
+from .closed_loop import CONTROLS, ClosedLoop, Controller, J, J_of_gain, output_covariance, rms, state_covariance
+from .delay import wheelbase_design
+from .design import design, lqr_design, passive_design
+from .plant import Plant, plant
+from .tracks import RoadTracks, left_right_intensity, model_tracks, road_tracks, wheelbase
 from .frequency import frequency_response, road_displacement_response
-from .h2 import h2_cost, output_covariance, output_rms
+from .h2 import h2_cost, output_rms
 from .interop import to_control, to_scipy
 from .iso2631 import (
-    WEIGHTINGS, ShapedDesign, WeightedSystem, Weighting, append_weighting, filter_signal, frequency_shaped_lqr,
+    WEIGHTINGS, Weighting, append_weighting, filter_signal, frequency_shaped_lqr,
     get_weighting, signal_rms, weight_output, weighted_rms, weighting_filter, weighting_response,
 )
-from .lqg import LQGDesign, lqg_design, sensor_matrices
+from .lqg import lqg_design, sensor_matrices
 from .profiles import RoadInput, iso8608_profile
 from .transient import Transient, simulate_profile
 from .limits import (
@@ -60,20 +63,35 @@ from .sweep import SweepResult, sweep
 from .tuning import absorber_mass, c_opt, damping_from_ratio, damping_ratio, den_hartog
 
 __all__ = [
+    "CONTROLS", "ClosedLoop", "Controller", "J", "J_of_gain", "Plant", "design", "plant", "rms", "state_covariance",
+    "model_tracks", "road_tracks", "closed_loop", "tracks",
     "ClosedLoop", "CoarseStepWarning", "IntensityMatrix", "Model", "Simulation", "SweepResult",
     "absorber_mass", "actuator_power", "c_opt", "catalogue", "damping_from_ratio", "damping_ratio",
     "den_hartog", "frequency_response", "h2_cost", "intensity_matrix", "load_model", "lqr_design",
     "output_covariance", "output_rms", "passive_design", "road", "road_displacement_response",
     "simulate_lti", "simulate_road", "sweep", "tuning",
     "interop", "iso2631", "limits", "to_control", "to_scipy",
-    "WEIGHTINGS", "ShapedDesign", "WeightedSystem", "Weighting", "append_weighting", "filter_signal",
+    "WEIGHTINGS", "Weighting", "append_weighting", "filter_signal",
     "frequency_shaped_lqr", "get_weighting", "signal_rms", "weight_output", "weighted_rms", "weighting_filter",
     "weighting_response",
     "StaticEquilibrium", "TyreLoad", "exceedance_probability", "lift_off_probability", "static_equilibrium",
     "travel_exceedance", "tyre_load",
-    "profiles", "transient", "LQGDesign", "lqg_design", "sensor_matrices", "RoadInput", "iso8608_profile",
+    "profiles", "transient", "lqg_design", "sensor_matrices", "RoadInput", "iso8608_profile",
     "Transient", "simulate_profile",
-    "delay", "decoupled_half_car", "DelayedClosedLoop", "RoadTracks", "left_right_intensity", "wheelbase",
+    "delay", "decoupled_half_car", "RoadTracks", "left_right_intensity", "wheelbase",
     "wheelbase_design", "ROAD_SOURCES", "road_intensity", "cars",
     "Gradient", "J_gradient", "h2_cost_gradient", "variance_gradient", "weighted_variance_gradient", "OptimisationResult", "optimise",
 ]
+
+
+# Names kept for one release: each warns and names its replacement.
+_DEPRECATED = {"LQGDesign": "lqg", "DelayedClosedLoop": "delay", "ShapedDesign": "iso2631",
+               "WeightedSystem": "iso2631"}
+
+
+def __getattr__(name: str):
+    if name in _DEPRECATED:
+        import importlib
+
+        return getattr(importlib.import_module(f"{__name__}.{_DEPRECATED[name]}"), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

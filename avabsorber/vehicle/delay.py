@@ -31,17 +31,13 @@ Exact routes (no approximation of the delay):
   delay, splitting each step where the delayed zero-order-hold sample changes
   (:func:`simulate_delayed_lti`, :func:`simulate_delayed_road`).
 
-Pade route (finite states, for everything that needs a state-space model:
-H2 cost and r.m.s. of the usual tools, LQR): each delayed column gets a
-(p, p) Pade approximant of e^(-s tau) as p extra states
+Pade route (finite states, inside the synthesis of a controller only): each
+delayed column gets a (p, p) Pade approximant of e^(-s tau) as p extra states
 (:func:`pade`, :func:`pade_augment`), so the q track velocities drive an
-augmented system of n + p * (number of delayed columns) states.
-:func:`delayed_closed_loop` returns it as a :class:`DelayedClosedLoop`, a
-:class:`~avabsorber.vehicle.design.ClosedLoop` whose ``J``, ``rms`` and
-``state_covariance`` use the Pade states and whose ``exact_*`` methods,
-``frequency_response`` and ``simulate`` use the exact delay.
-:func:`preview_lqr_design` designs the LQR of the augmented plant: its gain
-feeds back the Pade states, i.e. the front road (wheelbase preview).
+augmented plant of n + p * (number of delayed columns) states.  The preview
+LQR (``design(model, "preview", ...)``, :func:`_preview`) and an LQG filter on
+delayed roads are designed on it; their loops are then evaluated with the
+exact delay like every other.
 """
 
 from __future__ import annotations
@@ -57,11 +53,11 @@ from ..numerics._checks import _array, _at, _broadcast, _output_matrix, _input_m
 from ..numerics.lqr import lqr
 from ..numerics.lyapunov import state_covariance
 from ..numerics.outcome import BatchMemberWarning, BatchOutcome, _check_errors, _warn
-from .design import ClosedLoop
 from .frequency import frequency_response
 from .h2 import _refuse_inaccurate, _rms, _widen
 from .model import load_model
 from .road import IntensityMatrix, _count, _given_intensity, _intensity, _refuse_ambiguous_square, white_noise
+from .tracks import RoadTracks, _positive, _tracks, left_right_intensity, model_tracks, road_tracks, wheelbase
 
 __all__ = [
     "MAX_ORDER",
@@ -77,7 +73,6 @@ __all__ = [
     "tie_response",
     "delayed_frequency_response",
     "delayed_state_covariance",
-    "DelayedClosedLoop",
     "delayed_closed_loop",
     "preview_lqr_design",
     "simulate_delayed_lti",
@@ -85,284 +80,6 @@ __all__ = [
 ]
 
 MAX_ORDER = 16  # Pade orders above this gain nothing in double precision (its coefficients span 1e-30)
-
-
-# --------------------------------------------------------------------------- tracks and delays
-
-
-@dataclass(frozen=True)
-class RoadTracks:
-    """Which road track drives each disturbance column of a model, and how late.
-
-    Attributes
-    ----------
-    track : tuple of int, length r
-        ``track[j]`` = k_j, the track (0 .. q-1) whose velocity drives column j
-        of B1; every track drives at least one column.
-    delay : ndarray, shape (*S, r)
-        tau_j [s], finite and nonnegative: column j sees its track tau_j late.
-        Batch axes broadcast like the designs'.
-    """
-
-    track: tuple
-    delay: np.ndarray
-
-    def __post_init__(self) -> None:
-        track = self.track
-        if isinstance(track, (str, bytes)) or not hasattr(track, "__len__"):
-            raise TypeError(f"track must be a sequence of track indices (int), one per disturbance column; "
-                            f"got {type(track).__name__} {track!r:.60}")
-        track = tuple(track)
-        if not track or not all(isinstance(k, (int, np.integer)) and not isinstance(k, (bool, np.bool_))
-                                and k >= 0 for k in track):
-            raise ValueError(f"track must be a non-empty sequence of nonnegative integers (the track of "
-                             f"each disturbance column); got {track!r:.80}")
-        track = tuple(int(k) for k in track)
-        unused = sorted(set(range(max(track) + 1)) - set(track))
-        if unused:
-            raise ValueError(f"track must use every track 0 .. {max(track)} (number them from 0); "
-                             f"no column is on track {', '.join(map(str, unused))}: got {track}")
-        delay = _array("delay (seconds per disturbance column)", self.delay, 1)
-        if delay.shape[-1] != len(track):
-            raise ValueError(f"delay must have shape (..., {len(track)}): one delay per column of track "
-                             f"{track}; got shape {delay.shape}")
-        if (delay < 0).any():
-            bad = (delay < 0).any(axis=-1)
-            raise ValueError(f"delay must be nonnegative [s] (a column cannot see its road early); "
-                             f"got {delay.min():g}{_at(bad)}")
-        object.__setattr__(self, "track", track)
-        object.__setattr__(self, "delay", np.array(delay))
-
-    @property
-    def r(self) -> int:
-        """Number of disturbance columns."""
-        return len(self.track)
-
-    @property
-    def q(self) -> int:
-        """Number of independent tracks."""
-        return max(self.track) + 1
-
-    @property
-    def shape(self) -> tuple:
-        """Batch shape of the delays."""
-        return self.delay.shape[:-1]
-
-    def combination(self) -> np.ndarray:
-        """E0 of shape (r, q), E0[j, k] = 1 where column j is on track k (the tie without delay)."""
-        E = np.zeros((self.r, self.q))
-        E[np.arange(self.r), self.track] = 1.0
-        return E
-
-    def delayed_columns(self) -> tuple:
-        """Indices of the columns whose delay is positive for some member."""
-        return tuple(int(j) for j in np.flatnonzero((self.delay > 0).reshape(-1, self.r).any(axis=0)))
-
-
-def road_tracks(track, delay) -> RoadTracks:
-    """The tie of r disturbance columns to q tracks; see :class:`RoadTracks`.
-
-    Parameters
-    ----------
-    track : sequence of int, length r
-        Track of each column (0 .. q-1).
-    delay : array_like, shape (*S, r)
-        Delay of each column [s], nonnegative.
-    """
-    return RoadTracks(track, delay)
-
-
-def wheelbase(V, L, rear, track=None) -> RoadTracks:
-    """Front and rear contacts tied by the wheelbase delay tau = L / V.
-
-    Parameters
-    ----------
-    V : float or array_like, shape S
-        Speed [m/s], finite and positive.
-    L : float or array_like, shape S
-        Wheelbase [m], finite and positive (broadcasts with V).
-    rear : sequence of bool, length r
-        True for the columns of B1 that are rear contacts: they see their
-        track tau later than the front ones.
-    track : sequence of int, length r, optional
-        Track of each column: all on track 0 by default (a half car); for a
-        full car with columns (front left, front right, rear left, rear
-        right), ``track=(0, 1, 0, 1)``.
-
-    Returns
-    -------
-    RoadTracks
-        delay[..., j] = tau for the rear columns, 0 for the front ones.
-
-    Examples
-    --------
-    >>> wheelbase(20.0, 2.5, rear=(False, True)).delay
-    array([0.   , 0.125])
-    """
-    V = _positive("V (vehicle speed, m/s)", V)
-    L = _positive("L (wheelbase, m)", L)
-    if isinstance(rear, (str, bytes)) or not hasattr(rear, "__len__") or not len(rear):
-        raise TypeError(f"rear must be a non-empty sequence of bools (True for a rear contact), one per "
-                        f"disturbance column; got {rear!r:.60}")
-    if not all(isinstance(b, (bool, np.bool_)) for b in rear):
-        raise TypeError(f"rear must hold bools (True for a rear contact); got {tuple(rear)!r:.80}")
-    rear = np.array(rear, dtype=float)
-    track = (0,) * rear.size if track is None else track
-    try:
-        tau = L / V
-    except ValueError:
-        raise ValueError(f"V {V.shape} and L {L.shape} must broadcast to one shape") from None
-    return RoadTracks(track, tau[..., None] * rear)
-
-
-def model_tracks(model, V, track=None, **values) -> RoadTracks:
-    """The wheelbase delays of a model from its road contacts' positions, at speed V.
-
-    A generated model records the lever arm of each road contact along the
-    vehicle in ``ROAD_POSITIONS`` (``"a"`` ahead of the centre of mass,
-    ``"-b"`` behind it).  The foremost contacts see the road first; contact j
-    sees it tau_j = (x_max - x_j) / V later.
-
-    Parameters
-    ----------
-    model : str, path or Model
-        A model whose module has ``ROAD_POSITIONS``, one per disturbance.
-    V : float or array_like, shape S
-        Speed [m/s], finite and positive.
-    track : sequence of int, optional
-        Track of each contact.  By default the i-th contact at each position
-        (in the model's order: left before right) is on track i, which
-        needs the same number of contacts at every position.
-    **values
-        The model's parameters (at least the lever arms the positions name;
-        others are ignored).
-
-    Returns
-    -------
-    RoadTracks
-    """
-    model = load_model(model)
-    positions = getattr(model.module, "ROAD_POSITIONS", None)
-    if positions is None or len(positions) != len(model.disturbances) or not all(positions):
-        raise ValueError(f"{model.name}: the model does not record where its road contacts are (ROAD_POSITIONS "
-                         f"{positions!r} for disturbances {', '.join(model.disturbances)}); use "
-                         "wheelbase(V, L, rear=...) instead")
-    V = _positive("V (vehicle speed, m/s)", V)
-    x = []
-    for pos in positions:
-        sign, name = (-1.0, pos[1:]) if pos.startswith("-") else (1.0, pos)
-        if name not in values:
-            raise TypeError(f"{model.name}: missing parameter {name!r} (the lever arm of a road contact)")
-        x.append(sign * _positive(f"{name} (lever arm of a road contact, m)", values[name]))
-    try:
-        x = np.stack(np.broadcast_arrays(*x), axis=-1)
-        delay = (x.max(axis=-1, keepdims=True) - x) / V[..., None]
-    except ValueError:
-        raise ValueError(f"V {V.shape} and the lever arms must broadcast to one shape") from None
-    if track is None:
-        by_position: dict = {}
-        track = tuple(by_position.setdefault(p, []).append(j) or len(by_position[p]) - 1
-                      for j, p in enumerate(positions))
-        counts = {len(v) for v in by_position.values()}
-        if len(counts) > 1:
-            raise ValueError(f"{model.name}: the contacts at the positions {positions} are not the same number "
-                             "at each position; give track= (the track of each contact)")
-    return RoadTracks(track, delay)
-
-
-def wheelbase_design(model, V, *, order: int, control: str = "passive", L=None, rear=None, track=None,
-                     errors: str = "raise", rtol: float = 1e-10, **values) -> DelayedClosedLoop:
-    """A design of a model of several road contacts at speed V, ready for J, r.m.s., responses and simulation.
-
-    The contacts are tied by the wheelbase delay: from the model's recorded
-    positions (:func:`model_tracks`), or from ``L`` and ``rear``
-    (:func:`wheelbase`).  The result is a :class:`DelayedClosedLoop` with
-    Pade states of order ``order`` (its ``J``, ``rms``, ``state_covariance``
-    and (A, B1, C)) and the exact delay (``exact_J``, ``exact_rms``,
-    ``frequency_response``, ``simulate``); W is the intensity of its tracks.
-
-    Parameters
-    ----------
-    model : str, path or Model
-    V : float or array_like
-        Speed [m/s].
-    order : int
-        Pade order p (1 to :data:`MAX_ORDER`).
-    control : {"passive", "lqr", "preview"}
-        u = 0; the model's LQR (its gain ignores the delay); or the LQR of
-        the Pade-augmented plant (:func:`preview_lqr_design`).
-    L, rear, track
-        The wheelbase [m] and which columns are rear contacts, for a model
-        without ``ROAD_POSITIONS``; ``track`` as in :func:`wheelbase`.
-    errors, rtol
-        As in :func:`~avabsorber.vehicle.design.lqr_design`.
-    **values
-        Every parameter and weight of the model.
-    """
-    from .design import lqr_design, passive_design
-
-    if control not in ("passive", "lqr", "preview"):
-        raise ValueError(f"control must be 'passive', 'lqr' or 'preview'; got {control!r}")
-    model = load_model(model)
-    if (L is None) != (rear is None):
-        raise TypeError("give both L and rear (a model without ROAD_POSITIONS), or neither")
-    tracks = model_tracks(model, V, track, **values) if L is None else wheelbase(V, L, rear, track)
-    if control == "preview":
-        loop = preview_lqr_design(model, tracks, order, errors=errors, rtol=rtol, **values)
-    else:
-        design = (passive_design(model, errors=errors, **values) if control == "passive"
-                  else lqr_design(model, errors=errors, rtol=rtol, **values))
-        loop = delayed_closed_loop(design, tracks, order)
-    # the speed is kept: a road class then gives the intensity at the speed that fixed the delay
-    return replace(loop, V=_positive("V (vehicle speed, m/s)", V))
-
-
-def _positive(name: str, value) -> np.ndarray:
-    a = _array(name, value, 0)
-    if (a <= 0).any():
-        raise ValueError(f"{name} must be finite and positive; got {a.min():g}")
-    return a
-
-
-def left_right_intensity(W, correlation=0.0) -> IntensityMatrix:
-    """Intensity of a left and a right track: W [[1, rho], [rho, 1]].
-
-    Parameters
-    ----------
-    W : float or array_like, shape S
-        Two-sided intensity of each track's velocity [m^2/s], nonnegative
-        (e.g. :func:`~avabsorber.vehicle.road.iso_intensity`).
-    correlation : float or array_like, shape S
-        rho in [-1, 1]: 0 for independent tracks, 1 for identical ones.
-
-    Returns
-    -------
-    IntensityMatrix, shape (*S, 2, 2)
-    """
-    w = _array("W (noise intensity)", W, 0)
-    if (w < 0).any():
-        raise ValueError(f"W (noise intensity) must be finite and nonnegative; got {w.min():g}")
-    rho = _array("correlation", correlation, 0)
-    if (np.abs(rho) > 1).any():
-        raise ValueError(f"correlation must lie in [-1, 1]; got {rho.flat[np.argmax(np.abs(rho))]:g}")
-    try:
-        w, rho = np.broadcast_arrays(w, rho)
-    except ValueError:
-        raise ValueError(f"W {w.shape} and correlation {rho.shape} must broadcast to one shape") from None
-    M = np.empty(w.shape + (2, 2))
-    M[..., 0, 0] = M[..., 1, 1] = w
-    M[..., 0, 1] = M[..., 1, 0] = w * rho
-    return IntensityMatrix(M)
-
-
-def _tracks(tracks, r: int) -> RoadTracks:
-    if not isinstance(tracks, RoadTracks):
-        raise TypeError(f"tracks must be a RoadTracks (from wheelbase or road_tracks); got "
-                        f"{type(tracks).__name__}")
-    if tracks.r != r:
-        raise ValueError(f"tracks must tie the {r} disturbance column(s) of the system; it ties {tracks.r} "
-                         f"(track {tracks.track})")
-    return tracks
 
 
 # --------------------------------------------------------------------------- Pade
@@ -612,23 +329,24 @@ def tie_response(H, omega, tracks: RoadTracks) -> np.ndarray:
         raise ValueError(f"batch shapes do not broadcast: H {H.shape[:-3]}, tracks' delay {tracks.shape}") from None
 
 
-def delayed_frequency_response(closed_loop: ClosedLoop, omega, tracks: RoadTracks | None = None) -> np.ndarray:
+def delayed_frequency_response(closed_loop, omega, tracks: RoadTracks | None = None) -> np.ndarray:
     """Response of a closed loop's outputs to each road track, with the exact delay, (*S', F, p, q).
 
-    H_q(jw) = C (jw I - A)^-1 B1 E(jw) (see :func:`tie_response`).
-
-    Parameters
-    ----------
-    closed_loop : ClosedLoop or DelayedClosedLoop
-        With r disturbance columns; a :class:`DelayedClosedLoop` brings its tracks.
-    omega : array_like, shape (F,)
-        Angular frequencies [rad/s].
-    tracks : RoadTracks, optional
-        Required for a plain :class:`ClosedLoop`; not allowed for a
-        :class:`DelayedClosedLoop` (it has its own).
+    H_q(jw) = C (jw I - A)^-1 B1 E(jw) (see :func:`tie_response`).  A
+    :class:`~avabsorber.vehicle.closed_loop.ClosedLoop` brings its tracks;
+    ``tracks`` re-ties the road columns of a loop that has none delayed.
     """
-    A, B, C, tracks = _exact_system(closed_loop, tracks)
-    return tie_response(frequency_response(A, B, C, omega=omega), omega, tracks)
+    from .closed_loop import ClosedLoop
+
+    if not isinstance(closed_loop, ClosedLoop):
+        raise TypeError(f"closed_loop must be a ClosedLoop (from design); got {type(closed_loop).__name__}")
+    if tracks is not None:
+        if closed_loop.delayed:
+            raise TypeError("the closed loop has its own delayed tracks; do not pass tracks")
+        tracks = _tracks(tracks, closed_loop.B1.shape[-1])
+    else:
+        tracks = closed_loop.tracks
+    return tie_response(frequency_response(closed_loop.A, closed_loop.B1, closed_loop.C, omega=omega), omega, tracks)
 
 
 # --------------------------------------------------------------------------- exact covariance
@@ -731,166 +449,133 @@ def _flat_delayed_covariance(A, B1, tracks: RoadTracks, W, errors: str) -> tuple
     return X, BatchOutcome(failed, reasons)
 
 
-# --------------------------------------------------------------------------- closed loops
+
+# --------------------------------------------------------------------------- closed loops on delayed roads
 
 
-@dataclass(frozen=True)
-class DelayedClosedLoop(ClosedLoop):
-    """A closed loop driven by q road tracks through the Pade states of its delayed columns.
+def _augmented_names(model, tracks: RoadTracks, order: int) -> tuple:
+    """The states of :func:`pade_augment`: the model's, then ``pade_<column>_<k>`` per delayed column."""
+    extra = [f"pade_{model.disturbances[j]}_{k + 1}" for j in tracks.delayed_columns() for k in range(order)]
+    return tuple(model.states) + tuple(extra)
 
-    A, B1 (q columns), C and G act on the augmented state [x; xi] of
-    :func:`pade_augment`, so the inherited :meth:`~ClosedLoop.J`,
-    :meth:`~ClosedLoop.rms` and :meth:`~ClosedLoop.state_covariance`, and any
-    tool taking (A, B1, C), see the Pade approximation of order ``order``;
-    their W is the q x q intensity of the tracks.  The ``exact_*`` methods,
-    :meth:`frequency_response` and :meth:`simulate` use the exact delay.
 
-    Attributes
-    ----------
-    tracks : RoadTracks
-        The tie of the model's disturbance columns to the tracks.
-    order : int
-        Pade order p.
-    exact : tuple
-        (A_e, B_e, C_e, tracks_e): the same loop with its delayed inputs as
-        columns (no Pade states of the road), for the exact routes.
-    V : ndarray or None
-        The speed [m/s] of a :func:`wheelbase_design` (None when unknown):
-        ``road=("iso", "C")`` then takes the intensity at that speed.
+def _preview(p, tracks: RoadTracks, order: int, errors: str, rtol: float, speed):
+    """The wheelbase preview LQR: the LQR of the plant augmented by the Pade states of the delay.
 
-    Every intensity is required (``W``, or ``road`` and ``V``).  The ride
-    measures :meth:`weighted_rms`, :meth:`tyre_load` and
-    :meth:`travel_exceedance` use the exact delay; :meth:`to_control` and
-    :meth:`to_scipy` export the Pade-augmented loop with its Pade states named.
+    The plant [x; xi] of :func:`pade_augment` with B2_aug = [B2; 0],
+    Q_aug = blkdiag(Q, 0), N_aug = [N; 0]; u = -G_aug [x; xi] with G_aug of
+    eq. (16) for it.  The Pade states are driven by the tracks' velocity at
+    the front, so this controller needs the front road measured (it
+    previews what the rear wheels will meet); its J under the Pade model is
+    at most that of the plain LQR, which ignores the delay.  In the loop the
+    plant sees the exactly delayed road and the controller keeps its Pade
+    states as an internal filter of the undelayed front track
+    (:func:`_preview_exact`): every measure is exact in the delay.
     """
+    from .closed_loop import Controller
+    from .design import _assemble, _lqr
 
-    tracks: RoadTracks | None = None
-    order: int = 0
-    exact: tuple = ()
-    V: object = None
-
-    def _intensity_of(self, W, road, V, where: str):
-        """As a ClosedLoop's, except that ``road`` takes this design's speed when V is omitted.
-
-        A road at another speed than the design's would give the intensity
-        of one speed and the delay of another: refused.
-        """
-        if road is not None and self.V is not None:
-            if V is None:
-                V = self.V
-            elif not np.allclose(np.asarray(V, dtype=float), self.V, rtol=1e-12, atol=0.0):
-                own = float(self.V) if np.ndim(self.V) == 0 else np.array2string(np.asarray(self.V))
-                raise ValueError(f"{where}: V = {V!r} is not the speed of this design ({own} m/s), which "
-                                 "fixes its wheelbase delay; design at that speed (wheelbase_design) instead")
-        return _given_intensity(W, road, V, where)
-
-    def exact_state_covariance(self, W=None, *, road=None, V=None) -> np.ndarray:
-        """State covariance of the exact routes' state (:func:`delayed_state_covariance`).
-
-        The intensity of the tracks is required: ``W``, or ``road`` (and ``V``,
-        by default the design's speed) as in :meth:`ClosedLoop.state_covariance`.
-        """
-        A, B, _, tracks = self.exact
-        return delayed_state_covariance(A, B, tracks, self._intensity_of(W, road, V, "exact_state_covariance"))
-
-    def _exact_Y(self, W, road, V, where: str) -> np.ndarray:
-        self._errors("raise", where)
-        C = self.exact[2]
-        A, B, _, tracks = self.exact
-        X = delayed_state_covariance(A, B, tracks, self._intensity_of(W, road, V, where))
-        return C @ X @ _transpose(C)
-
-    def exact_rms(self, W=None, *, road=None, V=None) -> dict:
-        """r.m.s. of every output with the exact delay, {name: array of shape S}; the intensity is required."""
-        values = _rms(self._exact_Y(W, road, V, "exact_rms"))
-        return {name: values[..., i] for i, name in enumerate(self.outputs)}
-
-    def exact_J(self, W=None, *, road=None, V=None) -> np.ndarray:
-        """J of eq. (12) with the exact delay, trace(diag(w) C X C^T), shape S; the intensity is required."""
-        return np.einsum("...i,...ii->...", self.output_weights, self._exact_Y(W, road, V, "exact_J"))
-
-    def frequency_response(self, omega) -> np.ndarray:
-        """Response of the outputs to each track with the exact delay, (*S, F, p, q)."""
-        return delayed_frequency_response(self, omega)
-
-    def simulate(self, W, dt: float, steps: int, realisations: int = 1, outputs=None, rng=None):
-        """Time simulation with the exact delay (:func:`simulate_delayed_road`)."""
-        return simulate_delayed_road(self, W, dt, steps, realisations, outputs, rng)
-
-    # ----------------------------------------------------------------- ride measures, with the exact delay
-
-    def weighted_rms(self, W=None, output: str = "sprung_acceleration", weighting="Wk", *, road=None, V=None,
-                     errors: str | None = None, return_outcome: bool = False):
-        """ISO 2631-1 a_w of an acceleration output with the exact delay, shape S.
-
-        The weighting filter is appended to the exact routes' system
-        (:func:`~avabsorber.vehicle.iso2631.append_weighting`) and its
-        covariance solved exactly in the delays (:func:`delayed_state_covariance`);
-        no Pade states, no sampling.  A failed design raises (``errors``
-        is accepted for the signature of :meth:`ClosedLoop.weighted_rms`).
-        """
-        from .iso2631 import _acceleration_row, append_weighting, get_weighting
-
-        W = self._intensity_of(W, road, V, "weighted_rms")
-        self._errors(errors, "weighted_rms")
-        wt = get_weighting(weighting)
-        row = _acceleration_row(self.model, output, wt)
-        A, B, C, tracks = self.exact
-        Aw, Bw, Cw, _ = append_weighting(A, B, C, row, wt)
-        X = delayed_state_covariance(Aw, Bw, tracks, W)
-        c = Cw[..., -1:, :]
-        a_w = _rms(c @ X @ _transpose(c))[..., 0]
-        return (a_w, self.outcome) if return_outcome else a_w
-
-    def _plant_loop(self) -> ClosedLoop:
-        """The model's own states (no Pade or filter states): plant A, output rows on x only."""
-        n = self.model.n
-        A = self.lqr.A[..., :n, :n] if self.lqr is not None else self.exact[0][..., :n, :n]
-        C = self.exact[2][..., :n]
-        return ClosedLoop(self.model, np.asarray(A), self.exact[1][..., :n, :], C, self.G[..., :n],
-                          self.output_weights, None, self.outcome, self.errors)
-
-    def static_equilibrium(self, g: float | None = None):
-        """Static sag of the model's bodies under gravity (the plant's, actuators off; no road states)."""
-        return self._plant_loop().static_equilibrium(g)
-
-    def _named(self):
-        """This loop's Pade-augmented (A, B1, C) with names for every state and track (for interop)."""
-        model, n = self.model, self.model.n
-        delayed = self.tracks.delayed_columns()
-        extra = [f"pade_{model.disturbances[j]}_{k + 1}" for j in delayed for k in range(self.order)]
-        states = tuple(model.states) + tuple(extra)
-        if len(states) != self.A.shape[-1]:  # not the layout of pade_augment: number them
-            states = tuple(model.states) + tuple(f"xi{k + 1}" for k in range(self.A.shape[-1] - n))
-        return _Named(self.A, self.B1, self.C, states, _track_names(model, self.tracks), tuple(self.outputs),
-                      self.outcome, model)
-
-    def to_control(self, member=None):
-        """The Pade-augmented loop as ``control.StateSpace``: states x then the Pade states
-        ``pade_<column>_<k>``, inputs the tracks (named by their front contact), the model's outputs."""
-        from .interop import to_control
-
-        return to_control(self._named(), member=member)
-
-    def to_scipy(self, member=None):
-        """The Pade-augmented loop as ``scipy.signal.StateSpace``."""
-        from .interop import to_scipy
-
-        return to_scipy(self._named(), member=member)
+    order = _order(order)
+    model = p.model
+    A, B1, B2, C, D = p.matrices
+    Q, N, R = p.cost("preview")
+    Aa, Ba = pade_augment(A, B1, tracks, order)
+    n = A.shape[-1]
+    # batched weights widen the batch too (Q, N, R)
+    shape = np.broadcast_shapes(Aa.shape[:-2], Q.shape[:-2], N.shape[:-2], R.shape[:-2])
+    extra = Aa.shape[-1] - n
+    rows = lambda M: np.concatenate([np.broadcast_to(M, shape + M.shape[-2:]),
+                                     np.zeros(shape + (extra, M.shape[-1]))], axis=-2)
+    cols = lambda M: np.concatenate([np.broadcast_to(M, shape + M.shape[-2:]),
+                                     np.zeros(shape + (M.shape[-2], extra))], axis=-1)
+    design, outcome = _lqr(Aa, rows(B2), cols(rows(Q)), rows(N), np.broadcast_to(R, shape + R.shape[-2:]),
+                           errors, rtol)
+    shape = design.G.shape[:-2]
+    Ccl = cols(C) - np.broadcast_to(D, shape + D.shape[-2:]) @ design.G
+    Aa, Ba = (np.broadcast_to(M, shape + M.shape[-2:]) for M in (Aa, Ba))
+    A_e, B_e, C_e, tracks_e = _preview_exact(design.A_cl, Aa, np.broadcast_to(B1, shape + B1.shape[-2:]), Ba, Ccl,
+                                             tracks, n)
+    names = _augmented_names(model, tracks, order)
+    fronts = tuple(f"{t}_preview" for t in _track_names(model, tracks))
+    return _assemble(p, A_e, B_e, C_e, design.G, Controller("preview", lqr=design, order=order), outcome, errors,
+                     tracks_e, speed, state_names=names, road_names=tuple(model.disturbances) + fronts)
 
 
-@dataclass(frozen=True)
-class _Named:
-    """A system with names, in the form :mod:`~avabsorber.vehicle.interop` converts (not a ClosedLoop)."""
+# --------------------------------------------------------------------------- names kept for one release
 
-    A: np.ndarray
-    B1: np.ndarray
-    C: np.ndarray
-    states: tuple
-    inputs: tuple
-    outputs: tuple
-    outcome: BatchOutcome
-    model: object
+
+def wheelbase_design(model, V, *, order: int, control: str = "passive", L=None, rear=None, track=None,
+                     errors: str = "raise", rtol: float = 1e-10, **values):
+    """Deprecated: ``design(model, control, speed=V, order=..., **values)`` (or ``tracks=wheelbase(V, L, rear)``).
+
+    Every measure of the loop uses the exact delay; ``order`` is used only
+    inside the synthesis of a preview controller.
+    """
+    from .closed_loop import _deprecated
+    from .design import design
+
+    _deprecated("wheelbase_design(model, V, ...)", "design(model, control, speed=V, ...)")
+    if (L is None) != (rear is None):
+        raise TypeError("give both L and rear (a model without ROAD_POSITIONS), or neither")
+    _order(order)
+    options = dict(errors=errors, rtol=rtol, order=order if control == "preview" else None)
+    if L is None:
+        loop = design(model, control, speed=V, **options, **values)
+        return loop
+    from dataclasses import replace
+
+    loop = design(model, control, tracks=wheelbase(V, L, rear, track), **options, **values)
+    return replace(loop, speed=_positive("V (vehicle speed, m/s)", V))
+
+
+def preview_lqr_design(model, tracks: RoadTracks, order: int, *, errors: str = "raise", rtol: float = 1e-10,
+                       **values):
+    """Deprecated: ``design(model, "preview", tracks=tracks, order=order, **values)``."""
+    from .closed_loop import _deprecated
+    from .design import design
+
+    _deprecated("preview_lqr_design(model, tracks, order, ...)", 'design(model, "preview", tracks=..., order=...)')
+    return design(model, "preview", tracks=tracks, order=order, errors=errors, rtol=rtol, **values)
+
+
+def delayed_closed_loop(closed_loop, tracks: RoadTracks, order: int = None):
+    """Deprecated: the loop with its road columns tied to ``tracks`` (``design(..., tracks=tracks)``).
+
+    The loop's gain is its own (it feeds back the plant's states only); the
+    result's measures use the exact delay.  ``order`` is ignored.
+    """
+    from .closed_loop import _deprecated
+
+    _deprecated("delayed_closed_loop(loop, tracks, order)", "design(model, control, tracks=tracks, ...)")
+    return _retie(closed_loop, tracks)
+
+
+def _retie(closed_loop, tracks: RoadTracks):
+    """A passive or LQR loop with its road columns tied to ``tracks`` (its gain sees the plant only)."""
+    from dataclasses import replace
+
+    from .closed_loop import ClosedLoop
+    from .h2 import _widen
+
+    if not isinstance(closed_loop, ClosedLoop) or closed_loop.delayed or closed_loop.control not in ("passive", "lqr"):
+        raise TypeError(f"closed_loop must be a passive or LQR ClosedLoop without delay; got {closed_loop!r:.80}")
+    tracks = _tracks(tracks, closed_loop.B1.shape[-1])
+    shape = np.broadcast_shapes(closed_loop.shape, tracks.shape)
+    wide = lambda M: None if M is None else np.ascontiguousarray(np.broadcast_to(M, shape + M.shape[-2:]))
+    w = closed_loop.output_weights
+    return replace(closed_loop, A=wide(closed_loop.A), B1=wide(closed_loop.B1), C=wide(closed_loop.C),
+                   G=wide(closed_loop.G), output_weights=None if w is None else np.broadcast_to(w, shape + w.shape[-1:]),
+                   outcome=_widen(closed_loop.outcome, shape),
+                   tracks=RoadTracks(tracks.track, np.broadcast_to(tracks.delay, shape + (tracks.r,))))
+
+
+def __getattr__(name: str):
+    if name == "DelayedClosedLoop":
+        from .closed_loop import ClosedLoop, _deprecated
+
+        _deprecated("DelayedClosedLoop", "ClosedLoop (every design returns one; loop.delayed says it has delays)")
+        return ClosedLoop
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def _track_names(model, tracks: RoadTracks) -> tuple:
@@ -902,132 +587,6 @@ def _track_names(model, tracks: RoadTracks) -> tuple:
         names.append(model.disturbances[min(cols, key=lambda j: delay[j])])
     return tuple(names)
 
-
-def _exact_system(closed_loop, tracks) -> tuple:
-    """(A, B, C, tracks) of a closed loop for the exact routes."""
-    if isinstance(closed_loop, DelayedClosedLoop):
-        if tracks is not None:
-            raise TypeError("a DelayedClosedLoop has its own tracks; do not pass tracks")
-        return closed_loop.exact
-    if not isinstance(closed_loop, ClosedLoop):
-        raise TypeError(f"closed_loop must be a ClosedLoop (from passive_design or lqr_design) or a "
-                        f"DelayedClosedLoop; got {type(closed_loop).__name__}")
-    if tracks is None:
-        raise TypeError("tracks is required for a ClosedLoop: the tie of its disturbance columns "
-                        "(from wheelbase or road_tracks)")
-    return closed_loop.A, closed_loop.B1, closed_loop.C, _tracks(tracks, closed_loop.B1.shape[-1])
-
-
-def _widen_to(closed_loop: ClosedLoop, shape: tuple) -> tuple:
-    w = np.broadcast_to(closed_loop.output_weights, shape + closed_loop.output_weights.shape[-1:])
-    return w, _widen(closed_loop.outcome, shape)
-
-
-def delayed_closed_loop(closed_loop: ClosedLoop, tracks: RoadTracks, order: int) -> DelayedClosedLoop:
-    """A closed loop of several road contacts, driven by its tracks through Pade states of the delay.
-
-    The gain is the closed loop's own (u = -G x does not see the Pade
-    states); the augmented (A, B1, C) is that of :func:`pade_augment`, with
-    C padded by zeros.
-
-    Parameters
-    ----------
-    closed_loop : ClosedLoop
-        From :func:`~avabsorber.vehicle.design.passive_design` or
-        :func:`~avabsorber.vehicle.design.lqr_design`, with r disturbance columns.
-    tracks : RoadTracks
-        r columns, e.g. ``wheelbase(V, L, rear=(False, True))``.
-    order : int
-        Pade order p (1 to :data:`MAX_ORDER`).
-
-    Returns
-    -------
-    DelayedClosedLoop
-        Batch shape S' (the closed loop's and the delays' broadcast).
-    """
-    if not isinstance(closed_loop, ClosedLoop) or isinstance(closed_loop, DelayedClosedLoop):
-        raise TypeError(f"closed_loop must be a ClosedLoop (from passive_design or lqr_design); got "
-                        f"{type(closed_loop).__name__}")
-    tracks = _tracks(tracks, closed_loop.B1.shape[-1])
-    order = _order(order)
-    A, B = pade_augment(closed_loop.A, closed_loop.B1, tracks, order)
-    shape, extra = A.shape[:-2], A.shape[-1] - closed_loop.A.shape[-1]
-    pad = lambda M: np.concatenate([np.broadcast_to(M, shape + M.shape[-2:]),
-                                    np.zeros(shape + (M.shape[-2], extra))], axis=-1)
-    w, outcome = _widen_to(closed_loop, shape)
-    exact = (closed_loop.A, closed_loop.B1, closed_loop.C, tracks)
-    return DelayedClosedLoop(closed_loop.model, A, B, pad(closed_loop.C), pad(closed_loop.G), w,
-                             closed_loop.lqr, outcome, closed_loop.errors, tracks=tracks, order=order, exact=exact)
-
-
-def preview_lqr_design(model, tracks: RoadTracks, order: int, *, errors: str = "raise", rtol: float = 1e-10,
-                       **values) -> DelayedClosedLoop:
-    """LQR of the plant augmented by the Pade states of the delay: wheelbase preview.
-
-    The plant [x; xi] of :func:`pade_augment` with B2_aug = [B2; 0],
-    Q_aug = blkdiag(Q, 0), N_aug = [N; 0]; u = -G_aug [x; xi] with G_aug of
-    eq. (16) for it.  The Pade states are driven by the tracks' velocity at
-    the front, so this controller needs the front road measured (it
-    previews what the rear wheels will meet); its J under the Pade model is
-    at most that of :func:`~avabsorber.vehicle.design.lqr_design`, which
-    ignores the delay.
-
-    Under the exact delay the controller keeps its Pade states as an
-    internal filter of the front road: the ``exact_*`` methods evaluate the
-    plant with the true delay and that filter.
-
-    Parameters
-    ----------
-    model : str, path or Model
-        With at least one actuator and r disturbance columns.
-    tracks : RoadTracks
-        r columns.
-    order : int
-        Pade order p.
-    errors, rtol
-        As in :func:`~avabsorber.vehicle.design.lqr_design`.
-    **values
-        Every parameter and weight of the model.
-    """
-    errors = _check_errors(errors)
-    model = load_model(model)
-    if model.m == 0:
-        raise ValueError(f"{model.name}: the model has no actuator (CONTROLS is empty); use delayed_closed_loop "
-                         "of a passive_design")
-    order = _order(order)
-    params, weights = model.split_values(values)
-    A, B1, B2 = model.state_space(**params)
-    C, D = model.output_matrices(**params)
-    Q, N, R = model.cost(**params, **weights)
-    tracks = _tracks(tracks, B1.shape[-1])
-    Aa, Ba = pade_augment(A, B1, tracks, order)
-    n = A.shape[-1]
-    # batched weights widen the batch too (Q, N, R), as in lqr_design
-    shape = np.broadcast_shapes(Aa.shape[:-2], Q.shape[:-2], N.shape[:-2], R.shape[:-2])
-    extra = Aa.shape[-1] - n
-    rows = lambda M: np.concatenate([np.broadcast_to(M, shape + M.shape[-2:]),
-                                     np.zeros(shape + (extra, M.shape[-1]))], axis=-2)
-    cols = lambda M: np.concatenate([np.broadcast_to(M, shape + M.shape[-2:]),
-                                     np.zeros(shape + (M.shape[-2], extra))], axis=-1)
-    Qa, Na, B2a = cols(rows(Q)), rows(N), rows(B2)
-    if errors == "raise":
-        design = lqr(Aa, B2a, Qa, np.broadcast_to(R, shape + R.shape[-2:]), Na, rtol=rtol)
-    else:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", BatchMemberWarning)
-            design = lqr(Aa, B2a, Qa, np.broadcast_to(R, shape + R.shape[-2:]), Na, rtol=rtol, errors="nan")
-    shape = design.G.shape[:-2]
-    outcome = getattr(design, "outcome", None) or BatchOutcome.none(shape)
-    Ccl = cols(C) - np.broadcast_to(D, shape + D.shape[-2:]) @ design.G
-    w = model.output_weights(**weights)
-    w = np.broadcast_to(w, shape + w.shape[-1:])
-    Aa, Ba = (np.broadcast_to(M, shape + M.shape[-2:]) for M in (Aa, Ba))
-    exact = _preview_exact(design.A_cl, Aa, np.broadcast_to(B1, shape + B1.shape[-2:]), Ba, Ccl, tracks, n)
-    closed = DelayedClosedLoop(model, design.A_cl, np.ascontiguousarray(Ba), Ccl, design.G, w,
-                               design, outcome, errors, tracks=tracks, order=order, exact=exact)
-    if errors == "nan":
-        _warn("preview_lqr_design", outcome)
-    return closed
 
 
 def _preview_exact(A_cl, A_aug, B1, B_aug, C, tracks: RoadTracks, n: int) -> tuple:
@@ -1043,6 +602,7 @@ def _preview_exact(A_cl, A_aug, B1, B_aug, C, tracks: RoadTracks, n: int) -> tup
     delay = np.concatenate([np.broadcast_to(tracks.delay, A.shape[:-2] + (tracks.r,)),
                             np.zeros(A.shape[:-2] + (tracks.q,))], axis=-1)
     return A, B, C, RoadTracks(track, delay)
+
 
 
 # --------------------------------------------------------------------------- exact time simulation
@@ -1140,62 +700,17 @@ def simulate_delayed_lti(A, B, C, d, tracks: RoadTracks, dt: float) -> np.ndarra
 
 def simulate_delayed_road(closed_loop, W, dt: float, steps: int, realisations: int = 1, outputs=None,
                           rng=None, tracks: RoadTracks | None = None):
-    """Simulate a closed loop of several road contacts with the exact delay of every contact.
+    """Deprecated: ``simulate_road(loop, W, ...)`` (every loop is simulated with its exact delays).
 
-    The q tracks' velocities are sampled and held over each step (white
-    noise of intensity W, variance W/dt per sample, as
-    :func:`~avabsorber.vehicle.simulate.simulate_road`); column j receives
-    its track's held road shifted by tau_j exactly (:func:`simulate_delayed_lti`),
-    so the result is exact for the held road.  The road and the simulation
-    start max(tau) + dt before t = 0, so that at t = 0 the rear contacts are
-    already on road the front ones drove over.  The step is judged as by
-    :func:`~avabsorber.vehicle.simulate.simulate_road` (variance error of the
-    kept outputs, the columns taken as independent inputs).
-
-    Parameters
-    ----------
-    closed_loop : ClosedLoop or DelayedClosedLoop
-        Every member a design that succeeded.  A :class:`DelayedClosedLoop`
-        brings its tracks (and a preview controller's Pade filter).
-    W : float, array_like of shape broadcasting to S, or IntensityMatrix (*S, q, q)
-        Intensity of the q track velocities [m^2/s].
-    dt : float
-        Step [s], finite and positive.
-    steps : int
-        Number of steps T kept.
-    realisations : int
-        Road realisations R per design.
-    outputs : str or sequence of str, optional
-        Output names to keep (all by default).
-    rng : numpy Generator or seed
-    tracks : RoadTracks, optional
-        Required for a plain :class:`ClosedLoop`.
-
-    Returns
-    -------
-    Simulation
-        Outputs of shape (*S, R, T) at t = 0 .. (T - 1) dt; ``d`` holds the q
-        tracks' samples over those times, shape (T, *S, R, q).
+    ``tracks`` re-ties the road columns of a loop that has none delayed.
     """
-    from .simulate import Simulation, _check_step, _request
+    from .closed_loop import _deprecated
+    from .simulate import simulate_road
 
-    A, B, C, tracks = _exact_system(closed_loop, tracks)
-    dt, steps, realisations, names, rows = _request(closed_loop, dt, steps, realisations, outputs)
-    named, shape = _broadcast({"A": A, "B": B, "C": C, "delay": tracks.delay}, {"A": 2, "B": 2, "C": 2, "delay": 1})
-    A, B, C = named["A"], named["B"], named["C"][..., rows, :]
-    q, r = tracks.q, tracks.r
-    Wm = _intensity(W, q, shape)
-    _check_step(A, B, C, np.broadcast_to(np.eye(r), shape + (r, r)), dt, names)
-    pre = int(np.floor(tracks.delay.max(initial=0.0) / dt + 1e-9)) + 1
-    if isinstance(W, IntensityMatrix):
-        noise_W = IntensityMatrix(Wm[..., None, :, :])
-    else:
-        noise_W = Wm[..., :1, 0][..., None, :]
-    d = white_noise(noise_W, dt, pre + steps, shape + (realisations, q), rng)  # from t = -pre dt
-    delays = RoadTracks(tracks.track, np.broadcast_to(tracks.delay, shape + (r,)))
-    y = simulate_delayed_lti(A, B, C, d, delays, dt)[..., pre:, :]
-    return Simulation(np.arange(steps) * dt, {n: y[..., i] for i, n in enumerate(names)}, d[pre:],
-                      float(W) if np.ndim(W) == 0 and not isinstance(W, IntensityMatrix) else W, dt)
+    _deprecated("simulate_delayed_road", "simulate_road (exact in the delay for every loop)")
+    if tracks is not None:
+        closed_loop = _retie(closed_loop, tracks)
+    return simulate_road(closed_loop, W, dt, steps, realisations, outputs, rng)
 
 
 def _recurse(Phi: np.ndarray, G: np.ndarray, C: np.ndarray, u: np.ndarray) -> np.ndarray:

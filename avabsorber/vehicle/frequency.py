@@ -46,16 +46,16 @@ def _pole_error(M: np.ndarray, w: np.ndarray, start: int, shape: tuple) -> Value
     )
 
 
-def frequency_response(A, B=None, C=None, D=None, *, omega=None) -> np.ndarray:
+def frequency_response(A, B=None, C=None, D=None, *, omega=None, inputs: str = "road") -> np.ndarray:
     """H(jw) = C (jw I - A)^-1 B + D for a batch of systems, or of a closed loop.
 
     ``frequency_response(closed_loop, omega=w)`` is the response of a
-    :class:`~avabsorber.vehicle.design.ClosedLoop`'s outputs to its road
-    inputs, C (jw I - A)^-1 B1; for a
-    :class:`~avabsorber.vehicle.delay.DelayedClosedLoop` the response to each
-    road track with the exact delay e^(-j w tau) of every contact
-    (:func:`~avabsorber.vehicle.delay.delayed_frequency_response`), never
-    its Pade states.
+    :class:`~avabsorber.vehicle.closed_loop.ClosedLoop`'s outputs to each of
+    its road tracks, C (jw I - A)^-1 B1 E(jw), with the exact delay
+    e^(-j w tau) of every contact (E the tie of the columns to the tracks,
+    :func:`~avabsorber.vehicle.delay.tie_response`); ``inputs="all"`` appends
+    the responses to its sensor noises (an LQG loop), ``inputs="noise"`` gives
+    those alone.
 
     Parameters
     ----------
@@ -84,9 +84,7 @@ def frequency_response(A, B=None, C=None, D=None, *, omega=None) -> np.ndarray:
     if loop is not None:
         if B is not None or C is not None or D is not None:
             raise TypeError("frequency_response of a closed loop takes only omega: its A, B1 and C are its own")
-        if hasattr(loop, "exact") and loop.exact:  # a DelayedClosedLoop: the exact delay
-            return loop.frequency_response(omega)
-        return frequency_response(loop.A, loop.B1, loop.C, omega=omega)
+        return _loop_response(loop, omega, inputs)
     if omega is None and D is not None:
         raise TypeError("frequency_response takes omega only by keyword: frequency_response(A, B, C, omega=w) or "
                         "frequency_response(A, B, C, D, omega=w); the fourth positional argument is D, and "
@@ -131,10 +129,33 @@ def frequency_response(A, B=None, C=None, D=None, *, omega=None) -> np.ndarray:
     return out
 
 
+def _loop_response(loop, omega, inputs: str) -> np.ndarray:
+    """(*S, F, p, q [+ v]) of a closed loop: to its tracks, exact in the delays, and to its sensor noises."""
+    from .delay import tie_response
+
+    if inputs not in ("road", "noise", "all"):
+        raise ValueError(f'inputs must be "road", "noise" or "all"; got {inputs!r}')
+    parts = []
+    if inputs != "noise":
+        H = frequency_response(loop.A, loop.B1, loop.C, omega=omega)
+        parts.append(H if not loop.delayed and loop.tracks.track == tuple(range(loop.tracks.r))
+                     else tie_response(H, omega, loop.tracks))
+    if inputs != "road":
+        if loop.B_noise is None:
+            if inputs == "noise":
+                raise ValueError(f"a {loop.control} loop has no sensor noise input (only LQG has)")
+        else:
+            parts.append(frequency_response(loop.A, loop.B_noise, loop.C, omega=omega))
+    if len(parts) == 1:
+        return parts[0]
+    shape = np.broadcast_shapes(*(P.shape[:-1] for P in parts))
+    return np.concatenate([np.broadcast_to(P, shape + P.shape[-1:]) for P in parts], axis=-1)
+
+
 def _closed_loop(value):
     """``value`` if it is a ClosedLoop (imported only then: design imports this module's users)."""
     if type(value).__module__.startswith("avabsorber.vehicle"):
-        from .design import ClosedLoop
+        from .closed_loop import ClosedLoop
 
         if isinstance(value, ClosedLoop):
             return value

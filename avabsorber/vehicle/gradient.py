@@ -89,7 +89,7 @@ import numpy as np
 from ..numerics._checks import _array, _at, _broadcast, _output_matrix
 from ..numerics.lyapunov import solve_lyapunov
 from ..numerics.outcome import BatchMemberWarning, BatchOutcome, _check_errors, _warn
-from .design import lqr_design, passive_design
+from .design import design as _loop_of
 from .h2 import _covariance, _weights, _widen
 from .model import Model, load_model
 from .road import IntensityMatrix, _intensity
@@ -283,7 +283,7 @@ def _gain_derivative(A_cl, B2, D, C_cl, w, R, P, K, dA, dB2, dC, dD, dw, errors)
 
 
 def _passive_loop(model, names, W, errors, values) -> _Loop:
-    cl = passive_design(model, errors=errors, **values)
+    cl = _loop_of(model, "passive", errors=errors, **values)
     dA, dB1, _, dC, _, own, dw = _batch(model, names, values, cl.shape)
     Nz = _intensity(W, cl.B1.shape[-1], cl.shape)
     return _Loop(cl.A, cl.B1, Nz, cl.C, cl.output_weights, dA, dB1, dC, np.broadcast_to(dw, cl.shape + dw.shape),
@@ -291,8 +291,8 @@ def _passive_loop(model, names, W, errors, values) -> _Loop:
 
 
 def _lqr_loop(model, names, W, errors, rtol, values, fixed: bool) -> _Loop:
-    cl = lqr_design(model, errors=errors, rtol=rtol, **values) if errors == "raise" else \
-        _quiet(lqr_design, model, errors=errors, rtol=rtol, **values)
+    cl = _loop_of(model, "lqr", errors=errors, rtol=rtol, **values) if errors == "raise" else \
+        _quiet(_loop_of, model, "lqr", errors=errors, rtol=rtol, **values)
     S = cl.shape
     dA, dB1, dB2, dC, dD, own, dw = _batch(model, names, values, S, every=not fixed)
     dw = np.broadcast_to(dw, S + dw.shape)
@@ -320,28 +320,28 @@ def _merge_failed(outcome: BatchOutcome, failed, why: str) -> BatchOutcome:
 
 
 def _lqg_loop(model, names, W, sensors, errors, rtol, values, fixed: bool) -> _Loop:
-    from .lqg import lqg_design
-
-    design = lqg_design(model, sensors, W, errors=errors, rtol=rtol, **values) if errors == "raise" else \
-        _quiet(lqg_design, model, sensors, W, errors=errors, rtol=rtol, **values)
-    loop, S, n = design.closed_loop, design.shape, model.n
+    options = dict(sensors=sensors, W=W, errors=errors, rtol=rtol)
+    loop = _loop_of(model, "lqg", **options, **values) if errors == "raise" else \
+        _quiet(_loop_of, model, "lqg", **options, **values)
+    design = loop.controller
+    S, n = loop.shape, model.n
     dA, dB1, dB2, dC, dD, own, dw = _batch(model, names, values, S, every=not fixed)
     dw = np.broadcast_to(dw, S + dw.shape)
     rows = [model.output_index(s) if s in model.outputs else None for s in design.sensors]
     P = dC.shape[-3]
     dC_m = np.stack([dC[..., r, :] if r is not None else np.zeros(S + (P, n)) for r in rows], axis=-2)
     wide = lambda M: np.broadcast_to(M, S + M.shape[-2:])
-    K, B2, L, C_m, V = design.K, wide(design.lqr.B), design.L, design.C_m, design.V
+    K, B2, L, C_m, V = design.K, wide(design.lqr.B), design.L, design.C_m, loop.V_noise
     params, _ = model.split_values(values)
     D = wide(model.output_matrices(**params)[1])
     Ke, Le = K[..., None, :, :], L[..., None, :, :]
     q, p = loop.B1.shape[-1], V.shape[-1]
     Nz = np.zeros(S + (q + p, q + p))
-    Nz[..., :q, :q], Nz[..., q:, q:] = design.W, V
-    B = np.concatenate([loop.B1, design.B_noise], axis=-1)
+    Nz[..., :q, :q], Nz[..., q:, q:] = design.kalman.W, V
+    B = np.concatenate([loop.B1, loop.B_noise], axis=-1)
     dK = np.zeros(dB2.shape[:-2] + K.shape[-2:])
     dL = np.zeros(dA.shape[:-2] + L.shape[-2:])
-    outcome = design.outcome
+    outcome = loop.outcome
     if not fixed:
         A_cl = design.lqr.A - B2 @ K
         C_cl = loop.C[..., :n]  # the plant part of the z-loop's outputs: C - D K
@@ -349,7 +349,7 @@ def _lqg_loop(model, names, W, sensors, errors, rtol, values, fixed: bool) -> _L
         dK, failed = _gain_derivative(A_cl, B2, D, C_cl, loop.output_weights, R, design.lqr.P, K,
                                       dA, dB2, dC, dD, dw, errors)
         outcome = _merge_failed(outcome, failed, "the regulator gain's sensitivity equation could not be solved")
-        dL, failed = _filter_gain_derivative(design, dA, dB1, dC_m, errors)
+        dL, failed = _filter_gain_derivative(loop, dA, dB1, dC_m, errors)
         outcome = _merge_failed(outcome, failed, "the filter gain's sensitivity equation could not be solved")
     dAz = np.zeros(dA.shape[:-2] + (2 * n, 2 * n))
     B2e = B2[..., None, :, :]
@@ -363,15 +363,16 @@ def _lqg_loop(model, names, W, sensors, errors, rtol, values, fixed: bool) -> _L
     return _Loop(loop.A, B, Nz, loop.C, loop.output_weights, dAz, dBz, dCz, dw, outcome, own)
 
 
-def _filter_gain_derivative(design, dA, dB1, dC_m, errors) -> tuple:
+def _filter_gain_derivative(loop, dA, dB1, dC_m, errors) -> tuple:
     """(dL, failed) of the Kalman gain: the derivative of the filter Riccati equation (module docstring)."""
+    design = loop.controller
     L, Pf, C_m = design.L, design.kalman.P, design.C_m
     Ae = design.kalman.A_est
-    B1 = design.closed_loop.B1[..., : design.model.n, :]
+    B1 = loop.B1[..., : loop.model.n, :]
     F = (dA - L[..., None, :, :] @ dC_m) @ Pf[..., None, :, :]
-    G = dB1 @ (design.W @ _T(B1))[..., None, :, :]
+    G = dB1 @ (design.kalman.W @ _T(B1))[..., None, :, :]
     dPf, failed = _lyap(Ae[..., None, :, :], F + _T(F) + G + _T(G), errors)
-    Vinv = np.linalg.inv(design.V)[..., None, :, :]
+    Vinv = np.linalg.inv(loop.V_noise)[..., None, :, :]
     dL = (dPf @ _T(C_m)[..., None, :, :] + Pf[..., None, :, :] @ _T(dC_m)) @ Vinv
     return dL, failed
 

@@ -3,14 +3,14 @@
 - an open-loop model at given parameters, ``to_control(model, **params)``:
   x' = A x + [B1 B2] [d; u], y = C x + [0 D] [d; u] (eqs. 5-8), inputs the
   road velocities then the controls, outputs the model's outputs;
-- a :class:`~avabsorber.vehicle.delay.DelayedClosedLoop`: its Pade-augmented
-  loop, states x then ``pade_<column>_<k>``, inputs the road tracks (named
-  by their front contact), as its own ``to_control``;
-- a :class:`~avabsorber.vehicle.design.ClosedLoop` (or any system with
-  ``A``, ``B1``, ``C`` and names, such as
-  :class:`~avabsorber.vehicle.iso2631.WeightedSystem` or
-  :class:`~avabsorber.vehicle.iso2631.ShapedDesign`): x' = A x + B1 d,
-  y = C x, inputs the road velocities.
+- any :class:`~avabsorber.vehicle.closed_loop.ClosedLoop` (every design,
+  weighted loops of :func:`~avabsorber.vehicle.iso2631.weight_output` too):
+  z' = A z + [B1 B_noise] [d; v], y = C z, with its named states, inputs its
+  road columns then its sensor noises, outputs its named outputs.  A delayed
+  road column is its track late by ``loop.tracks.delay`` [s], which a
+  state-space model cannot hold: the export is exact per column, and
+  ``tracks`` ties the columns (a Pade model of the delay is the user's
+  choice, :func:`~avabsorber.vehicle.delay.pade_augment`).
 
 :func:`to_control` returns ``control.StateSpace`` with ``states=``,
 ``inputs=`` and ``outputs=`` names (python-control is optional: it is
@@ -48,7 +48,7 @@ class Signals:
 
 def _batched(system, params: dict) -> tuple:
     """(A, B, C, D, states, inputs, outputs, failed mask) of any supported system, batched."""
-    from .design import ClosedLoop
+    from .closed_loop import ClosedLoop
     from .model import Model, load_model
 
     if isinstance(system, (str, bytes, Model)) or hasattr(system, "__fspath__") or _is_module(system):
@@ -63,20 +63,16 @@ def _batched(system, params: dict) -> tuple:
     if params:
         raise TypeError(f"parameters ({', '.join(sorted(params))}) are only for a model; "
                         f"a {type(system).__name__} already has its matrices")
-    from .delay import DelayedClosedLoop
-
-    if isinstance(system, DelayedClosedLoop):
-        # before the plain ClosedLoop (its base class): its A holds the Pade states too, its B1 the tracks
-        system = system._named()
     if isinstance(system, ClosedLoop):
-        states = tuple(system.state_names or system.model.states)
-        inputs = tuple(system.model.disturbances)
-        outputs, failed = tuple(system.outputs), np.asarray(system.outcome.failed)
-        B = system.B1
+        # every input of the loop: its road columns (a delayed column is its track late by
+        # system.tracks.delay, which a state-space model cannot hold), then its sensor noises
+        states, outputs = tuple(system.state_names), tuple(system.outputs)
+        inputs = tuple(system.road_names) + tuple(system.noise_names)
+        B = system.B1 if system.B_noise is None else np.concatenate([system.B1, system.B_noise], axis=-1)
+        failed = np.asarray(system.outcome.failed)
         if system.A.shape[-1] != len(states) or B.shape[-1] != len(inputs):
             raise ValueError(f"the closed loop has {system.A.shape[-1]} states and {B.shape[-1]} inputs, not the "
-                             f"{len(states)} states and {len(inputs)} road inputs of {system.model.name}: "
-                             "their names are unknown")
+                             f"{len(states)} states and {len(inputs)} inputs it names: their names are unknown")
     elif all(hasattr(system, a) for a in ("A", "C", "states", "outputs")) and (
             hasattr(system, "B1") or hasattr(system, "B")):
         B = system.B1 if hasattr(system, "B1") else system.B

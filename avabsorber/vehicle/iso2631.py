@@ -56,8 +56,8 @@ from .h2 import h2_cost, output_rms
 
 __all__ = [
     "Weighting", "WEIGHTINGS", "get_weighting", "weighting_response", "weighting_filter",
-    "WeightedSystem", "append_weighting", "weight_output", "weighted_rms",
-    "filter_signal", "signal_rms", "ShapedDesign", "frequency_shaped_lqr",
+    "append_weighting", "weight_output", "weighted_rms",
+    "filter_signal", "signal_rms", "frequency_shaped_lqr",
 ]
 
 _INF = math.inf
@@ -255,48 +255,6 @@ def append_weighting(A, B, C, output: int, weighting="Wk", D=None) -> tuple:
     return Aa, Ba, Ca, Da
 
 
-@dataclass(frozen=True)
-class WeightedSystem:
-    """A closed loop with a weighting filter in series with one output.
-
-    x_a' = A x_a + B d, y = C x_a + D d; the last output is the weighted one.
-
-    Attributes
-    ----------
-    A, B, C, D : ndarray
-        Shapes (*S, n+nw, n+nw), (*S, n+nw, q), (*S, p+1, n+nw), (*S, p+1, q).
-    states, inputs, outputs : tuple of str
-        Names: the loop's states (a Pade loop's ``pade_<column>_<k>`` too)
-        then ``"<weighting>_1"``, ...; its inputs (the road velocities, or a
-        Pade loop's tracks); the model's outputs then ``"<output>_<weighting>"``.
-    weighting : Weighting
-    output : str
-        The output weighted.
-    outcome : BatchOutcome
-        The designs that failed (NaN rows).
-    """
-
-    A: np.ndarray
-    B: np.ndarray
-    C: np.ndarray
-    D: np.ndarray
-    states: tuple
-    inputs: tuple
-    outputs: tuple
-    weighting: Weighting
-    output: str
-    outcome: BatchOutcome
-
-    @property
-    def shape(self) -> tuple:
-        return self.A.shape[:-2]
-
-    @property
-    def B1(self) -> np.ndarray:
-        """Alias of :attr:`B` (the road-velocity input, as in a ClosedLoop)."""
-        return self.B
-
-
 _ROTATIONAL = ("We",)  # ISO 2631-1 weights rotational vibration (rad/s^2) with We, the others translational
 
 
@@ -317,37 +275,67 @@ def _acceleration_row(model, output, weighting=None) -> int:
 
 
 def _closed_loop(system, where: str):
-    from .design import ClosedLoop  # design imports h2; keep the import order one-way
+    from .closed_loop import ClosedLoop  # the loop imports h2; keep the import order one-way
 
     if not isinstance(system, ClosedLoop):
-        raise TypeError(f"{where} must be a ClosedLoop (from passive_design or lqr_design); "
-                        f"got {type(system).__name__}")
+        raise TypeError(f"{where} must be a ClosedLoop (from design); got {type(system).__name__}")
     return system
 
 
-def weight_output(closed_loop, output: str = "sprung_acceleration", weighting="Wk") -> WeightedSystem:
-    """The closed loop with the ISO 2631-1 ``weighting`` in series with ``output``.
+def _comfort_output(loop) -> str:
+    """The acceleration ISO 2631 weights by default: the shaped one of a shaped design, else the comfort output."""
+    if loop.controller.output is not None:
+        return loop.controller.output
+    return _default_acceleration(loop.model)
+
+
+def _default_acceleration(model) -> str:
+    """The model's first comfort output that is an acceleration (m/s^2): what ISO 2631-1 weights by default."""
+    units = dict(zip(model.outputs, model.output_units))
+    named = [o for o in model.outputs_with_role("comfort") if units.get(o) == "m/s^2"]
+    if not named:
+        raise ValueError(f"{model.name} has no comfort acceleration output (m/s^2, role 'comfort') for ISO 2631-1; "
+                         "name one with output=")
+    return named[0]
+
+
+def weight_output(closed_loop, output: str | None = None, weighting=None):
+    """The closed loop with the ISO 2631-1 ``weighting`` in series with ``output``: a ClosedLoop.
+
+    Its states are the loop's then ``"<weighting>_1"``, ...; its outputs the
+    loop's then ``"<output>_<weighting>"`` (weight 0 in J); its road tracks,
+    delays and sensor noises the loop's.
 
     Parameters
     ----------
     closed_loop : ClosedLoop
-    output : str
+    output : str, optional
         An acceleration output of the model (unit m/s^2; an angular one,
-        rad/s^2, with ``We``, ISO 2631-1's rotational weighting).
-    weighting : str or Weighting
+        rad/s^2, with ``We``, ISO 2631-1's rotational weighting); the
+        model's comfort output by default.
+    weighting : str or Weighting, optional
         ``"Wk"`` (vertical, the default), ``"Wd"``, ``"Wf"``, ...
     """
-    cl = _closed_loop(closed_loop, "closed_loop")
-    wt = get_weighting(weighting)
-    row = _acceleration_row(cl.model, output, wt)
-    with np.errstate(invalid="ignore"):
-        A, B, C, D = _append_nan_ok(cl.A, cl.B1, cl.C, row, wt)
-    from .interop import signal_names  # the loop's own names: a Pade loop's states and tracks too
+    from dataclasses import replace
 
+    cl = _closed_loop(closed_loop, "closed_loop")
+    if weighting is None:
+        weighting = cl.controller.weighting if cl.controller.weighting is not None else "Wk"
+    output = _comfort_output(cl) if output is None else output
+    wt = get_weighting(weighting)
+    _acceleration_row(cl.model, output, wt)
+    row = cl.output_index(output)
+    r = cl.B1.shape[-1]
+    B = cl.B1 if cl.B_noise is None else np.concatenate([cl.B1, cl.B_noise], axis=-1)
+    with np.errstate(invalid="ignore"):
+        A, B, C, _ = _append_nan_ok(cl.A, B, cl.C, row, wt)
     names = tuple(f"{wt.name}_{i + 1}" for i in range(wt.order))
-    own = signal_names(cl)
-    return WeightedSystem(A, B, C, D, own["states"] + names, own["inputs"],
-                          tuple(cl.outputs) + (f"{output}_{wt.name}",), wt, output, cl.outcome)
+    pad = lambda M: np.concatenate([M, np.zeros(M.shape[:-1] + (wt.order,))], axis=-1)
+    w = cl.output_weights
+    return replace(cl, A=A, B1=np.ascontiguousarray(B[..., :r]), C=C, G=pad(cl.G),
+                   output_weights=None if w is None else np.concatenate([w, np.zeros(w.shape[:-1] + (1,))], axis=-1),
+                   state_names=cl.state_names + names, output_names=cl.output_names + (f"{output}_{wt.name}",),
+                   B_noise=None if cl.B_noise is None else np.ascontiguousarray(B[..., r:]))
 
 
 def _append_nan_ok(A, B, C, row: int, wt: Weighting) -> tuple:
@@ -360,22 +348,25 @@ def _append_nan_ok(A, B, C, row: int, wt: Weighting) -> tuple:
     return tuple(np.where(bad[..., None, None], np.nan, M) for M in out)
 
 
-def weighted_rms(closed_loop, W, output: str = "sprung_acceleration", weighting="Wk", *,
+def weighted_rms(closed_loop, W, output: str | None = None, weighting=None, *,
                  errors: str | None = None, return_outcome: bool = False):
     """ISO 2631-1 weighted r.m.s. a_w of an acceleration output, exactly (H2), shape S.
 
-    a_w^2 = c_w X c_w^T with A_a X + X A_a^T + B_a W B_a^T = 0 for the closed
-    loop with the filter in series (:func:`weight_output`); no sampling.
+    a_w^2 = c_w X c_w^T with X the covariance of the loop with the filter in
+    series (:func:`weight_output`), under the road tracks (exact in their
+    delays) and the sensor noises; no sampling.
 
     Parameters
     ----------
     closed_loop : ClosedLoop
     W : float, array_like broadcasting to S, or IntensityMatrix
-        Two-sided intensity of the road velocity [m^2/s] (required: a_w
+        Two-sided intensity of the road tracks [m^2/s] (required: a_w
         scales with sqrt(W)), e.g. ``road.iso_intensity("C", V)``.
-    output : str
-        An acceleration output (m/s^2; an angular one, rad/s^2, with ``We``).
-    weighting : str or Weighting
+    output : str, optional
+        An acceleration output (m/s^2; an angular one, rad/s^2, with ``We``);
+        the model's comfort output by default (a shaped design's: the one it weighs).
+    weighting : str or Weighting, optional
+        "Wk" by default (a shaped design's: its own).
     errors : {"raise", "nan"}, optional
         The closed loop's default if omitted: a failed design raises, or is NaN.
     return_outcome : bool
@@ -385,6 +376,8 @@ def weighted_rms(closed_loop, W, output: str = "sprung_acceleration", weighting=
     -------
     a_w : ndarray, shape S [m/s^2]
     """
+    from .closed_loop import rms
+
     return_outcome = _flag("return_outcome", return_outcome)
     cl = _closed_loop(closed_loop, "closed_loop")
     errors = cl.errors if errors is None else _check_errors(errors)
@@ -396,11 +389,10 @@ def weighted_rms(closed_loop, W, output: str = "sprung_acceleration", weighting=
     ws = weight_output(cl, output, weighting)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", BatchMemberWarning)
-        values, outcome = output_rms(ws.A, ws.B, ws.C[..., -1:, :], W=W, errors=errors, return_outcome=True)
-    outcome = cl.outcome.merge(outcome) if np.shape(outcome.failed) == cl.shape else outcome
+        values, outcome = rms(ws, W, errors=errors, return_outcome=True)
     if errors == "nan":
         _warn("weighted_rms", outcome)
-    a_w = values[..., 0]
+    a_w = values[ws.output_names[-1]]
     return (a_w, outcome) if return_outcome else a_w
 
 
@@ -475,155 +467,79 @@ def signal_rms(signal, dt: float, weighting="Wk", *, method: str = "zoh", burn_i
     return np.sqrt(np.mean(weighted[..., start:] ** 2, axis=-1))
 
 
-@dataclass(frozen=True)
-class ShapedDesign:
-    """A frequency-shaped LQR design: u = -G [x; xw] on the plant with the filter in series.
-
-    Attributes
-    ----------
-    model : Model
-    weighting : Weighting
-    output : str
-        The acceleration whose weighted value replaced it in the cost.
-    A, B1, C : ndarray
-        Closed loop x_a' = A x_a + B1 d, y = C x_a, shapes (*S, n+nw, n+nw),
-        (*S, n+nw, q), (*S, p+1, n+nw); rows of C are the model's outputs
-        (the control force included, y = (C - D G) x_a) then the weighted one.
-    G : ndarray, shape (*S, m, n+nw)
-        Gain on plant and filter states.
-    output_weights : ndarray, shape (*S, p+1)
-        Weights of the rows of C in the shaped cost: the raw ``output`` 0, its
-        weighted value the raw one's weight, the others unchanged.
-    states, outputs : tuple of str
-    lqr : LQRResult
-        P of the augmented plant: J = trace(B1^T P B1 W) (second route).
-    outcome : BatchOutcome
-    C_open, D_open : ndarray
-        The rows of C before feedback, y = C_open x_a + D_open u, shapes
-        (*S, p+1, n+nw) and (*S, p+1, m) (for :meth:`J_of_gain`).
-    """
-
-    model: object
-    weighting: Weighting
-    output: str
-    A: np.ndarray
-    B1: np.ndarray
-    C: np.ndarray
-    G: np.ndarray
-    output_weights: np.ndarray
-    states: tuple
-    outputs: tuple
-    lqr: LQRResult
-    outcome: BatchOutcome
-    C_open: np.ndarray
-    D_open: np.ndarray
-
-    @property
-    def shape(self) -> tuple:
-        return self.A.shape[:-2]
-
-    def J_of_gain(self, G, W, *, errors: str = "raise") -> np.ndarray:
-        """The shaped cost of another gain u = -G x_a (or u = -G x on the plant states alone), shape S.
-
-        Any controller is judged by what the shaped design minimises: a plain
-        LQR gain of shape (*S, m, n) acts with zeros on the filter states.
-        ``errors="nan"`` gives NaN where A_a - B2_a G is not Hurwitz.
-        """
-        self._check_W(W)
-        G = _array("G", G, 2)
-        m, na = self.G.shape[-2:]
-        n = self.model.n
-        if G.shape[-2] != m or G.shape[-1] not in (n, na):
-            raise ValueError(f"G must have shape (..., {m}, {n}) (plant states) or (..., {m}, {na}) "
-                             f"(plant and filter states); got {G.shape}")
-        if G.shape[-1] == n:
-            G = np.concatenate([G, np.zeros(G.shape[:-1] + (na - n,))], axis=-1)
-        A = self.lqr.A - self.lqr.B @ G
-        return h2_cost(A, self.B1, self.C_open - self.D_open @ G, self.output_weights, W=W, errors=errors)
-
-    def _check_W(self, W) -> None:
-        if W is None:
-            raise TypeError("W (road-velocity intensity, m^2/s) is required; e.g. road.iso_intensity('C', V)")
-
-    def J(self, W) -> np.ndarray:
-        """Shaped cost E[w a_w^2 + sum of the other weighted outputs^2] (eq. 12 with a_w), shape S."""
-        self._check_W(W)
-        return h2_cost(self.A, self.B1, self.C, self.output_weights, W=W)
-
-    def rms(self, W) -> dict:
-        """r.m.s. of every output (the weighted one last), {name: array of shape S}."""
-        self._check_W(W)
-        values = output_rms(self.A, self.B1, self.C, W=W)
-        return {name: values[..., i] for i, name in enumerate(self.outputs)}
-
-    def weighted_rms(self, W) -> np.ndarray:
-        """a_w of the shaped design, shape S [m/s^2]."""
-        self._check_W(W)
-        return output_rms(self.A, self.B1, self.C[..., -1:, :], W=W)[..., 0]
-
-
-def frequency_shaped_lqr(model, output: str = "sprung_acceleration", weighting="Wk", *,
-                         rtol: float = 1e-10, **values) -> ShapedDesign:
-    """LQR design whose cost weighs the ISO 2631-1 weighted acceleration (eq. 12 shaped).
+def _shaped(p, output, weighting, tracks, errors: str, rtol: float, speed):
+    """The frequency-shaped LQR: the cost weighs the ISO 2631-1 weighted acceleration (eq. 12 shaped).
 
     The plant x' = A x + B1 d + B2 u with the filter driven by the chosen
     acceleration a = c x + d u is the augmented plant
 
         A_a = [[A, 0], [Bw c, Aw]],  B1_a = [B1; 0],  B2_a = [B2; Bw d],
 
-    and the outputs of the cost are z = [a_w; the other outputs], a_w = Cw xw
-    (Dw = 0), so C_z = [[0, Cw], [C_o, 0]], D_z = [[0], [D_o]] and, with the
-    weights w of eq. (12) (a_w taking the raw acceleration's weight),
+    and the outputs of the cost are z = [the outputs; a_w], a_w = Cw xw
+    (Dw = 0), with the weights w of eq. (12), a_w taking the raw
+    acceleration's weight and the raw one 0:
 
         Q = C_z^T diag(w) C_z,  N = C_z^T diag(w) D_z,  R = D_z^T diag(w) D_z
 
     (eq. 14 of the augmented state).  u = -G x_a with G = R^-1 (B2_a^T P + N^T)
     and P the stabilising solution of eq. (15) for (A_a, B2_a, Q, R, N).  The
     filter is stable, so (A_a, B2_a) is stabilisable exactly when (A, B2) is.
-
-    Parameters
-    ----------
-    model : str, path or Model
-        A model with at least one actuator.
-    output : str
-        An acceleration output with a positive weight in the cost.
-    weighting : str or Weighting
-    rtol : float
-        Passed to :func:`~avabsorber.numerics.lqr`.
-    **values
-        Every parameter and weight of the model; they broadcast to S.
+    The loop's outputs are the model's then the weighted one, with these
+    weights; its J is the shaped cost.
     """
-    from .model import load_model
+    from .closed_loop import Controller
+    from .design import _assemble, _lqr
 
-    model = load_model(model)
-    if model.m == 0:
-        raise ValueError(f"{model.name}: the model has no actuator (CONTROLS is empty); nothing to design")
+    model = p.model
     wt = get_weighting(weighting)
+    if output is None:
+        output = _default_acceleration(model)
     row = _acceleration_row(model, output, wt)
-    params, weights = model.split_values(values)
-    A, B1, B2 = model.state_space(**params)
-    C, D = model.output_matrices(**params)
-    model.cost(**params, **weights)  # checks the weights' values
-    w = model.output_weights(**weights)
+    if p.w is None:
+        raise TypeError(f"design: control='shaped' needs the cost weights of {model.name} "
+                        f"({', '.join(model.weights)}) or weights={{output: weight}}")
+    A, B1, B2, C, D = p.matrices
+    w = p.w
     if not (w[..., row] > 0).all():
         raise ValueError(f"output {output!r} must have a positive weight in the cost of {model.name} "
                          "(its weighted value takes that weight); it has weight 0")
-    nw, p = wt.order, len(model.outputs)
+    nw, n_out = wt.order, len(model.outputs)
     shape = np.broadcast_shapes(A.shape[:-2], w.shape[:-1])
     A, B1, B2, C, D = (np.broadcast_to(M, shape + M.shape[-2:]) for M in (A, B1, B2, C, D))
-    w = np.broadcast_to(w, shape + (p,))
+    w = np.broadcast_to(w, shape + (n_out,))
     # The filter in series with the chosen output, driven by the controls (the road enters through
     # the plant only: the outputs have no road feedthrough); rows: the model's, then a_w.
     Aa, B2a, Cz, Dz = append_weighting(A, B2, C, row, wt, D=D)
     B1a = np.concatenate([B1, np.zeros(shape + (nw, B1.shape[-1]))], axis=-2)
     wz = np.concatenate([w, w[..., row:row + 1]], axis=-1).copy()
     wz[..., row] = 0.0  # the weighted acceleration replaces the raw one
-    WCz = wz[..., :, None] * Cz
-    Q = np.swapaxes(Cz, -1, -2) @ WCz
-    N = np.swapaxes(Cz, -1, -2) @ (wz[..., :, None] * Dz)
-    R = np.swapaxes(Dz, -1, -2) @ (wz[..., :, None] * Dz)
-    design = lqr(Aa, B2a, (Q + np.swapaxes(Q, -1, -2)) / 2, (R + np.swapaxes(R, -1, -2)) / 2, N, rtol=rtol)
+    T = lambda M: np.swapaxes(M, -1, -2)
+    Q = T(Cz) @ (wz[..., :, None] * Cz)
+    N = T(Cz) @ (wz[..., :, None] * Dz)
+    R = T(Dz) @ (wz[..., :, None] * Dz)
+    design, outcome = _lqr(Aa, B2a, (Q + T(Q)) / 2, N, (R + T(R)) / 2, errors, rtol)
     names = tuple(f"{wt.name}_{i + 1}" for i in range(nw))
-    return ShapedDesign(model, wt, output, design.A_cl, np.ascontiguousarray(B1a), Cz - Dz @ design.G, design.G,
-                        wz, tuple(model.states) + names, tuple(model.outputs) + (f"{output}_{wt.name}",),
-                        design, design.outcome, Cz, Dz)
+    shaped = p.__class__(**{**p.__dict__, "w": wz})
+    return _assemble(shaped, design.A_cl, np.ascontiguousarray(B1a), Cz - Dz @ design.G, design.G,
+                     Controller("shaped", lqr=design, weighting=wt, output=output), outcome, errors, tracks, speed,
+                     state_names=tuple(model.states) + names,
+                     output_names=tuple(model.outputs) + (f"{output}_{wt.name}",))
+
+
+def frequency_shaped_lqr(model, output: str = "sprung_acceleration", weighting="Wk", *,
+                         rtol: float = 1e-10, **values):
+    """Deprecated: ``design(model, "shaped", output=output, weighting=weighting, **values)``."""
+    from .closed_loop import _deprecated
+    from .design import design
+
+    _deprecated("frequency_shaped_lqr(model, ...)", 'design(model, "shaped", output=..., weighting=...)')
+    return design(model, "shaped", output=output, weighting=weighting, rtol=rtol, **values)
+
+
+def __getattr__(name: str):
+    if name in ("ShapedDesign", "WeightedSystem"):
+        from .closed_loop import ClosedLoop, _deprecated
+
+        _deprecated(name, "ClosedLoop (every design, weighted or shaped, is one)")
+        return ClosedLoop
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -174,8 +174,7 @@ def _velocity_rows(model) -> tuple:
 
 def _plant(system, params: dict) -> tuple:
     """(model, open-loop A, B1, C of the outputs with u = 0, coordinates T or None) of a model or a loop."""
-    from .delay import DelayedClosedLoop
-    from .design import ClosedLoop
+    from .closed_loop import ClosedLoop
     from .model import load_model
 
     if isinstance(system, ClosedLoop):
@@ -185,9 +184,10 @@ def _plant(system, params: dict) -> tuple:
         if not system.outcome.ok:
             raise ValueError(f"closed_loop: the design failed{_at(system.outcome.failed)}; "
                              "its static state is that of its model: use static_equilibrium(model, **params)")
-        if isinstance(system, DelayedClosedLoop):
-            system = system._plant_loop()  # the model's own states: no Pade states of the road
         model = system.model
+        if system.plant is not None:  # the model's own states, actuators off: no filter, Pade or estimator states
+            A, B1, _, C, _ = (np.asarray(M) for M in system.plant)
+            return model, A, B1, C, None
         A = np.asarray(system.lqr.A if system.lqr is not None else system.A)
         B1, C = np.asarray(system.B1), np.asarray(system.C)
         if A.shape[-1] != model.n or B1.shape[-2:] != (model.n, len(model.disturbances)):
@@ -250,13 +250,16 @@ def static_equilibrium(system, g: float = G, **params) -> StaticEquilibrium:
 
 
 def tyre_outputs(system, **params) -> tuple:
-    """The tyre deflections of a model or closed loop: its length outputs whose rate the road velocity
-    enters directly (C B1 != 0, a deflection to a road), in the order of ``outputs``."""
-    model, A, B1, C, _ = _plant(system, params)
-    direct = np.abs(C @ B1).max(axis=-1)
-    scale = np.abs(C).max(axis=-1) * np.abs(B1).max(axis=(-1, -2))[..., None]
-    hit = (direct > 1e-12 * scale).reshape((-1, C.shape[-2])).any(axis=0)
-    return tuple(o for i, (o, unit) in enumerate(zip(model.outputs, model.output_units)) if unit == "m" and hit[i])
+    """The tyre deflections of a model or closed loop: its outputs of role ``road_holding``, in their order."""
+    from .closed_loop import ClosedLoop
+    from .model import load_model
+
+    if isinstance(system, ClosedLoop):
+        if params:
+            raise TypeError(f"parameters ({', '.join(sorted(params))}) are only for a model; "
+                            "a ClosedLoop already has its matrices")
+        return system.model.outputs_with_role("road_holding")
+    return load_model(system).outputs_with_role("road_holding")
 
 
 def _ratio(name: str, value) -> np.ndarray:
@@ -326,10 +329,10 @@ class TyreLoad:
 
 
 def _closed(closed_loop):
-    from .design import ClosedLoop
+    from .closed_loop import ClosedLoop
 
     if not isinstance(closed_loop, ClosedLoop):
-        raise TypeError(f"closed_loop must be a ClosedLoop (from passive_design or lqr_design); "
+        raise TypeError(f"closed_loop must be a ClosedLoop (from design); "
                         f"got {type(closed_loop).__name__}")
     return closed_loop
 
@@ -340,7 +343,7 @@ def _required_W(W) -> None:
                         "e.g. road.iso_intensity('C', V)")
 
 
-def tyre_load(closed_loop, W, *, tyre="tyre_deflection", g: float = G):
+def tyre_load(closed_loop, W, *, tyre=None, g: float = G):
     """Dynamic tyre load relative to the static load, and the probability of lift-off.
 
     Parameters
@@ -350,9 +353,11 @@ def tyre_load(closed_loop, W, *, tyre="tyre_deflection", g: float = G):
         takes its r.m.s. with the exact delay).
     W : float, array_like or IntensityMatrix
         Road-velocity intensity [m^2/s] (required).
-    tyre : str or sequence of str
+    tyre : str or sequence of str, optional
         The output that is the tyre deflection (a length output, 'zn - h'),
-        or several of them (e.g. :func:`tyre_outputs` of a half or full car).
+        or several of them; by default every tyre of the model
+        (:func:`tyre_outputs`): one :class:`TyreLoad`, or a dict for a half
+        or full car.
     g : float
         Gravity [m/s^2].
 
@@ -362,6 +367,12 @@ def tyre_load(closed_loop, W, *, tyre="tyre_deflection", g: float = G):
     """
     cl = _closed(closed_loop)
     _required_W(W)
+    if tyre is None:  # every tyre of the model: one TyreLoad for one tyre, a dict for several
+        tyres = tyre_outputs(cl)
+        if not tyres:
+            raise ValueError(f"{cl.model.name} has no tyre-deflection output (a length output to a road); "
+                             "name one with tyre=")
+        tyre = tyres[0] if len(tyres) == 1 else tyres
     if isinstance(tyre, (list, tuple)):
         if not tyre or not all(isinstance(t, str) for t in tyre):
             raise TypeError(f"tyre must be an output name or a non-empty sequence of them; got {tyre!r:.80}")
@@ -402,7 +413,7 @@ def travel_exceedance(closed_loop, W, limits: dict) -> dict:
 
 
 def _stationary_rms(cl, W) -> dict:
-    """The r.m.s. of every output; a loop with the wheelbase delay takes it with the exact delay."""
-    from .delay import DelayedClosedLoop
+    """The r.m.s. of every output (exact in any wheelbase delay, with any sensor noise)."""
+    from .closed_loop import rms
 
-    return cl.exact_rms(W) if isinstance(cl, DelayedClosedLoop) else cl.rms(W=W)
+    return rms(cl, W)

@@ -356,15 +356,16 @@ def simulate_road(closed_loop, W, dt: float, steps: int, realisations: int = 1,
     Both criteria are free of the units of the states and of time.  The
     paper's models at dt = 1e-3 s lose less than 0.5 %.
 
-    A :class:`~avabsorber.vehicle.delay.DelayedClosedLoop` (several road
-    contacts tied by the wheelbase delay) is simulated with the exact delay
-    of every contact on the sampled road
-    (:func:`~avabsorber.vehicle.delay.simulate_delayed_road`), not with its
-    Pade states; its W is the intensity of its road tracks.
+    Every loop is simulated with the exact delay of every road contact on
+    the sampled road (a contact tau late receives its track's held samples
+    shifted by tau exactly, :func:`~avabsorber.vehicle.delay.simulate_delayed_lti`;
+    the road starts max(tau) + dt before t = 0), and an LQG loop with its
+    sensor noises sampled the same way (variance V_noise/dt).  W is the
+    intensity of the loop's road tracks.
 
     Parameters
     ----------
-    closed_loop : ClosedLoop or DelayedClosedLoop
+    closed_loop : ClosedLoop
         Batch shape S; every member must be a design that succeeded.
     W : float, array_like of shape broadcasting to S, or IntensityMatrix
         Two-sided intensity of the road velocity [m^2/s], e.g.
@@ -386,29 +387,40 @@ def simulate_road(closed_loop, W, dt: float, steps: int, realisations: int = 1,
     Simulation
         Outputs of shape (*S, R, T).
     """
-    from .delay import DelayedClosedLoop
-    from .design import ClosedLoop  # design imports h2 and the solvers; simulate stays light
+    from .closed_loop import ClosedLoop  # the loop imports h2 and the solvers; simulate stays light
+    from .tracks import _trivial
 
-    if isinstance(closed_loop, DelayedClosedLoop):  # several roads tied by the delay: exact, never its Pade model
-        return closed_loop.simulate(W, dt, steps, realisations, outputs, rng)
     if not isinstance(closed_loop, ClosedLoop):
-        raise TypeError(f"closed_loop must be a ClosedLoop (from passive_design or lqr_design); "
-                        f"got {type(closed_loop).__name__}")
-    dt, steps, realisations, names, rows = _request(closed_loop, dt, steps, realisations, outputs)
-    shape = closed_loop.shape
-    q = closed_loop.B1.shape[-1]
+        raise TypeError(f"closed_loop must be a ClosedLoop (from design); got {type(closed_loop).__name__}")
+    loop = closed_loop
+    dt, steps, realisations, names, rows = _request(loop, dt, steps, realisations, outputs)
+    shape, q = loop.shape, loop.tracks.q
     Wm = _intensity(W, q, shape)  # checks W against the batch before any work
-    # the error does not depend on a scalar intensity's size (W = 0 included): judge at W = 1
-    judged_W = Wm if isinstance(W, IntensityMatrix) else np.broadcast_to(np.eye(q), Wm.shape)
-    _check_step(closed_loop.A, closed_loop.B1, closed_loop.C[..., rows, :], judged_W, dt, names)
-    if isinstance(W, IntensityMatrix):  # correlated disturbances: one matrix per design, shared by its roads
-        noise_W = IntensityMatrix(Wm[..., None, :, :])
-    else:  # a scalar intensity per design: independent samples, scaled
-        noise_W = Wm[..., :1, 0][..., None, :]
-    d = white_noise(noise_W, dt, steps, shape + (realisations, q), rng)
-    y, _ = simulate_lti(closed_loop.A, closed_loop.B1, closed_loop.C[..., rows, :], d, dt)
+    C = loop.C[..., rows, :]
     kept = float(W) if np.ndim(W) == 0 and not isinstance(W, IntensityMatrix) else W
-    return Simulation(np.arange(steps) * dt, {n: y[..., i] for i, n in enumerate(names)}, d, kept, dt)
+    if loop.B_noise is None and _trivial(loop.tracks):
+        # independent roads, no noise: a scalar intensity per design needs no matrix factor
+        judged_W = Wm if isinstance(W, IntensityMatrix) else np.broadcast_to(np.eye(q), Wm.shape)
+        _check_step(loop.A, loop.B1, C, judged_W, dt, names)
+        if isinstance(W, IntensityMatrix):  # correlated disturbances: one matrix per design, shared by its roads
+            noise_W = IntensityMatrix(Wm[..., None, :, :])
+        else:  # a scalar intensity per design: independent samples, scaled
+            noise_W = Wm[..., :1, 0][..., None, :]
+        d = white_noise(noise_W, dt, steps, shape + (realisations, q), rng)
+        y, _ = simulate_lti(loop.A, loop.B1, C, d, dt)
+        return Simulation(np.arange(steps) * dt, {n: y[..., i] for i, n in enumerate(names)}, d, kept, dt)
+    from .delay import simulate_delayed_lti
+    from .tracks import RoadTracks
+
+    B, tracks, full = loop._inputs(W)
+    r, Q = tracks.r, tracks.q
+    # the error is judged with the columns as independent inputs of unit intensity (free of W's size)
+    _check_step(loop.A, B, C, np.broadcast_to(np.eye(r), shape + (r, r)), dt, names)
+    pre = int(np.floor(tracks.delay.max(initial=0.0) / dt + 1e-9)) + 1 if loop.delayed else 0
+    d = white_noise(IntensityMatrix(full[..., None, :, :]), dt, pre + steps, shape + (realisations, Q), rng)
+    delays = RoadTracks(tracks.track, np.broadcast_to(tracks.delay, shape + (r,)))
+    y = simulate_delayed_lti(loop.A, B, C, d, delays, dt)[..., pre:, :]
+    return Simulation(np.arange(steps) * dt, {n: y[..., i] for i, n in enumerate(names)}, d[pre:, ..., :q], kept, dt)
 
 
 def actuator_power(force, velocity) -> np.ndarray:

@@ -51,7 +51,7 @@ import numpy as np
 
 from ..numerics._checks import _array, _flag, _real_option
 from ..numerics.outcome import BatchMemberWarning, BatchOutcome, _check_errors, _warn
-from .design import lqr_design, passive_design
+from .design import design as _loop_of
 from .model import load_model
 from .delay import RoadTracks
 from .h2 import _rms
@@ -130,7 +130,7 @@ def _evaluate(model_ref, mode: _Mode, names: tuple, columns: list, W, errors: st
             rms = dict(zip(model.outputs, np.moveaxis(_rms(Y), -1, 0)))
         else:
             options = {"rtol": mode.rtol} if mode.active else {}
-            design = (lqr_design if mode.active else passive_design)(model, errors=errors, **options, **values)
+            design = _loop_of(model, "lqr" if mode.active else "passive", errors=errors, **options, **values)
             X, outcome = design.state_covariance(W, return_outcome=True)
             J = design.J(X=X, errors="nan")
             rms = design.rms(X=X, errors="nan")
@@ -146,7 +146,7 @@ def _delayed(model, mode: _Mode, V, values: dict, W, errors: str) -> tuple:
     is :func:`~avabsorber.vehicle.delay.preview_lqr_design` under the exact
     delay (its Pade states the controller's filter of the front road).
     """
-    from .delay import _flat_delayed_covariance, model_tracks, preview_lqr_design
+    from .delay import _flat_delayed_covariance, model_tracks
 
     # a single point (the bisection of a failed chunk) as a batch of one: the exact route works on flat batches
     values = {k: np.atleast_1d(v) for k, v in values.items()}
@@ -157,11 +157,11 @@ def _delayed(model, mode: _Mode, V, values: dict, W, errors: str) -> tuple:
         W = np.atleast_1d(W)
     tracks = model_tracks(model, V, **values)
     if mode.control == "preview":
-        loop = preview_lqr_design(model, tracks, mode.order, errors=errors, rtol=mode.rtol, **values)
-        A, B, C, tracks = loop.exact
+        loop = _loop_of(model, "preview", tracks=tracks, order=mode.order, errors=errors, rtol=mode.rtol, **values)
+        A, B, C, tracks = loop.A, loop.B1, loop.C, loop.tracks
     else:
         options = {"rtol": mode.rtol} if mode.active else {}
-        loop = (lqr_design if mode.active else passive_design)(model, errors=errors, **options, **values)
+        loop = _loop_of(model, "lqr" if mode.active else "passive", errors=errors, **options, **values)
         A, B, C = loop.A, loop.B1, loop.C
     size = int(np.prod(loop.shape, dtype=int))
     flat = RoadTracks(tracks.track, np.broadcast_to(tracks.delay, (size, tracks.r)))

@@ -231,13 +231,12 @@ def static_load(model, g: float = GRAVITY, **params) -> np.ndarray:
 
 
 def _closed_loop(system):
-    """The ClosedLoop of ``system`` (a ClosedLoop, or the road loop of an LQGDesign)."""
-    from .design import ClosedLoop
+    """``system`` if it is a ClosedLoop whose every member succeeded."""
+    from .closed_loop import ClosedLoop
 
-    loop = getattr(system, "closed_loop", system)
+    loop = system
     if not isinstance(loop, ClosedLoop):
-        raise TypeError(f"closed_loop must be a ClosedLoop (passive_design, lqr_design) or an LQGDesign; "
-                        f"got {type(system).__name__}")
+        raise TypeError(f"closed_loop must be a ClosedLoop (from design); got {type(system).__name__}")
     if not loop.outcome.ok:
         raise ValueError(f"closed_loop: the design failed{_at(loop.outcome.failed)}; simulate the members that "
                          "succeeded")
@@ -288,9 +287,12 @@ def simulate_profile(closed_loop, road: RoadInput, *, hold: str = "foh", outputs
 
     Parameters
     ----------
-    closed_loop : ClosedLoop or LQGDesign
+    closed_loop : ClosedLoop
         Batch shape S; every member must be a design that succeeded.  An
-        LQG design is simulated with noise-free sensors (its road loop).
+        LQG loop is simulated with noise-free sensors; a loop whose road
+        contacts are tied by the wheelbase delay feeds each contact its
+        track delayed exactly (``hold="zoh"`` for any delay, ``"foh"`` for
+        delays that are whole steps).
     road : RoadInput
         From :mod:`avabsorber.vehicle.profiles`; its step dt is the simulation's.
     hold : {"foh", "zoh"}
@@ -299,8 +301,9 @@ def simulate_profile(closed_loop, road: RoadInput, *, hold: str = "foh", outputs
     outputs : str or sequence of str, optional
         Output names to keep (all by default).
     tracks : str or sequence of str, optional
-        The road track for each disturbance of the model (by default the
-        road's tracks, when there are as many).
+        The road track of the profile for each of the loop's tracks (its
+        road inputs, or for a wheelbase loop each track named by its front
+        contact); by default the road's tracks, when there are as many.
     x0 : array_like, shape (n,) or (*S, n), optional
         Initial state (zero: at rest in static equilibrium).
 
@@ -315,15 +318,67 @@ def simulate_profile(closed_loop, road: RoadInput, *, hold: str = "foh", outputs
     if hold not in ("foh", "zoh"):
         raise ValueError(f'hold must be "foh" or "zoh"; got {hold!r}')
     names = _output_names(loop, outputs)
-    chosen = _tracks(road, loop.model.disturbances, tracks)
+    chosen = _tracks(road, _loop_track_names(loop), tracks)
     d = np.stack([road.track(name)[1] for name in chosen], axis=-1)  # (T, q)
-    rows = [loop.model.output_index(n) for n in names]
-    A, B, C = loop.A, loop.B1, loop.C[..., rows, :]
+    rows = [loop.output_index(n) for n in names]
+    A, C = loop.A, loop.C[..., rows, :]
     shape, n = loop.shape, A.shape[-1]
-    x = np.zeros(shape + (n,)) if x0 is None else _initial(x0, shape + (n,))
     _warn_coarse(A, road.dt)
-    y = _simulate(A, B, C, d, road.dt, hold, x)
+    if not loop.delayed:  # the columns' tie to the tracks, E0, without delay
+        B = loop.B1 @ loop.tracks.combination()
+        x = np.zeros(shape + (n,)) if x0 is None else _initial(x0, shape + (n,))
+        y = _simulate(A, B, C, d, road.dt, hold, x)
+    else:
+        y = _simulate_delayed(loop, C, d, road.dt, hold, x0)
     return Transient(road.t, {name: y[..., i, :] for i, name in enumerate(names)}, road, hold, chosen)
+
+
+def _loop_track_names(loop) -> tuple:
+    """The loop's q road tracks by name: its road columns, or each track by its front contact."""
+    if loop.tracks.track == tuple(range(loop.tracks.r)):
+        return tuple(loop.road_names)
+    from .delay import _track_names
+
+    return _track_names(loop.model, loop.tracks) if loop.tracks.r == len(loop.model.disturbances) else tuple(
+        f"track{k + 1}" for k in range(loop.tracks.q))
+
+
+def _simulate_delayed(loop, C, d: np.ndarray, dt: float, hold: str, x0) -> np.ndarray:
+    """(*S, p, T): every road column fed its track's samples delayed by its own tau, exactly.
+
+    With ``hold="zoh"`` any delay is exact (each step splits where the
+    delayed held sample changes, :func:`~avabsorber.vehicle.delay.simulate_delayed_lti`);
+    with ``"foh"`` a delay is exact when it is a whole number of steps (the
+    shifted piecewise-linear road is then piecewise linear on the same grid);
+    another delay is refused rather than approximated.
+    """
+    from .delay import simulate_delayed_lti
+
+    if x0 is not None:
+        raise ValueError("x0: a loop with delayed road contacts starts at rest (the delayed road before t = 0 is "
+                         "zero); leave x0 out")
+    shape, tracks = loop.shape, loop.tracks
+    delay = np.broadcast_to(tracks.delay, shape + (tracks.r,))
+    if hold == "zoh":
+        dd = np.broadcast_to(d.reshape((d.shape[0],) + (1,) * len(shape) + (1, d.shape[-1])),
+                             (d.shape[0],) + shape + (1, d.shape[-1]))
+        y = simulate_delayed_lti(loop.A, loop.B1, C, dd, tracks, dt)  # (*S, 1, T, p)
+        return np.swapaxes(y[..., 0, :, :], -1, -2)
+    steps = delay / dt
+    m = np.rint(steps)
+    if np.any(np.abs(steps - m) > 1e-9 * np.maximum(1.0, steps)):
+        worst = float(delay.flat[np.argmax(np.abs(steps - m))])
+        raise ValueError(f"hold='foh': the delay {worst:g} s is not a whole number of steps dt = {dt:g} s, so the "
+                         "shifted road is not piecewise linear on the grid; use hold='zoh' (exact for any "
+                         "delay) or a dt that divides the delays")
+    T = d.shape[0]
+    k = np.arange(T).reshape((T,) + (1,) * len(shape))
+    cols = np.zeros((T,) + shape + (tracks.r,))
+    for j, track in enumerate(tracks.track):
+        idx = k - m[..., j].astype(int)
+        cols[..., j] = np.where(idx >= 0, d[np.maximum(idx, 0), track], 0.0)
+    x = np.zeros(shape + (loop.A.shape[-1],))
+    return _simulate(loop.A, loop.B1, C, cols, dt, hold, x)
 
 
 def simulate_samples(A, B, C, d, dt: float, *, hold: str = "foh", x0=None) -> np.ndarray:
@@ -369,12 +424,14 @@ def simulate_samples(A, B, C, d, dt: float, *, hold: str = "foh", x0=None) -> np
 
 
 def _simulate(A, B, C, d, dt: float, hold: str, x: np.ndarray) -> np.ndarray:
+    # d (T, c) shared by every member, or (T, *S, c) a member's own
+    rule = "...ij,tj->t...i" if d.ndim == 2 else "...ij,t...j->t...i"
     if hold == "zoh":
         Phi, G1 = discretize(A, B, dt)
-        drive = np.einsum("...ij,tj->t...i", G1, d)
+        drive = np.einsum(rule, G1, d)
     else:
         Phi, G1, G2 = foh_discretize(A, B, dt)
-        drive = np.einsum("...ij,tj->t...i", G1 - G2, d[:-1]) + np.einsum("...ij,tj->t...i", G2, d[1:])
+        drive = np.einsum(rule, G1 - G2, d[:-1]) + np.einsum(rule, G2, d[1:])
     shape = np.broadcast_shapes(Phi.shape[:-2], x.shape[:-1], C.shape[:-2])
     Phi = np.broadcast_to(Phi, shape + Phi.shape[-2:])
     drive = np.broadcast_to(drive, drive.shape[:1] + shape + drive.shape[-1:])

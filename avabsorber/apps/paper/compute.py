@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ...vehicle import road
-from ...vehicle.design import lqr_design, passive_design
+from ...vehicle.design import design as _loop_of
 from ...vehicle.frequency import frequency_response
 from ...vehicle.simulate import simulate_road
 from ...vehicle.sweep import sweep
@@ -65,8 +65,8 @@ def optimal_xi(p: dict, weights: dict, active: bool, grid=paper.XI_GRID) -> tupl
     lo, hi = grid[max(i - 1, 0)], grid[min(i + 1, grid.size - 1)]
 
     def J(xi: float) -> float:
-        cl = (lqr_design if active else passive_design)(
-            "absorber", **absorber_values(p, damping_from_ratio(xi, p["ms"], p["k"])), **weights)
+        cl = _loop_of(
+            "absorber", "lqr" if active else "passive", **absorber_values(p, damping_from_ratio(xi, p["ms"], p["k"])), **weights)
         return float(cl.J(W=PER_UNIT_W))
 
     from scipy.optimize import minimize_scalar  # here: `avabsorber derive` imports this module (its names)
@@ -184,15 +184,15 @@ def figure_2(p: dict, wp: dict, wa: dict) -> tuple:
     """
     xp, Jp, sp = optimal_xi(p, wp, active=False)
     xa, Ja, sa = optimal_xi(p, wa, active=True)
-    conventional = passive_design("conventional", **quarter_car_values(p, p["copt"]), rho1=wp["rho1"],
-                                  rho2=wp["rho2"])
+    conventional = _loop_of("conventional", "passive", **quarter_car_values(p, p["copt"]), rho1=wp["rho1"],
+                            rho2=wp["rho2"])
     designs = {
         "conventional": conventional,
-        "passive_absorber": passive_design("absorber", **absorber_values(
+        "passive_absorber": _loop_of("absorber", "passive", **absorber_values(
             p, damping_from_ratio(xp, p["ms"], p["k"])), **wp),
-        "active_absorber": lqr_design("absorber", **absorber_values(
+        "active_absorber": _loop_of("absorber", "lqr", **absorber_values(
             p, damping_from_ratio(xa, p["ms"], p["k"])), **wa),
-        "active_suspension": lqr_design("active_suspension", **quarter_car_values(p, p["copt"]), **wa),
+        "active_suspension": _loop_of("active_suspension", "lqr", **quarter_car_values(p, p["copt"]), **wa),
     }
     J = {"conventional": float(conventional.J(W=PER_UNIT_W)), "passive_absorber": Jp, "active_absorber": Ja}
     return {"passive": xp, "active": xa}, J, {"passive": sp, "active": sa}, designs
