@@ -347,3 +347,41 @@ def test_lqg_errors_nan_returns_the_detectable_members():
     assert np.isnan(J[0]) and np.isfinite(J[1])
     with pytest.raises(ValueError, match="the design failed at batch index 0"):
         g.J(errors="raise")
+
+
+# --- sensors as combinations of outputs and states
+
+
+def test_a_combination_sensor_is_the_sum_of_its_rows_and_a_body_point_needs_no_re_derivation():
+    """The seat accelerometer of the half car written as heave - ld pitch (a point at x moves z - x theta,
+    the layouts' convention) equals the derived seat output:
+    the same rows, the same filter and the same LQG loop as the sensor named by its output."""
+    from avabsorber.vehicle import cars
+
+    values = dict(cars.HALF_CAR, **cars.ABSORBERS, rho0=1e3, rho1=5e4, rho2=5e3, rho3=1e-5)
+    model = av.load_model("half_car_absorbers")
+    params, _ = model.split_values(values)
+    combo = {"heave_acceleration": 1.0, "pitch_acceleration": -cars.HALF_CAR["ld"]}
+    C_m, D_m = av.sensor_matrices(model, {"seat_acc": (combo, 1e-6)}, **params)
+    C, D = model.output_matrices(**params)
+    i = model.output_index("seat_acceleration")
+    np.testing.assert_allclose(C_m[0], C[i], rtol=1e-12, atol=1e-12 * np.abs(C[i]).max())
+    np.testing.assert_allclose(D_m[0], D[i], rtol=1e-12, atol=1e-15)
+    W = 1e-4
+    mine = av.design(model, "lqg", sensors={"seat_acc": (combo, 1e-6), "stroke_front": 1e-10,
+                                            "stroke_rear": 1e-10}, W=W, **values)
+    named = av.design(model, "lqg", sensors={"seat_acceleration": 1e-6, "stroke_front": 1e-10,
+                                             "stroke_rear": 1e-10}, W=W, **values)
+    np.testing.assert_allclose(mine.controller.L, named.controller.L, rtol=1e-8, atol=1e-12)
+    assert mine.controller.sensors[0] == "seat_acc"
+    np.testing.assert_allclose(av.J(mine, W), av.J(named, W), rtol=1e-9)
+
+
+def test_bad_combination_sensors_are_refused_by_name():
+    values = _values()
+    with pytest.raises(ValueError, match="no output or state 'heave'"):
+        av.design("absorber", "lqg", sensors={"acc": ({"heave": 1.0}, 1e-6)}, W=W_ROAD, **values)
+    with pytest.raises(ValueError, match="named like an output or state"):
+        av.design("absorber", "lqg", sensors={"x1": ({"x2": 1.0}, 1e-6)}, W=W_ROAD, **values)
+    with pytest.raises(ValueError, match="must name at least one"):
+        av.design("absorber", "lqg", sensors={"acc": ({}, 1e-6)}, W=W_ROAD, **values)

@@ -327,9 +327,13 @@ def _lqg_loop(model, names, W, sensors, errors, rtol, values, fixed: bool) -> _L
     S, n = loop.shape, model.n
     dA, dB1, dB2, dC, dD, own, dw = _batch(model, names, values, S, every=not fixed)
     dw = np.broadcast_to(dw, S + dw.shape)
-    rows = [model.output_index(s) if s in model.outputs else None for s in design.sensors]
+    from .lqg import _combinations
+
     P = dC.shape[-3]
-    dC_m = np.stack([dC[..., r, :] if r is not None else np.zeros(S + (P, n)) for r in rows], axis=-2)
+    # a sensor's row is a combination of outputs (their rows move with p) and states (fixed rows)
+    dC_m = np.stack([sum((k[..., None, None] * dC[..., model.output_index(part), :] for part, k in combo.items()
+                          if part in model.outputs), np.zeros(S + (P, n)))
+                     for combo in _combinations(model, sensors).values()], axis=-2)
     wide = lambda M: np.broadcast_to(M, S + M.shape[-2:])
     K, B2, L, C_m, V = design.K, wide(design.lqr.B), design.L, design.C_m, loop.V_noise
     params, _ = model.split_values(values)

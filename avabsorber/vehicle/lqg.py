@@ -7,7 +7,13 @@ as process noise (two-sided intensity W, the road's), and sensors
 
 where the rows of (C_m, D_m) are named outputs of the model (an
 accelerometer measures C x + D u: the known D_m u is subtracted from the
-innovation, so it neither helps nor hurts) or named states (row e_j, D = 0).
+innovation, so it neither helps nor hurts), named states (row e_j, D = 0),
+or linear combinations of them, ``{"corner_acc": ({"heave_acceleration": 1.0,
+"pitch_acceleration": -1.2, "roll_acceleration": 0.75}, 1e-6)}`` for a point
+1.2 m ahead of the centre of mass and 0.75 m to its left: the accelerometer at
+a point (x, y) of a rigid body measures z'' - x theta'' + y phi'' (the layouts'
+convention: a positive pitch lowers the front, a positive roll raises the
+left), so a sensor anywhere on a body needs no re-derivation.
 The road does not enter any output directly, so process and sensor noise are
 uncorrelated (S = 0).  The controller is
 
@@ -52,46 +58,80 @@ __all__ = ["NotDetectableError", "lqg_design", "sensor_matrices"]
 
 
 def sensor_matrices(model: Model, sensors, **params) -> tuple:
-    """(C_m, D_m) of the named sensors, shapes (*S, p, n) and (*S, p, m).
+    """(C_m, D_m) of the sensors, shapes (*S, p, n) and (*S, p, m).
 
-    A sensor is a named output of the model (its row of C and D) or a named
-    state (the row e_j of the identity, D = 0).
+    A sensor is a named output of the model (its row of C and D), a named
+    state (the row e_j of the identity, D = 0), or, in a mapping, a new name
+    with ``(combination, intensity)``: the sum of coefficient x row over a
+    mapping {output or state: coefficient} (coefficients may be arrays that
+    broadcast with the batch).
     """
     model = load_model(model)
-    names = _sensor_names(model, sensors)
+    combos = _combinations(model, sensors)
     C, D = model.output_matrices(**params)
     shape = C.shape[:-2]
-    rows_C, rows_D = [], []
-    for name in names:
+
+    def row(name):
         if name in model.outputs:
             i = model.output_index(name)
-            rows_C.append(C[..., i, :])
-            rows_D.append(D[..., i, :])
-        else:
-            rows_C.append(np.broadcast_to(np.eye(model.n)[model.states.index(name)], shape + (model.n,)))
-            rows_D.append(np.zeros(shape + (model.m,)))
-    return np.stack(rows_C, axis=-2), np.stack(rows_D, axis=-2)
+            return C[..., i, :], D[..., i, :]
+        return np.broadcast_to(np.eye(model.n)[model.states.index(name)], shape + (model.n,)), np.zeros(
+            shape + (model.m,))
+
+    rows_C, rows_D = [], []
+    for combination in combos.values():
+        c, d = 0.0, 0.0
+        for name, k in combination.items():
+            rc, rd = row(name)
+            c, d = c + k[..., None] * rc, d + k[..., None] * rd
+        rows_C.append(c)
+        rows_D.append(d)
+    wide = np.broadcast_shapes(*(np.shape(r)[:-1] for r in rows_C + rows_D))
+    return (np.stack([np.broadcast_to(r, wide + np.shape(r)[-1:]) for r in rows_C], axis=-2),
+            np.stack([np.broadcast_to(r, wide + np.shape(r)[-1:]) for r in rows_D], axis=-2))
 
 
 def _sensor_names(model: Model, sensors) -> tuple:
+    return tuple(_combinations(model, sensors))
+
+
+def _combinations(model: Model, sensors) -> dict:
+    """{sensor name: {output or state: coefficient array}}: a named output or state is itself with 1."""
     names = tuple(sensors) if not isinstance(sensors, str) else None
     if not names or not all(isinstance(n, str) for n in names):
         raise TypeError(f"sensors must name at least one output or state of {model.name} "
-                        f"(a mapping name -> noise intensity); got {sensors!r}")
-    known = model.outputs + model.states
-    for name in names:
-        if name not in known:
-            raise ValueError(f"sensors: {model.name} has no output or state {name!r}; outputs are "
-                             f"{', '.join(model.outputs)}; states are {', '.join(model.states)}")
+                        f"(a mapping name -> noise intensity); got {sensors!r:.80}")
     if len(set(names)) != len(names):
         raise ValueError(f"sensors must name each output or state once; got {names}")
-    return names
+    known = model.outputs + model.states
+    out = {}
+    for name in names:
+        value = sensors[name] if isinstance(sensors, Mapping) else None
+        if isinstance(value, tuple) and len(value) == 2 and isinstance(value[0], Mapping):
+            if name in known:
+                raise ValueError(f"sensors: the combination {name!r} is named like an output or state of "
+                                 f"{model.name}; give it a name of its own")
+            combination = value[0]
+            if not combination:
+                raise ValueError(f"sensors[{name!r}]: the combination must name at least one output or state")
+        else:
+            combination = {name: 1.0}
+        rows = {}
+        for part, k in combination.items():
+            if not isinstance(part, str) or part not in known:
+                raise ValueError(f"sensors: {model.name} has no output or state {part!r}; outputs are "
+                                 f"{', '.join(model.outputs)}; states are {', '.join(model.states)}")
+            rows[part] = _array(f"sensors[{name!r}] coefficient of {part!r}", k, 0)
+        out[name] = rows
+    return out
 
 
 def _noise_intensities(sensors: Mapping) -> np.ndarray:
     """V = diag(intensities), shape (*S_v, p, p); every intensity finite and positive."""
     values = []
     for name, value in sensors.items():
+        if isinstance(value, tuple) and len(value) == 2 and isinstance(value[0], Mapping):
+            value = value[1]  # (combination, intensity)
         v = _array(f"sensors[{name!r}] (sensor noise intensity)", value, 0)
         if not (v > 0).all():
             raise ValueError(f"sensors[{name!r}] (sensor noise intensity, two-sided, [unit^2 s]) must be "
@@ -148,7 +188,7 @@ def _lqg(p: Plant, sensors, W, tracks: RoadTracks, order, errors: str, rtol: flo
     names = _sensor_names(model, sensors)
     V = _noise_intensities(sensors)
     A, B1, B2, C, D = p.matrices
-    C_m, D_m = sensor_matrices(model, names, **p.params)
+    C_m, D_m = sensor_matrices(model, sensors, **p.params)
     _refuse_blind_sensors(names, C_m)
     Q, N, R = p.cost("lqg")
     q, n = tracks.q, model.n
