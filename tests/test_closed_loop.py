@@ -14,7 +14,7 @@ import scipy.signal as sig
 
 import avabsorber as av
 from avabsorber.vehicle import cars
-from avabsorber.vehicle.closed_loop import CONTROLS
+from avabsorber.vehicle.closed_loop import CONTROLS, MEASURES
 
 P = dict(ms=454.5, mn=45.45, md=22.725, k=27625.0, c=2801.0, kp=221000.0, kd=1272.3, cd=95.2,
          rho1=5e4, rho2=5e3, rho3=1e-5)
@@ -83,6 +83,7 @@ def test_rms_and_J_of_every_design_match_an_independent_covariance(loops, key):
         B1 = loop.B1 @ loop.tracks.combination()
         X = sla.solve_continuous_lyapunov(loop.A, -(W * B1 @ B1.T + Bn @ Vn @ Bn.T))
         var = np.diag(loop.C @ X @ loop.C.T)
+        np.testing.assert_allclose(av.state_covariance(loop, W), X, rtol=1e-8, atol=1e-12 * np.abs(X).max())
         np.testing.assert_allclose([rms[n] ** 2 for n in names], var, rtol=1e-8, atol=1e-14)
         np.testing.assert_allclose(av.J(loop, W), loop.output_weights @ var, rtol=1e-8)
     else:
@@ -171,22 +172,32 @@ def test_tyre_load_travel_and_static_equilibrium_of_every_design(loops, key):
 
 @pytest.mark.parametrize("key", CASES, ids=lambda k: "-".join(k))
 def test_road_simulation_of_every_design_is_the_shifted_road_through_dlsim(loops, key):
+    """The outputs are the exact discretisation of the loop fed each track shifted by its delay (whole steps
+    here) and the sensor noises: dlsim of the zero-order hold of every input column, from the sampled road's
+    start (max delay + dt before t = 0 on delayed roads)."""
+    from avabsorber.vehicle.road import IntensityMatrix, white_noise
+
     loop = loops[key]
-    sim = av.simulate_road(loop, W, DT, 400, outputs=list(loop.outputs[:2]), rng=7)
-    d = np.asarray(sim.d)[:, 0, :]  # (T, q), the tracks' samples at t >= 0
-    if loop.B_noise is not None:  # the noise samples are not returned: check the road part by variance only
-        assert all(np.isfinite(sim.outputs[n]).all() for n in sim.outputs)
-        return
-    cols = np.zeros((d.shape[0], loop.B1.shape[1]))
-    for j, (k, tau) in enumerate(zip(loop.tracks.track, np.atleast_1d(loop.tracks.delay))):
-        m = int(round(tau / DT))
-        cols[m:, j] = d[: d.shape[0] - m, k]
-    if loop.delayed:  # before t = 0 the front road was sampled too: start the reference from the history
-        pytest.skip("the delayed road before t = 0 is not returned")
-    Ad, Bd, Cd, Dd, _ = sig.cont2discrete((loop.A, loop.B1, loop.C[:2], np.zeros((2, loop.B1.shape[1]))), DT)
+    steps, names = 400, list(loop.outputs[:2])
+    sim = av.simulate_road(loop, W, DT, steps, outputs=names, rng=7)
+    if loop.B_noise is None and not loop.delayed:
+        d = np.asarray(sim.d)[:, 0, :]  # every input sample the simulation drew, t >= 0
+        pre, B, cols = 0, loop.B1, d @ loop.tracks.combination().T
+    else:  # the road before t = 0 and the sensor noises are not returned: draw them again, as the run did
+        B, tracks, full = loop._inputs(W)
+        pre = int(np.floor(np.max(loop.tracks.delay) / DT + 1e-9)) + 1 if loop.delayed else 0
+        d = white_noise(IntensityMatrix(full[None, :, :]), DT, pre + steps, (1, tracks.q), 7)[:, 0, :]
+        np.testing.assert_array_equal(d[pre:, :loop.tracks.q], np.asarray(sim.d)[:, 0, :])
+        cols = np.zeros((d.shape[0], B.shape[1]))
+        for j, (k, tau) in enumerate(zip(tracks.track, np.atleast_1d(tracks.delay))):
+            m = int(round(tau / DT))
+            cols[m:, j] = d[: d.shape[0] - m, k]
+    rows = [loop.output_index(n) for n in names]
+    Ad, Bd, Cd, Dd, _ = sig.cont2discrete((loop.A, B, loop.C[rows], np.zeros((2, B.shape[1]))), DT)
     _, y, _ = sig.dlsim((Ad, Bd, Cd, Dd, DT), cols)
-    for i, name in enumerate(loop.outputs[:2]):
-        np.testing.assert_allclose(sim.outputs[name][0], y[:, i], rtol=1e-9, atol=1e-12 * np.abs(y[:, i]).max())
+    for i, name in enumerate(names):
+        ref = y[pre:, i]
+        np.testing.assert_allclose(sim.outputs[name][0], ref, rtol=1e-8, atol=1e-10 * np.abs(ref).max())
 
 
 @pytest.mark.parametrize("key", CASES, ids=lambda k: "-".join(k))
@@ -207,9 +218,30 @@ def test_profile_simulation_of_every_design_matches_lsim_with_the_road_shifted_h
     np.testing.assert_allclose(run.outputs[name], y, rtol=1e-7, atol=1e-9 * np.abs(y).max())
 
 
-def test_every_control_and_case_is_covered():
-    # a new design kind must come with its row in this table (and the measures above read it)
+# which test above checks each measure on every design
+CHECKED = {
+    "state_covariance": test_rms_and_J_of_every_design_match_an_independent_covariance,
+    "output_covariance": test_rms_and_J_of_every_design_match_an_independent_covariance,
+    "rms": test_rms_and_J_of_every_design_match_an_independent_covariance,
+    "J": test_rms_and_J_of_every_design_match_an_independent_covariance,
+    "weighted_rms": test_weighted_rms_of_every_design_matches_quadrature_of_the_weighting,
+    "tyre_load": test_tyre_load_travel_and_static_equilibrium_of_every_design,
+    "travel_exceedance": test_tyre_load_travel_and_static_equilibrium_of_every_design,
+    "static_equilibrium": test_tyre_load_travel_and_static_equilibrium_of_every_design,
+    "frequency_response": test_frequency_response_of_every_design_has_the_exact_delay,
+    "simulate_road": test_road_simulation_of_every_design_is_the_shifted_road_through_dlsim,
+    "simulate_profile": test_profile_simulation_of_every_design_matches_lsim_with_the_road_shifted_here,
+    "to_control": test_frequency_response_of_every_design_has_the_exact_delay,
+    "to_scipy": test_export_names_every_state_input_and_output,
+}
+
+
+def test_every_control_and_every_measure_is_in_the_table():
+    # a new design kind must come with its row in this table, a new measure with its check
     assert {c for _, c in CASES} == set(CONTROLS)
+    assert set(CHECKED) == set(MEASURES)
+    for name in MEASURES:  # each is a public function of the package taking the loop first
+        assert callable(getattr(av, name)), name
 
 
 def test_design_time_weights_give_the_generated_cost_when_they_repeat_the_models():

@@ -49,9 +49,15 @@ from .model import Model
 from .road import IntensityMatrix, _given_intensity, _intensity
 from .tracks import RoadTracks, _trivial, independent_tracks
 
-__all__ = ["CONTROLS", "Controller", "ClosedLoop", "state_covariance", "output_covariance", "rms", "J", "J_of_gain"]
+__all__ = ["CONTROLS", "MEASURES", "Controller", "ClosedLoop", "state_covariance", "output_covariance", "rms", "J", "J_of_gain"]
 
 CONTROLS = ("passive", "lqr", "lqg", "shaped", "preview")
+
+# Every measure a closed loop answers, each one public function of (loop, ...) that works on every
+# loop of every control: the tests hold one check per entry and fail when one is added without it.
+MEASURES = ("state_covariance", "output_covariance", "rms", "J", "weighted_rms", "tyre_load", "travel_exceedance",
+            "static_equilibrium", "frequency_response", "simulate_road", "simulate_profile", "to_control",
+            "to_scipy")
 
 
 class DeprecatedNameWarning(DeprecationWarning):
