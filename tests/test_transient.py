@@ -246,3 +246,18 @@ def test_tracks_choose_the_road_of_each_input_and_a_coarse_step_warns():
     with warnings.catch_warnings():
         warnings.simplefilter("error", CoarseStepWarning)
         tr.simulate_profile(loop, pr.bump(0.05, 1.0, 10.0, 1e-3, 0.3, start=0.1))
+
+
+def test_the_transient_measures_default_to_the_outputs_roles():
+    """A half car's measures name its own outputs: the comfort acceleration, every travel, the tyre by role."""
+    from avabsorber.vehicle import cars
+
+    values = dict(cars.HALF_CAR, rho0=1e3, rho1=5e4, rho2=5e3)
+    loop = av.design("half_car", speed=10.0, **values)  # the rear wheel meets the bump 0.28 s later
+    run = av.simulate_profile(loop, av.profiles.bump(0.05, 0.5, 10.0, 1e-3, 0.6), hold="zoh")
+    m = run.measures(static_load=3000.0, tyre_stiffness=values["ktf"])
+    travel = [o for o in loop.outputs if loop.model.output_roles[o] == "travel"]
+    assert set(m) == {"peak_heave_acceleration", "vdv_heave_acceleration", "min_tyre_load"} | {f"max_{o}" for o in travel}
+    np.testing.assert_allclose(m["peak_heave_acceleration"], np.abs(run.outputs["heave_acceleration"]).max())
+    tyre = loop.model.outputs_with_role("road_holding")[0]
+    np.testing.assert_allclose(m["min_tyre_load"], (3000.0 - values["ktf"] * run.outputs[tyre]).min())

@@ -526,7 +526,7 @@ def _shaped(p, output, weighting, tracks, errors: str, rtol: float, speed):
                      output_names=tuple(model.outputs) + (f"{output}_{wt.name}",))
 
 
-def frequency_shaped_lqr(model, output: str = "sprung_acceleration", weighting="Wk", *,
+def frequency_shaped_lqr(model, output: str | None = None, weighting="Wk", *,
                          rtol: float = 1e-10, **values):
     """Deprecated: ``design(model, "shaped", output=output, weighting=weighting, **values)``."""
     from .closed_loop import _deprecated

@@ -43,7 +43,7 @@ from __future__ import annotations
 
 import math
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Callable
 
 import numpy as np
@@ -72,7 +72,10 @@ class Transient:
     road : RoadInput
     hold : {"foh", "zoh"}
     tracks : tuple of str
-        The road track driving each disturbance of the model.
+        The road track driving each of the loop's tracks.
+    roles : dict
+        {output: role} of the outputs kept (comfort, road_holding, travel, ...):
+        where the measures' defaults come from.
     """
 
     t: np.ndarray
@@ -80,6 +83,13 @@ class Transient:
     road: RoadInput
     hold: str
     tracks: tuple
+    roles: dict = field(default_factory=dict)
+
+    def _with_role(self, role: str, what: str) -> tuple:
+        names = tuple(n for n in self.outputs if self.roles.get(n) == role)
+        if not names:
+            raise ValueError(f"this simulation kept no {role} output ({what}); name one")
+        return names
 
     @property
     def dt(self) -> float:
@@ -95,24 +105,35 @@ class Transient:
         """max_k |y_k| of output ``name``, shape S."""
         return peak(self.output(name))
 
-    def vdv(self, name: str = "sprung_acceleration", weighting: str | Callable | None = None) -> np.ndarray:
-        """Vibration dose value of output ``name`` (see :func:`vdv`), shape S."""
+    def vdv(self, name: str | None = None, weighting: str | Callable | None = None) -> np.ndarray:
+        """Vibration dose value of output ``name`` (the first comfort output by default; see :func:`vdv`)."""
+        name = self._with_role("comfort", "an acceleration")[0] if name is None else name
         return vdv(self.output(name), self.dt, weighting=weighting)
 
-    def min_tyre_load(self, static_load, tyre_stiffness, deflection: str = "tyre_deflection") -> np.ndarray:
-        """min_k (F_static - k_t deflection_k) [N], shape S (see :func:`min_tyre_load`)."""
+    def min_tyre_load(self, static_load, tyre_stiffness, deflection: str | None = None) -> np.ndarray:
+        """min_k (F_static - k_t deflection_k) [N], shape S (see :func:`min_tyre_load`); the tyre by role."""
+        deflection = self._with_role("road_holding", "a tyre deflection")[0] if deflection is None else deflection
         return min_tyre_load(self.output(deflection), static_load, tyre_stiffness)
 
-    def measures(self, static_load=None, tyre_stiffness=None, *, acceleration: str = "sprung_acceleration",
-                 strokes: tuple = ("suspension_stroke", "absorber_stroke"), deflection: str = "tyre_deflection",
+    def measures(self, static_load=None, tyre_stiffness=None, *, acceleration: str | None = None,
+                 strokes: tuple | None = None, deflection: str | None = None,
                  weighting: str | Callable | None = None) -> dict:
         """The transient measures of the outputs present, {measure: array of shape S}.
 
         ``peak_<acceleration>``, ``vdv_<acceleration>``, ``max_<stroke>`` for
         each stroke present and, with ``static_load`` and ``tyre_stiffness``,
-        ``min_tyre_load``.
+        ``min_tyre_load``.  By default the acceleration is the first comfort
+        output, the strokes the travel outputs and the deflection the first
+        road-holding output (the layout's roles).
         """
         out = {}
+        if acceleration is None:
+            comfort = [n for n in self.outputs if self.roles.get(n) == "comfort"]
+            acceleration = comfort[0] if comfort else None
+        if strokes is None:
+            strokes = tuple(n for n in self.outputs if self.roles.get(n) == "travel")
+        if deflection is None and static_load is not None:
+            deflection = self._with_role("road_holding", "a tyre deflection")[0]
         if acceleration in self.outputs:
             out[f"peak_{acceleration}"] = self.peak(acceleration)
             out[f"vdv_{acceleration}"] = self.vdv(acceleration, weighting)
@@ -330,7 +351,9 @@ def simulate_profile(closed_loop, road: RoadInput, *, hold: str = "foh", outputs
         y = _simulate(A, B, C, d, road.dt, hold, x)
     else:
         y = _simulate_delayed(loop, C, d, road.dt, hold, x0)
-    return Transient(road.t, {name: y[..., i, :] for i, name in enumerate(names)}, road, hold, chosen)
+    roles = getattr(loop.model, "output_roles", {})
+    return Transient(road.t, {name: y[..., i, :] for i, name in enumerate(names)}, road, hold, chosen,
+                     {name: roles.get(name, "none") for name in names})
 
 
 def _loop_track_names(loop) -> tuple:
