@@ -438,6 +438,7 @@ def _context(model: SymbolicModel, inputs: str) -> dict:
         "output_definitions": list(model.output_definitions),
         "output_units": list(model.output_units),
         "output_roles": [layout.output_roles()[o] for o in model.outputs],
+        "body_points": _body_points(layout),
         "outputs": list(zip(model.outputs, model.output_definitions, model.output_units,
                             [o.description for o in layout.outputs])),
         "cost": [(o, w if isinstance(w, str) else float(w)) for o, w in layout.cost],
@@ -489,6 +490,25 @@ def _node_text(model: SymbolicModel, name: str, role: object, states: tuple) -> 
                 "damper": "no state (no spring: its position enters no force)",
                 "spring": "no state (eliminated: series springs combine)"}[role.level]
     return name, textwrap.wrap(f"{what}; {held}.", 74, initial_indent=f"z{name}: ", subsequent_indent="    ")
+
+
+def _body_points(layout: Layout) -> list:
+    """``[("s.fl", (("zs", 1, ""), ("thetas", -1, "a"), ("phis", 1, "wf"))), ...]``: each named point's height
+    as a sum of sign * lever arm (1 where empty) * coordinate, ``z - x theta + y phi`` (kinematics)."""
+    out = []
+    for b in layout.bodies:
+        dofs = getattr(b, "dofs", ())
+        for p in getattr(b, "points", ()):
+            terms = []
+            for dof, coordinate in zip(dofs, b.coordinates()):
+                arm, sign = {"heave": ("", 1), "pitch": (p.x, -1), "roll": (p.y, 1)}[dof]
+                if dof != "heave" and not arm:
+                    continue  # a point on the axis: the angle does not move it
+                if arm.startswith("-"):
+                    arm, sign = arm[1:], -sign
+                terms.append((coordinate, sign, arm))
+            out.append((f"{b.name}.{p.name}", tuple(terms)))
+    return out
 
 
 def _points_using(layout: Layout, symbol: str) -> list:

@@ -106,7 +106,7 @@ CASES = [
                  "conventional: the model has no actuator", id="lqg-no-actuator"),
     pytest.param(lqg(sensors=["sprung_acceleration"]), TypeError, "sensors must be a mapping", id="lqg-sensors-list"),
     pytest.param(lqg(sensors={}), TypeError, "sensors must name at least one output or state", id="lqg-sensors-empty"),
-    pytest.param(lqg(sensors={"sprung_accel": 1e-4}), ValueError, "absorber has no output or state 'sprung_accel'",
+    pytest.param(lqg(sensors={"sprung_accel": 1e-4}), ValueError, "absorber has no output, state or body point 'sprung_accel'",
                  id="lqg-sensor-unknown"),
     pytest.param(lqg(sensors={1: 1e-4}), TypeError, "sensors must name", id="lqg-sensor-not-str"),
     pytest.param(lqg(sensors={"sprung_acceleration": 0.0}), ValueError,

@@ -379,9 +379,32 @@ def test_a_combination_sensor_is_the_sum_of_its_rows_and_a_body_point_needs_no_r
 
 def test_bad_combination_sensors_are_refused_by_name():
     values = _values()
-    with pytest.raises(ValueError, match="no output or state 'heave'"):
+    with pytest.raises(ValueError, match="no output, state or body point 'heave'"):
         av.design("absorber", "lqg", sensors={"acc": ({"heave": 1.0}, 1e-6)}, W=W_ROAD, **values)
     with pytest.raises(ValueError, match="named like an output or state"):
         av.design("absorber", "lqg", sensors={"x1": ({"x2": 1.0}, 1e-6)}, W=W_ROAD, **values)
     with pytest.raises(ValueError, match="must name at least one"):
         av.design("absorber", "lqg", sensors={"acc": ({}, 1e-6)}, W=W_ROAD, **values)
+
+
+def test_a_sensor_at_a_named_body_point_is_the_derived_acceleration_there():
+    """"s.seat" by its name: d/dt of the point's velocity (z - x theta + y phi)' from A and B2 equals the
+    seat acceleration output that derive differentiated symbolically; every corner of the full car is one."""
+    from avabsorber.vehicle import cars
+
+    model = av.load_model("half_car_absorbers")
+    params = dict(cars.HALF_CAR, **cars.ABSORBERS)
+    C_m, D_m = av.sensor_matrices(model, {"s.seat": 1e-6}, **params)
+    C, D = model.output_matrices(**params)
+    i = model.output_index("seat_acceleration")
+    np.testing.assert_allclose(C_m[0], C[i], rtol=1e-12, atol=1e-12 * np.abs(C[i]).max())
+    np.testing.assert_allclose(D_m[0], D[i], rtol=1e-12, atol=1e-15)
+    full = av.load_model("full_car_absorbers")
+    corners = [p for p in full.body_points if p.startswith("s.")]
+    assert len(corners) >= 4
+    from helpers import base_values
+
+    values = dict(base_values("full_car_absorbers"), rho0=1e3, rho1=5e4, rho2=5e3, rho3=1e-5)
+    loop = av.design(full, "lqg", sensors={p: 1e-6 for p in corners[:4]}, W=1e-4, **values)
+    assert loop.controller.sensors == tuple(corners[:4]) and np.isfinite(av.J(loop, 1e-4))
+

@@ -13,7 +13,8 @@ or linear combinations of them, ``{"corner_acc": ({"heave_acceleration": 1.0,
 1.2 m ahead of the centre of mass and 0.75 m to its left: the accelerometer at
 a point (x, y) of a rigid body measures z'' - x theta'' + y phi'' (the layouts'
 convention: a positive pitch lowers the front, a positive roll raises the
-left), so a sensor anywhere on a body needs no re-derivation.
+left), so a sensor anywhere on a body needs no re-derivation; a named point of
+the layout (``"s.fl"``, the model's ``body_points``) is such a sensor by name.
 The road does not enter any output directly, so process and sensor noise are
 uncorrelated (S = 0).  The controller is
 
@@ -61,22 +62,37 @@ def sensor_matrices(model: Model, sensors, **params) -> tuple:
     """(C_m, D_m) of the sensors, shapes (*S, p, n) and (*S, p, m).
 
     A sensor is a named output of the model (its row of C and D), a named
-    state (the row e_j of the identity, D = 0), or, in a mapping, a new name
-    with ``(combination, intensity)``: the sum of coefficient x row over a
-    mapping {output or state: coefficient} (coefficients may be arrays that
-    broadcast with the batch).
+    state (the row e_j of the identity, D = 0), a named point of a rigid body
+    (``"s.fl"``: the vertical acceleration there, d/dt of (z - x theta + y
+    phi)' from the rows of A and B2 of the body's velocity states), or, in a
+    mapping, a new name with ``(combination, intensity)``: the sum of
+    coefficient x row over a mapping {output, state or point: coefficient}
+    (coefficients may be arrays that broadcast with the batch).
     """
     model = load_model(model)
     combos = _combinations(model, sensors)
     C, D = model.output_matrices(**params)
     shape = C.shape[:-2]
+    plant = None
 
     def row(name):
+        nonlocal plant
         if name in model.outputs:
             i = model.output_index(name)
             return C[..., i, :], D[..., i, :]
-        return np.broadcast_to(np.eye(model.n)[model.states.index(name)], shape + (model.n,)), np.zeros(
-            shape + (model.m,))
+        if name in model.states:
+            return np.broadcast_to(np.eye(model.n)[model.states.index(name)], shape + (model.n,)), np.zeros(
+                shape + (model.m,))
+        if plant is None:
+            A, _, B2 = model.state_space(**params)
+            plant = A, B2
+        A, B2 = plant
+        c, d = 0.0, 0.0
+        for coordinate, sign, arm in model.body_points[name]:
+            v = model.state_definitions.index(coordinate + "'")  # the coordinate's velocity state
+            k = sign * (np.asarray(params[arm], dtype=float) if arm else 1.0)
+            c, d = c + np.asarray(k)[..., None] * A[..., v, :], d + np.asarray(k)[..., None] * B2[..., v, :]
+        return c, d
 
     rows_C, rows_D = [], []
     for combination in combos.values():
@@ -103,7 +119,7 @@ def _combinations(model: Model, sensors) -> dict:
                         f"(a mapping name -> noise intensity); got {sensors!r:.80}")
     if len(set(names)) != len(names):
         raise ValueError(f"sensors must name each output or state once; got {names}")
-    known = model.outputs + model.states
+    known = model.outputs + model.states + tuple(model.body_points)
     out = {}
     for name in names:
         value = sensors[name] if isinstance(sensors, Mapping) else None
@@ -119,8 +135,9 @@ def _combinations(model: Model, sensors) -> dict:
         rows = {}
         for part, k in combination.items():
             if not isinstance(part, str) or part not in known:
-                raise ValueError(f"sensors: {model.name} has no output or state {part!r}; outputs are "
-                                 f"{', '.join(model.outputs)}; states are {', '.join(model.states)}")
+                points = f"; body points are {', '.join(model.body_points)}" if model.body_points else ""
+                raise ValueError(f"sensors: {model.name} has no output, state or body point {part!r}; outputs are "
+                                 f"{', '.join(model.outputs)}; states are {', '.join(model.states)}{points}")
             rows[part] = _array(f"sensors[{name!r}] coefficient of {part!r}", k, 0)
         out[name] = rows
     return out

@@ -67,6 +67,8 @@ class Model:
         self.coordinate_units: tuple = tuple(getattr(module, "COORDINATE_UNITS", ()))
         self.roads: tuple = tuple(getattr(module, "ROADS", ()))
         self.road_positions: tuple = tuple(getattr(module, "ROAD_POSITIONS", ()))
+        # {"body.point": ((coordinate, sign, lever arm or ""), ...)}: heights of named points, z - x theta + y phi
+        self.body_points: dict = {name: tuple(terms) for name, terms in getattr(module, "BODY_POINTS", ())}
         self.road_cutoff: str = getattr(module, "ROAD_CUTOFF", "")
 
     def __repr__(self) -> str:
