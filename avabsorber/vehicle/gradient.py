@@ -89,14 +89,20 @@ import numpy as np
 from ..numerics._checks import _array, _at, _broadcast, _output_matrix
 from ..numerics.lyapunov import solve_lyapunov
 from ..numerics.outcome import BatchMemberWarning, BatchOutcome, _check_errors, _warn
+from .closed_loop import CONTROLS, _deprecated
 from .design import design as _loop_of
 from .h2 import _covariance, _weights, _widen
 from .model import Model, load_model
 from .road import IntensityMatrix, _intensity
+from .tracks import RoadTracks, _trivial
 
 __all__ = ["DESIGNS", "Gradient", "J_gradient", "h2_cost_gradient", "variance_gradient", "weighted_variance_gradient"]
 
-DESIGNS = ("passive", "lqr", "lqg")
+DESIGNS = CONTROLS  # the name before control= (every design's vocabulary)
+# What the exact gradients cover: every control on roads without delay; on delayed roads the loops whose
+# gains ignore the delay (passive, lqr, shaped).  The preview gain comes from the Pade plant of the delay
+# and an LQG filter on delayed roads from its Pade model: their sensitivities are not derived.
+_DELAYED = ("passive", "lqr", "shaped")
 
 
 class Gradient(NamedTuple):
@@ -147,24 +153,43 @@ def _wrt(model: Model, wrt, where: str) -> tuple:
                                    f"{model.name} ({', '.join(allowed)})")
 
 
-def _design(design, sensors, where: str) -> str:
-    if not (isinstance(design, str) and design in DESIGNS):
-        raise ValueError(f'{where}: design must be one of {", ".join(map(repr, DESIGNS))}; got {design!r}')
-    if design == "lqg" and not isinstance(sensors, Mapping):
-        raise TypeError(f"{where}: design='lqg' needs sensors, a mapping {{output or state name: noise "
+def _control(control, design, sensors, where: str) -> str:
+    """The control, from ``control=`` or its deprecated name ``design=`` (with a warning), checked."""
+    if design is not None:
+        if control is not None:
+            raise TypeError(f"{where}: give control= only (design= is its deprecated name); got control="
+                            f"{control!r} and design={design!r}")
+        _deprecated(f"{where}(design=...)", f"{where}(control=...)", stacklevel=5)
+        control = design
+    if control is None:
+        control = "passive"
+    if not (isinstance(control, str) and control in CONTROLS):
+        raise ValueError(f'{where}: control must be one of {", ".join(map(repr, CONTROLS))}; got {control!r}')
+    if control == "lqg" and not isinstance(sensors, Mapping):
+        raise TypeError(f"{where}: control='lqg' needs sensors, a mapping {{output or state name: noise "
                         f"intensity}}; got {type(sensors).__name__}")
-    if design != "lqg" and sensors is not None:
-        raise TypeError(f"{where}: sensors are only used with design='lqg'; got design={design!r}")
-    return design
+    if control != "lqg" and sensors is not None:
+        raise TypeError(f"{where}: sensors are only used with control='lqg'; got control={control!r}")
+    return control
 
 
-def _outputs(model: Model, outputs, where: str) -> tuple:
-    """Row indices of the named outputs (all by default)."""
+def _shaped_output(model: Model, control: str, weighting, output) -> str | None:
+    """The name of a shaped loop's weighted output (its last row), or None for other controls."""
+    if control != "shaped":
+        return None
+    from .iso2631 import _default_acceleration, get_weighting
+
+    return f"{output or _default_acceleration(model)}_{get_weighting(weighting).name}"
+
+
+def _outputs(model: Model, outputs, where: str, extra: str | None = None) -> tuple:
+    """Row indices of the named outputs (all of the model's by default); ``extra`` is one more, last."""
     if outputs is None:
         return tuple(range(len(model.outputs)))
-    names = _sequence(outputs, model.outputs, f"{where}: outputs must be a sequence of output names of "
-                                              f"{model.name} ({', '.join(model.outputs)})")
-    return tuple(model.output_index(n) for n in names)
+    allowed = model.outputs + ((extra,) if extra else ())
+    names = _sequence(outputs, allowed, f"{where}: outputs must be a sequence of output names of "
+                                        f"{model.name} ({', '.join(allowed)})")
+    return tuple(allowed.index(n) for n in names)
 
 
 # ------------------------------------------------------------------------------------------- helpers
@@ -223,6 +248,7 @@ class _Loop:
     outcome: BatchOutcome
     own: np.ndarray | None = None
     adjoint: np.ndarray | None = None
+    tracks: object = None
 
 
 # ------------------------------------------------------------------------------------------- derivatives
@@ -282,33 +308,85 @@ def _gain_derivative(A_cl, B2, D, C_cl, w, R, P, K, dA, dB2, dC, dD, dw, errors)
     return dK, failed
 
 
-def _passive_loop(model, names, W, errors, values) -> _Loop:
-    cl = _loop_of(model, "passive", errors=errors, **values)
+def _road(route: dict) -> dict:
+    """The design's road options (tracks= or speed=) of ``route``."""
+    return {k: route[k] for k in ("tracks", "speed") if route.get(k) is not None}
+
+
+def _delayed_route(route: dict) -> bool:
+    return bool(_road(route))
+
+
+def _intensity_of(W, cl, S) -> np.ndarray | None:
+    """The road columns' intensity of eq. (1), r x r; None on the delayed route (which ties the tracks itself)."""
+    return None if cl.delayed or not _trivial(cl.tracks) else _intensity(W, cl.B1.shape[-1], S)
+
+
+def _passive_loop(model, names, W, errors, values, route) -> _Loop:
+    cl = _loop_of(model, "passive", errors=errors, **_road(route), **values)
     dA, dB1, _, dC, _, own, dw = _batch(model, names, values, cl.shape)
-    Nz = _intensity(W, cl.B1.shape[-1], cl.shape)
-    return _Loop(cl.A, cl.B1, Nz, cl.C, cl.output_weights, dA, dB1, dC, np.broadcast_to(dw, cl.shape + dw.shape),
-                 cl.outcome, own)
+    return _Loop(cl.A, cl.B1, _intensity_of(W, cl, cl.shape), cl.C, cl.output_weights, dA, dB1, dC,
+                 np.broadcast_to(dw, cl.shape + dw.shape), cl.outcome, own, tracks=cl.tracks)
 
 
-def _lqr_loop(model, names, W, errors, rtol, values, fixed: bool) -> _Loop:
-    cl = _loop_of(model, "lqr", errors=errors, rtol=rtol, **values) if errors == "raise" else \
-        _quiet(_loop_of, model, "lqr", errors=errors, rtol=rtol, **values)
+def _shaped_derivatives(cl, dA, dB1, dB2, dC, dD, dw, D) -> tuple:
+    """The derivatives of the plant with the weighting filter in series (the filter does not move).
+
+    With A_a = [[A, 0], [Bw c, Aw]], B1_a = [B1; 0], B2_a = [B2; Bw d],
+    C_z = [[C, 0], [Dw c, Cw]], D_z = [D; Dw d] (:func:`~.iso2631._shaped`):
+    dA_a = [[dA, 0], [Bw dc, 0]], dB1_a = [dB1; 0], dB2_a = [dB2; Bw dd],
+    dC_z = [[dC, 0], [Dw dc, 0]], dD_z = [dD; Dw dd]; and the weights w_z (the
+    raw acceleration's weight moved to the weighted row) move as w does.
+    """
+    from .iso2631 import _acceleration_row, weighting_filter
+
+    wt = cl.controller.weighting
+    row = _acceleration_row(cl.model, cl.controller.output, wt)
+    Aw, Bw, Cw, Dw = weighting_filter(wt)
+    n, nw, q = dA.shape[-1], Aw.shape[0], dB1.shape[-1]
+    lead = dA.shape[:-2]
+    dc, dd = dC[..., row:row + 1, :], dD[..., row:row + 1, :]
+    dAa = np.zeros(lead + (n + nw, n + nw))
+    dAa[..., :n, :n], dAa[..., n:, :n] = dA, Bw @ dc
+    dB1a = np.concatenate([dB1, np.zeros(lead + (nw, q))], axis=-2)
+    dB2a = np.concatenate([dB2, Bw @ dd], axis=-2)
+    dCz = np.concatenate([np.concatenate([dC, np.zeros(dC.shape[:-1] + (nw,))], axis=-1),
+                          np.concatenate([Dw @ dc, np.zeros(dc.shape[:-1] + (nw,))], axis=-1)], axis=-2)
+    dDz = np.concatenate([dD, Dw @ dd], axis=-2)
+    dwz = np.concatenate([dw, dw[..., row:row + 1]], axis=-1)
+    dwz[..., row] = 0.0  # the weighted acceleration replaces the raw one
+    Dz = np.concatenate([D, Dw @ D[..., row:row + 1, :]], axis=-2)
+    return dAa, dB1a, dB2a, dCz, dDz, dwz, Dz
+
+
+def _lqr_loop(model, names, W, errors, rtol, values, fixed: bool, control: str = "lqr", route=None) -> _Loop:
+    """An LQR or frequency-shaped loop (the LQR of the plant, or of the plant with the weighting filter)."""
+    route = route or {}
+    options = dict(errors=errors, rtol=rtol, **_road(route))
+    if control == "shaped":
+        options.update(weighting=route.get("weighting", "Wk"), output=route.get("output"))
+    cl = _loop_of(model, control, **options, **values) if errors == "raise" else \
+        _quiet(_loop_of, model, control, **options, **values)
     S = cl.shape
     dA, dB1, dB2, dC, dD, own, dw = _batch(model, names, values, S, every=not fixed)
     dw = np.broadcast_to(dw, S + dw.shape)
     params, _ = model.split_values(values)
     D = np.broadcast_to(model.output_matrices(**params)[1], S + (len(model.outputs), model.m))
-    K, B2, P = cl.G, np.broadcast_to(cl.lqr.B, S + cl.lqr.B.shape[-2:]), cl.lqr.P
-    Nz = _intensity(W, cl.B1.shape[-1], S)
+    if control == "shaped":
+        dA, dB1, dB2, dC, dD, dw, D = _shaped_derivatives(cl, dA, dB1, dB2, dC, dD, dw, D)
+    wide = lambda M: np.broadcast_to(M, S + M.shape[-2:])
+    K, B2, P = cl.G, wide(cl.lqr.B), wide(cl.lqr.P)
+    Nz = _intensity_of(W, cl, S)
     Ke = K[..., None, :, :]
     dA_cl, dC_cl = dA - dB2 @ Ke, dC - dD @ Ke
     if fixed:
-        return _Loop(cl.A, cl.B1, Nz, cl.C, cl.output_weights, dA_cl, dB1, dC_cl, dw, cl.outcome, own, adjoint=P)
-    R = np.broadcast_to(cl.lqr.R, S + (model.m, model.m))
+        return _Loop(cl.A, cl.B1, Nz, cl.C, cl.output_weights, dA_cl, dB1, dC_cl, dw, cl.outcome, own, adjoint=P,
+                     tracks=cl.tracks)
+    R = wide(cl.lqr.R)
     dK, failed = _gain_derivative(cl.A, B2, D, cl.C, cl.output_weights, R, P, K, dA, dB2, dC, dD, dw, errors)
     outcome = _merge_failed(cl.outcome, failed, "the gain's sensitivity equation could not be solved")
     return _Loop(cl.A, cl.B1, Nz, cl.C, cl.output_weights, dA_cl - B2[..., None, :, :] @ dK, dB1,
-                 dC_cl - D[..., None, :, :] @ dK, dw, outcome, own)
+                 dC_cl - D[..., None, :, :] @ dK, dw, outcome, own, tracks=cl.tracks)
 
 
 def _merge_failed(outcome: BatchOutcome, failed, why: str) -> BatchOutcome:
@@ -377,11 +455,14 @@ def _filter_gain_derivative(loop, dA, dB1, dC_m, errors) -> tuple:
     return dL, failed
 
 
-def _loop(model, names, W, design, sensors, errors, rtol, values, fixed: bool) -> _Loop:
-    if design == "passive":
-        return _passive_loop(model, names, W, errors, values)
-    if design == "lqr":
-        return _lqr_loop(model, names, W, errors, rtol, values, fixed)
+def _loop(model, names, W, control, sensors, errors, rtol, values, fixed: bool, route=None) -> _Loop:
+    """The loop of ``control`` with its derivatives; on the delayed route always the total ones (gains' included)."""
+    route = route or {}
+    fixed = fixed and not _delayed_route(route)  # a delayed loop's J is not stationary in a delay-blind gain
+    if control == "passive":
+        return _passive_loop(model, names, W, errors, values, route)
+    if control in ("lqr", "shaped"):
+        return _lqr_loop(model, names, W, errors, rtol, values, fixed, control, route)
     return _lqg_loop(model, names, W, sensors, errors, rtol, values, fixed)
 
 
@@ -415,6 +496,141 @@ def _variances(A, B, C, dA, dB, dC, Nz, S, errors) -> tuple:
         dS, failed = _lyap(A[..., None, :, :], M, errors)
         dv = dv + np.einsum("...ia,...kab,...ib->...ki", C, dS, C)
     return v, dv, failed
+
+
+# ------------------------------------------------------------------------------------------- delayed roads
+
+
+def _delay_derivatives(model: Model, names: tuple, route: dict, values: dict, shape: tuple, r: int) -> np.ndarray:
+    """d tau_j / d names[k], shape (*S, P, r): tau_j = (x_max - x_j) / V from the road positions at ``speed``.
+
+    x_j = +a or -b (``ROAD_POSITIONS``), so dx_j / d theta_k is +-1 for the
+    lever arm it names; x_max is the foremost contact's (its own lever arm).
+    Delays given as ``tracks=`` are numbers: they do not move (zero).
+    """
+    P = len(names)
+    if route.get("speed") is None:
+        return np.zeros(shape + (P, r))
+    V = np.asarray(route["speed"], dtype=float)
+    x, dx = [], []
+    for pos in model.module.ROAD_POSITIONS:
+        sign, arm = (-1.0, pos[1:]) if pos.startswith("-") else (1.0, pos)
+        x.append(sign * np.asarray(values[arm], dtype=float))
+        dx.append([sign if n == arm else 0.0 for n in names])
+    x = np.stack(np.broadcast_arrays(*x), axis=-1)
+    dx = np.array(dx).T  # (P, r)
+    front = np.moveaxis(dx[:, np.argmax(x, axis=-1)], 0, -1)  # (*S', P): d x_max
+    dtau = (front[..., :, None] - dx) / V[..., None, None]
+    return np.broadcast_to(dtau, shape + (P, r))
+
+
+def _block_diagonal(M: np.ndarray, r: int) -> np.ndarray:
+    """blkdiag(M, ..., M), r copies, over the batch axes."""
+    n = M.shape[-1]
+    big = np.zeros(M.shape[:-2] + (r * n, r * n))
+    for i in range(r):
+        big[..., i * n:(i + 1) * n, i * n:(i + 1) * n] = M
+    return big
+
+
+def _delayed_covariance_derivative(A, B, dA, dB, tracks: RoadTracks, ddelay, Wm, outcome: BatchOutcome,
+                                   errors: str) -> tuple:
+    """(X, dX, outcome) of the covariance exact in the delays (:func:`~.delay.delayed_state_covariance`).
+
+    X = sum_ij W_{k_i k_j} F_ij with F_ij = e^(A D_ij) Y_ij (D_ij >= 0) or
+    Y_ij e^(A^T |D_ij|), D_ij = tau_j - tau_i and A Y_ij + Y_ij A^T + b_i b_j^T = 0.
+    dY from the Lyapunov equation of the r copies of A (one per parameter):
+    (I (x) A) dY + dY (I (x) A)^T + dA_r Y + Y dA_r^T + db b^T + b db^T = 0;
+    d e^(M) along dM = dA |D| + A d|D| is the Frechet derivative, the
+    upper-right block of expm([[M, dM], [0, M]]) (batched over members and
+    parameters).  A failed or non-Hurwitz member is NaN (or raises, naming it).
+    """
+    from scipy.linalg import expm
+
+    shape, N, r, P = A.shape[:-2], A.shape[-1], B.shape[-1], dA.shape[-3]
+    finite = np.isfinite(A).all(axis=(-1, -2)) & np.isfinite(B).all(axis=(-1, -2)) & ~np.asarray(outcome.failed)
+    growth = np.full(shape, np.inf)
+    growth[finite] = np.linalg.eigvals(A[finite]).real.max(axis=-1)
+    bad = growth >= 0
+    if bad.any():
+        reasons = {tuple(int(i) for i in idx): "the closed loop is not Hurwitz (an eigenvalue of A has real part "
+                   f"{growth[tuple(idx)]:.3g} >= 0)" for idx in np.argwhere(bad & finite)}
+        if errors == "raise" and reasons:
+            first = next(iter(reasons.values()))
+            raise ValueError(f"the closed loop is not Hurwitz{_at(bad & finite)} ({first})")
+        outcome = outcome.merge(BatchOutcome(bad & finite, reasons))
+        safe = lambda M, fill: np.where(bad.reshape(shape + (1,) * (M.ndim - len(shape))), fill, M)
+        A = safe(A, -np.eye(N))
+        B, dA, dB = safe(B, 0.0), safe(dA, 0.0), safe(dB, 0.0)
+    big = _block_diagonal(A, r)
+    b = _T(B).reshape(shape + (r * N, 1))
+    db = _T(dB).reshape(shape + (P, r * N, 1))
+    Y, failed = _lyap(big, b @ _T(b), errors)
+    M = _block_diagonal(dA, r) @ Y[..., None, :, :] + db @ _T(b)[..., None, :, :]
+    dY, failed_d = _lyap(big[..., None, :, :], M + _T(M), errors)
+    Y = Y.reshape(shape + (r, N, r, N))
+    dY = dY.reshape(shape + (P, r, N, r, N))
+    delay = np.broadcast_to(tracks.delay, shape + (r,))
+    Wm = np.broadcast_to(Wm, shape + Wm.shape[-2:])
+    k = tracks.track
+    X, dX = np.zeros(shape + (N, N)), np.zeros(shape + (P, N, N))
+    for i in range(r):
+        X += Wm[..., k[i], k[i], None, None] * Y[..., i, :, i, :]
+        dX += Wm[..., k[i], k[i], None, None, None] * dY[..., :, i, :, i, :]
+        for j in range(i + 1, r):
+            w = Wm[..., k[i], k[j]]
+            if not w.any():
+                continue
+            Yij, dYij = Y[..., i, :, j, :], dY[..., :, i, :, j, :]
+            D = delay[..., j] - delay[..., i]
+            dD = ddelay[..., j] - ddelay[..., i]
+            if not (D != 0).any() and not (dD != 0).any():
+                F, dF = Yij, dYij
+            else:
+                ahead = D >= 0
+                size = np.abs(D)[..., None, None]
+                dsize = np.where(ahead[..., None], dD, -dD)[..., None, None]
+                Mx = A * size
+                block = np.zeros(shape + (P, 2 * N, 2 * N))
+                block[..., :N, :N] = block[..., N:, N:] = Mx[..., None, :, :]
+                block[..., :N, N:] = dA * size[..., None, :, :] + A[..., None, :, :] * dsize
+                Eb = expm(block)
+                E, dE = Eb[..., 0, :N, :N], Eb[..., :N, N:]
+                Ee = E[..., None, :, :]
+                F = np.where(ahead[..., None, None], E @ Yij, Yij @ _T(E))
+                dF = np.where(ahead[..., None, None, None], dE @ Yij[..., None, :, :] + Ee @ dYij,
+                              dYij @ _T(Ee) + Yij[..., None, :, :] @ _T(dE))
+            T, dT = w[..., None, None] * F, w[..., None, None, None] * dF
+            X += T + _T(T)
+            dX += dT + _T(dT)
+    for f, why in ((failed, "the delayed covariance's Lyapunov equation could not be solved"),
+                   (failed_d, "its sensitivity equation could not be solved")):
+        outcome = _merge_failed(outcome, f, why)
+    return X, dX, outcome
+
+
+def _delayed_measure(loop: _Loop, names: tuple, W, route: dict, model: Model, values: dict, errors: str,
+                     rows=None, weighted=None) -> tuple:
+    """(y, dy, outcome): the variances of the rows (all by default) of the delayed loop and their gradients.
+
+    ``weighted`` (row, Aw, Bw, Cw) puts the weighting filter in series first:
+    then y is a_w^2, shape (*S, 1).  dy has all P rows, shape (*S, P, p).
+    """
+    S = loop.A.shape[:-2]
+    tracks = loop.tracks
+    ddelay = _delay_derivatives(model, names, route, values, S, tracks.r)[..., _own(loop), :]
+    A, B, C, dA, dB, dC = loop.A, loop.B, loop.C, loop.dA, loop.dB, loop.dC
+    if weighted is not None:
+        A, B, C, dA, dB = _weighted(loop, *weighted)
+        dC = np.zeros(dA.shape[:-2] + C.shape[-2:])
+    elif rows is not None:
+        C, dC = C[..., rows, :], dC[..., rows, :]
+    Wm = _intensity(W, tracks.q, S)
+    X, dX, outcome = _delayed_covariance_derivative(A, B, dA, dB, tracks, ddelay, Wm, loop.outcome, errors)
+    CX = C @ X
+    y = np.einsum("...ij,...ij->...i", CX, C)
+    dy = 2 * np.einsum("...kij,...ij->...ki", dC, CX) + np.einsum("...ia,...kab,...ib->...ki", C, dX, C)
+    return y, _all_rows(loop, dy), outcome
 
 
 def _own(loop: _Loop):
@@ -457,15 +673,34 @@ def _finish(where: str, value, gradient, outcome: BatchOutcome, errors: str) -> 
     return Gradient(value, gradient)
 
 
-def _start(model, wrt, design, sensors, errors, W, where: str) -> tuple:
+def _start(model, wrt, control, design, sensors, errors, W, where: str, route: dict) -> tuple:
     errors = _check_errors(errors)
     model = load_model(model)
     names = _wrt(model, wrt, where)
-    design = _design(design, sensors, where)
+    control = _control(control, design, sensors, where)
     if W is None:
         raise TypeError(f"{where}: W (road-velocity intensity, m^2/s) is required: the measures scale with W; "
                         "e.g. road.iso_intensity('C', V)")
-    return model, names, design, errors
+    if route.get("tracks") is not None and route.get("speed") is not None:
+        raise TypeError(f"{where}: give tracks= or speed= (the delays from the model's road positions), not both")
+    if control == "preview":
+        raise ValueError(f"{where}: control='preview' has no exact gradient: its gain is the LQR of the Pade "
+                         "plant of the delay, whose sensitivity is not derived; gradients exist for "
+                         f"{', '.join(map(repr, CONTROLS[:4]))} (on delayed roads for "
+                         f"{', '.join(map(repr, _DELAYED))})")
+    if _delayed_route(route) and control not in _DELAYED:
+        raise ValueError(f"{where}: control={control!r} on delayed roads (speed= or tracks=) has no exact gradient: "
+                         "its filter is designed on the Pade model of the delay; gradients on delayed roads exist "
+                         f"for {', '.join(map(repr, _DELAYED))}")
+    return model, names, control, errors
+
+
+def _run(measure, model, names, W, control, sensors, errors, values, where, route) -> tuple:
+    """The measure over the batch: in blocks (:func:`_blocks`) without delay, at once on the delayed route
+    (whose tracks and speed may carry their own batch axes)."""
+    if _delayed_route(route):
+        return measure(W, sensors, errors, values)
+    return _blocks(measure, model, names, W, control, sensors, errors, values, where)
 
 
 def _shape_text(value) -> str:
@@ -500,7 +735,7 @@ def _batch_shape(model: Model, values: dict, sensors, where: str) -> tuple:
 _BLOCK_BYTES = 64 * 2**20
 
 
-def _blocks(measure, model: Model, names: tuple, W, design: str, sensors, errors: str, values: dict,
+def _blocks(measure, model: Model, names: tuple, W, control: str, sensors, errors: str, values: dict,
             where: str) -> tuple:
     """(value, gradient, outcome) of ``measure`` over the batch, in blocks of members when it is large.
 
@@ -511,9 +746,9 @@ def _blocks(measure, model: Model, names: tuple, W, design: str, sensors, errors
     once before any block, so a bad value is refused by name as without blocks.
     """
     model.split_values(values)
-    S = _batch_shape(model, values, sensors if design == "lqg" else None, where)
+    S = _batch_shape(model, values, sensors if control == "lqg" else None, where)
     size = int(np.prod(S, dtype=int))
-    factor = 4 if design == "lqg" else 1  # the z-loop has 2n states
+    factor = 4 if control in ("lqg", "shaped") else 1  # the z-loop has 2n states, a shaped one n + 8
     block = max(1, _BLOCK_BYTES // (8 * factor * len(names) * max(model.n, 1) ** 2))
     if size <= block:
         return measure(W, sensors, errors, values)
@@ -522,7 +757,7 @@ def _blocks(measure, model: Model, names: tuple, W, design: str, sensors, errors
     try:
         Wm = _intensity(W, q, S)
     except ValueError:
-        if design != "lqg":
+        if control != "lqg":
             raise
         S = np.broadcast_shapes(S, _intensity(W, q).shape[:-2])
         Wm = _intensity(W, q, S)
@@ -612,15 +847,46 @@ def h2_cost_gradient(A, B1, C, weights, dA, dB1, dC, W, *, errors: str = "raise"
     return _finish(where, J, dJ, outcome, errors)
 
 
-def J_gradient(model, wrt=None, *, W, design: str = "passive", sensors: Mapping | None = None,
-               errors: str = "raise", rtol: float = 1e-10, **values) -> Gradient:
+_COMMON_PARAMETERS = """
+    control : {"passive", "lqr", "lqg", "shaped"}
+        The design (:func:`~.design.design`'s vocabulary): u = 0, the LQR, the
+        LQG of ``sensors`` (its filter designed for this W), or the
+        frequency-shaped LQR (``weighting``, ``output``).  ``"preview"`` has
+        no gradient (refused).
+    design : str, optional
+        Deprecated name of ``control`` (warns).
+    sensors : mapping, optional
+        For ``control="lqg"``: {output or state name: noise intensity}.
+    speed : float or array_like, optional
+        Speed [m/s]: the loop on the model's road contacts tied by the
+        wheelbase delay (``design(..., speed=)``), exactly in the delay;
+        the delays tau_j = (x_max - x_j) / V move with the lever arms a, b,
+        whose derivatives include d tau / d a, d tau / d b.
+    tracks : RoadTracks, optional
+        The road tracks with given delays (fixed numbers: they do not move).
+        On delayed roads: passive, lqr and shaped.
+    errors : {"raise", "nan"}
+        A member that fails (not stable, no LQR solution) raises naming its
+        index, or is NaN in both results with one warning.
+    rtol : float
+        Riccati residual accepted (LQR, LQG, shaped).
+    **values
+        Every parameter and weight of the model; they broadcast to S.
+"""
+
+
+def J_gradient(model, wrt=None, *, W, control: str | None = None, design: str | None = None,
+               sensors: Mapping | None = None, speed=None, tracks: RoadTracks | None = None, weighting="Wk",
+               output: str | None = None, errors: str = "raise", rtol: float = 1e-10, **values) -> Gradient:
     """J of eq. (12) under white road velocity and its gradient by ``wrt``, batched.
 
-    J = tr(diag(w) C S C^T) with S of eq. (1) (:meth:`ClosedLoop.J`;
-    :meth:`LQGDesign.J` for ``design="lqg"``), and dJ by eq. (2) of the module
+    J = tr(diag(w) C S C^T) with S of eq. (1) (:meth:`ClosedLoop.J` of
+    ``design(model, control, ...)``), and dJ by eq. (2) of the module
     docstring: one adjoint Lyapunov solve for a passive design, none for LQR
-    (the gain is stationary, its P is the adjoint), one for LQG (both gains
-    stationary).
+    and shaped (the gain is stationary, its P is the adjoint), one for LQG
+    (both gains stationary).  On delayed roads J is not stationary in a gain
+    that ignores the delay: the total derivative (dK included), forward
+    through the delayed covariance (module docstring).
 
     Parameters
     ----------
@@ -629,52 +895,56 @@ def J_gradient(model, wrt=None, *, W, design: str = "passive", sensors: Mapping 
         Parameters and weights to differentiate by (default all parameters, then
         all weights); a single name is one.
     W : float, array_like broadcasting to S, or IntensityMatrix
-        Two-sided road-velocity intensity [m^2/s] (required).
-    design : {"passive", "lqr", "lqg"}
-        :func:`~.design.passive_design`, :func:`~.design.lqr_design` or
-        :func:`~.lqg.lqg_design` (its filter designed for this W).
-    sensors : mapping, optional
-        For ``design="lqg"``: {output or state name: noise intensity}.
-    errors : {"raise", "nan"}
-        A member that fails (not stable, no LQR solution) raises naming its
-        index, or is NaN in both results with one warning.
-    rtol : float
-        Riccati residual accepted (LQR, LQG).
-    **values
-        Every parameter and weight of the model; they broadcast to S.
-
+        Two-sided road-velocity intensity [m^2/s] (required); of the q tracks
+        on delayed roads.
+    weighting, output : for ``control="shaped"``
+        The ISO 2631-1 weighting and the acceleration it weights, as
+        :func:`~.design.design` takes them.
+    {common}
     Returns
     -------
     Gradient
         ``value`` J of shape S, ``gradient`` of shape (*S, P).
     """
     where = "J_gradient"
-    model, names, design, errors = _start(model, wrt, design, sensors, errors, W, where)
+    route = dict(tracks=tracks, speed=speed, weighting=weighting, output=output)
+    model, names, control, errors = _start(model, wrt, control, design, sensors, errors, W, where, route)
 
     def measure(W, sensors, errors, values):
-        loop = _loop(model, names, W, design, sensors, errors, rtol, values, fixed=True)
+        loop = _loop(model, names, W, control, sensors, errors, rtol, values, fixed=True, route=route)
+        if loop.Nz is None:
+            y, dy, outcome = _delayed_measure(loop, names, W, route, model, values, errors)
+            J = np.einsum("...i,...i->...", loop.w, y)
+            return J, np.einsum("...ki,...i->...k", loop.dw, y) + np.einsum("...i,...ki->...k", loop.w, dy), outcome
         S, outcome = _covariance_of(loop, errors)
         J, dJ, failed = _J(loop, S, errors)
         return J, dJ, _merge_failed(outcome, failed, "the adjoint Lyapunov equation could not be solved")
 
-    return _finish(where, *_blocks(measure, model, names, W, design, sensors, errors, values, where), errors)
+    return _finish(where, *_run(measure, model, names, W, control, sensors, errors, values, where, route), errors)
 
 
-def variance_gradient(model, wrt=None, *, W, outputs=None, design: str = "passive",
-                      sensors: Mapping | None = None, errors: str = "raise", rtol: float = 1e-10,
+J_gradient.__doc__ = J_gradient.__doc__.replace("{common}", _COMMON_PARAMETERS.strip("\n").lstrip() + "\n")
+
+
+def variance_gradient(model, wrt=None, *, W, outputs=None, control: str | None = None, design: str | None = None,
+                      sensors: Mapping | None = None, speed=None, tracks: RoadTracks | None = None, weighting="Wk",
+                      output: str | None = None, errors: str = "raise", rtol: float = 1e-10,
                       **values) -> Gradient:
     """Variances of outputs (``ClosedLoop.rms(W=...)**2``) and their gradients by ``wrt``, batched.
 
     v_i = c_i S c_i^T with S of eq. (1) and dv_i = 2 dc_i S c_i^T + tr(L_i M)
     (module docstring): one Lyapunov solve per output or per parameter,
-    whichever is fewer.  For LQR and LQG the gains move with the parameters
-    (dK from the derivative of eq. 15, dL from that of the filter's): one more
-    Lyapunov solve per parameter for each gain.
+    whichever is fewer.  For LQR, shaped and LQG the gains move with the
+    parameters (dK from the derivative of eq. 15, dL from that of the
+    filter's): one more Lyapunov solve per parameter for each gain.  On
+    delayed roads, dS forward through the delayed covariance.
 
     Parameters
     ----------
     outputs : sequence of str, optional
-        Output names (a single name is one output); default all of the model's.
+        Output names of the loop (a single name is one output); default all
+        of the model's (a shaped loop's weighted output, ``"<output>_Wk"``,
+        may be named too).
 
     The others are those of :func:`J_gradient`.
 
@@ -685,23 +955,27 @@ def variance_gradient(model, wrt=None, *, W, outputs=None, design: str = "passiv
         ``gradient`` of shape (*S, P, p).
     """
     where = "variance_gradient"
-    model, names, design, errors = _start(model, wrt, design, sensors, errors, W, where)
-    rows = list(_outputs(model, outputs, where))
+    route = dict(tracks=tracks, speed=speed, weighting=weighting, output=output)
+    model, names, control, errors = _start(model, wrt, control, design, sensors, errors, W, where, route)
+    rows = list(_outputs(model, outputs, where, _shaped_output(model, control, weighting, output)))
 
     def measure(W, sensors, errors, values):
-        loop = _loop(model, names, W, design, sensors, errors, rtol, values, fixed=False)
+        loop = _loop(model, names, W, control, sensors, errors, rtol, values, fixed=False, route=route)
+        if loop.Nz is None:
+            return _delayed_measure(loop, names, W, route, model, values, errors, rows=rows)
         S, outcome = _covariance_of(loop, errors)
         v, dv, failed = _variances(loop.A, loop.B, loop.C[..., rows, :], loop.dA, loop.dB,
                                    loop.dC[..., rows, :], loop.Nz, S, errors)
         dv = _all_rows(loop, dv)
         return v, dv, _merge_failed(outcome, failed, "an output's sensitivity equation could not be solved")
 
-    return _finish(where, *_blocks(measure, model, names, W, design, sensors, errors, values, where), errors)
+    return _finish(where, *_run(measure, model, names, W, control, sensors, errors, values, where, route), errors)
 
 
 def weighted_variance_gradient(model, wrt=None, *, W, output: str = "sprung_acceleration", weighting="Wk",
-                               design: str = "passive", sensors: Mapping | None = None, errors: str = "raise",
-                               rtol: float = 1e-10, **values) -> Gradient:
+                               control: str | None = None, design: str | None = None,
+                               sensors: Mapping | None = None, speed=None, tracks: RoadTracks | None = None,
+                               errors: str = "raise", rtol: float = 1e-10, **values) -> Gradient:
     """ISO 2631-1 weighted variance a_w^2 (``weighted_rms(...)**2``) and its gradient by ``wrt``.
 
     The loop with the filter (Aw, Bw, Cw) in series with ``output``
@@ -709,7 +983,8 @@ def weighted_variance_gradient(model, wrt=None, *, W, output: str = "sprung_acce
     dA_a = [[dA, 0], [Bw dc, 0]], dB_a = [dB; 0], dc_w = 0 (the filter does not
     move), with the loop's total derivatives (gains' included); then as
     :func:`variance_gradient`.  d a_w = d(a_w^2) / (2 a_w).  For
-    ``design="lqg"`` a_w^2 is under the road and the sensor noise.
+    ``control="lqg"`` a_w^2 is under the road and the sensor noise; a
+    ``"shaped"`` design weighs the same ``output`` with the same ``weighting``.
 
     Parameters
     ----------
@@ -728,13 +1003,18 @@ def weighted_variance_gradient(model, wrt=None, *, W, output: str = "sprung_acce
     from .iso2631 import _acceleration_row, get_weighting, weighting_filter
 
     where = "weighted_variance_gradient"
-    model, names, design, errors = _start(model, wrt, design, sensors, errors, W, where)
+    route = dict(tracks=tracks, speed=speed, weighting=weighting, output=output)
+    model, names, control, errors = _start(model, wrt, control, design, sensors, errors, W, where, route)
     wt = get_weighting(weighting)
     row = _acceleration_row(model, output, wt)
     Aw, Bw, Cw, _ = weighting_filter(wt)
 
     def measure(W, sensors, errors, values):
-        loop = _loop(model, names, W, design, sensors, errors, rtol, values, fixed=False)
+        loop = _loop(model, names, W, control, sensors, errors, rtol, values, fixed=False, route=route)
+        if loop.Nz is None:
+            v, dv, outcome = _delayed_measure(loop, names, W, route, model, values, errors,
+                                              weighted=(row, Aw, Bw, Cw))
+            return v[..., 0], dv[..., 0], outcome
         A, B, C, dA, dB = _weighted(loop, row, Aw, Bw, Cw)
         S, outcome = _covariance_of(_Loop(A, B, loop.Nz, C, None, None, None, None, None, loop.outcome), errors)
         v, dv, failed = _variances(A, B, C, dA, dB, np.zeros(dA.shape[:-2] + C.shape[-2:]), loop.Nz, S, errors)
@@ -742,7 +1022,7 @@ def weighted_variance_gradient(model, wrt=None, *, W, output: str = "sprung_acce
         outcome = _merge_failed(outcome, failed, "the weighted output's sensitivity equation could not be solved")
         return v[..., 0], dv[..., 0], outcome
 
-    return _finish(where, *_blocks(measure, model, names, W, design, sensors, errors, values, where), errors)
+    return _finish(where, *_run(measure, model, names, W, control, sensors, errors, values, where, route), errors)
 
 
 def _weighted(loop: _Loop, row: int, Aw, Bw, Cw) -> tuple:
