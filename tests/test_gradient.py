@@ -63,7 +63,7 @@ def along(gradient, values, names, direction):
 
 
 def make(design):
-    return av.lqr_design if design == "lqr" else av.passive_design
+    return lambda name, **values: av.design(name, design, **values)
 
 
 def J_of(name, design):
@@ -87,7 +87,7 @@ def relative(exact, numeric, value):
 def test_J_gradient_matches_central_differences_of_the_designs_J_for_every_shipped_model(name, design):
     values, u = case(name)
     names = names_of(name)
-    J, dJ = gr.J_gradient(name, W=1.0, design=design, **values)
+    J, dJ = gr.J_gradient(name, W=1.0, control=design, **values)
     assert dJ.shape == (MEMBERS, len(names))
     np.testing.assert_allclose(J, J_of(name, design)(values), rtol=1e-12)
     err = relative(along(dJ, values, names, u), directional(J_of(name, design), values, names, u), J)
@@ -98,7 +98,7 @@ def test_J_gradient_matches_central_differences_of_the_designs_J_for_every_shipp
 def test_variance_gradients_match_central_differences_of_the_designs_rms_for_every_shipped_model(name, design):
     values, u = case(name)
     names = names_of(name)
-    v, dv = gr.variance_gradient(name, W=1.0, design=design, **values)
+    v, dv = gr.variance_gradient(name, W=1.0, control=design, **values)
     p = len(av.load_model(name).outputs)
     assert v.shape == (MEMBERS, p) and dv.shape == (MEMBERS, len(names), p)
     np.testing.assert_allclose(v, variances_of(name, design)(values), rtol=1e-11, atol=0)
@@ -117,7 +117,7 @@ def test_weighted_variance_gradient_matches_central_differences_of_weighted_rms_
     values, u = case(name)
     names = names_of(name)
     output = ACCELERATION[name]
-    a2, da2 = gr.weighted_variance_gradient(name, W=1.0, design=design, output=output, **values)
+    a2, da2 = gr.weighted_variance_gradient(name, W=1.0, control=design, output=output, **values)
     f = lambda v: make(design)(name, **v).weighted_rms(W=1.0, output=output) ** 2
     np.testing.assert_allclose(a2, f(values), rtol=1e-11)
     err = relative(along(da2, values, names, u), directional(f, values, names, u), a2)
@@ -129,8 +129,8 @@ def test_every_entry_of_the_absorbers_gradients_matches_its_own_central_differen
     """The directional checks cannot tell which entry is wrong; here each parameter and weight alone."""
     values, _ = case("absorber")
     names = names_of("absorber")
-    J, dJ = gr.J_gradient("absorber", W=1.0, design=design, **values)
-    v, dv = gr.variance_gradient("absorber", W=1.0, design=design, **values)
+    J, dJ = gr.J_gradient("absorber", W=1.0, control=design, **values)
+    v, dv = gr.variance_gradient("absorber", W=1.0, control=design, **values)
     for k, name in enumerate(names):
         e = np.zeros((MEMBERS, len(names)))
         e[:, k] = 1.0
@@ -158,9 +158,9 @@ def test_the_adjoint_and_the_forward_routes_of_the_variances_agree(design):
     """One Lyapunov solve per output (p <= P) against one per parameter (P < p): two derivations."""
     values, _ = case("seat_absorber")
     names = names_of("seat_absorber")
-    _, adjoint = gr.variance_gradient("seat_absorber", W=1.0, design=design, **values)  # 8 outputs < 14 names
+    _, adjoint = gr.variance_gradient("seat_absorber", W=1.0, control=design, **values)  # 8 outputs < 14 names
     for k in (0, 5, len(names) - 1):
-        _, forward = gr.variance_gradient("seat_absorber", [names[k]], W=1.0, design=design, **values)
+        _, forward = gr.variance_gradient("seat_absorber", [names[k]], W=1.0, control=design, **values)
         np.testing.assert_allclose(forward[:, 0], adjoint[:, k], rtol=1e-9, atol=1e-12 * np.abs(adjoint).max())
 
 
@@ -184,7 +184,7 @@ def test_J_gradient_of_one_member_agrees_with_central_differences_of_scipys_solv
     values, _ = case("wheel_absorber")
     one = {k: float(v[0]) for k, v in values.items()}
     names = names_of("wheel_absorber")
-    J, dJ = gr.J_gradient("wheel_absorber", W=1.0, design=design, **one)
+    J, dJ = gr.J_gradient("wheel_absorber", W=1.0, control=design, **one)
     assert np.shape(J) == () and dJ.shape == (len(names),)
     np.testing.assert_allclose(J, _scipy_J("wheel_absorber", design, one), rtol=1e-9)
     for k, name in enumerate(names):
@@ -203,7 +203,7 @@ def lqg_case():
 def test_lqg_J_gradient_matches_central_differences_of_the_lqg_designs_J():
     """Stationary in both gains: the explicit derivative of the z-loop is the whole of it."""
     values, u, names = lqg_case()
-    J, dJ = gr.J_gradient("absorber", W=1.0, design="lqg", sensors=SENSORS, **values)
+    J, dJ = gr.J_gradient("absorber", W=1.0, control="lqg", sensors=SENSORS, **values)
     f = lambda v: lqg_design("absorber", SENSORS, 1.0, **v).J(1.0)
     np.testing.assert_allclose(J, f(values), rtol=1e-11)
     assert (relative(along(dJ, values, names, u), directional(f, values, names, u), J) < 1e-6).all()
@@ -212,7 +212,7 @@ def test_lqg_J_gradient_matches_central_differences_of_the_lqg_designs_J():
 def test_lqg_variance_gradients_match_central_differences_of_the_lqg_designs_rms():
     """Not stationary: both gains' derivatives (regulator and filter) enter."""
     values, u, names = lqg_case()
-    v, dv = gr.variance_gradient("absorber", W=1.0, design="lqg", sensors=SENSORS, **values)
+    v, dv = gr.variance_gradient("absorber", W=1.0, control="lqg", sensors=SENSORS, **values)
     f = lambda x: np.stack(list(lqg_design("absorber", SENSORS, 1.0, **x).rms(1.0).values()), axis=-1) ** 2
     np.testing.assert_allclose(v, f(values), rtol=1e-11)
     err = np.abs(along(dv, values, names, u) - directional(f, values, names, u)) / v
@@ -236,7 +236,7 @@ def _lqg_weighted(values):
 
 def test_lqg_weighted_variance_gradient_matches_a_loop_built_by_hand():
     values, u, names = lqg_case()
-    a2, da2 = gr.weighted_variance_gradient("absorber", W=1.0, design="lqg", sensors=SENSORS, **values)
+    a2, da2 = gr.weighted_variance_gradient("absorber", W=1.0, control="lqg", sensors=SENSORS, **values)
     np.testing.assert_allclose(a2, _lqg_weighted(values), rtol=1e-11)
     assert (relative(along(da2, values, names, u), directional(_lqg_weighted, values, names, u), a2) < 1e-6).all()
 
@@ -246,21 +246,21 @@ def test_a_batch_is_its_members_one_by_one_with_weights_and_W_batched_too():
     grid = {k: v[:, None] for k, v in values.items()}
     grid["rho1"] = np.array([1e3, 5e4])  # the weights widen the batch to (3, 2)
     W = np.array([[0.5], [1.0], [2.0]])
-    J, dJ = gr.J_gradient("absorber", ["k", "rho1", "c"], W=W, design="lqr", **grid)
-    v, dv = gr.variance_gradient("absorber", ["rho1", "kd"], W=W, design="lqr", outputs=["tyre_deflection"], **grid)
+    J, dJ = gr.J_gradient("absorber", ["k", "rho1", "c"], W=W, control="lqr", **grid)
+    v, dv = gr.variance_gradient("absorber", ["rho1", "kd"], W=W, control="lqr", outputs=["tyre_deflection"], **grid)
     assert J.shape == (3, 2) and dJ.shape == (3, 2, 3) and v.shape == (3, 2, 1) and dv.shape == (3, 2, 2, 1)
     for i, j in np.ndindex(3, 2):
         one = {k: float(np.broadcast_to(x, (3, 2))[i, j]) for k, x in grid.items()}
-        Ji, dJi = gr.J_gradient("absorber", ["k", "rho1", "c"], W=float(W[i, 0]), design="lqr", **one)
-        vi, dvi = gr.variance_gradient("absorber", ["rho1", "kd"], W=float(W[i, 0]), design="lqr",
+        Ji, dJi = gr.J_gradient("absorber", ["k", "rho1", "c"], W=float(W[i, 0]), control="lqr", **one)
+        vi, dvi = gr.variance_gradient("absorber", ["rho1", "kd"], W=float(W[i, 0]), control="lqr",
                                        outputs=["tyre_deflection"], **one)
         np.testing.assert_allclose([J[i, j], *dJ[i, j]], [Ji, *dJi], rtol=1e-10)
         np.testing.assert_allclose(v[i, j], vi, rtol=1e-12)
         np.testing.assert_allclose(dv[i, j], dvi, rtol=1e-9, atol=1e-12 * np.abs(dvi).max())
     # a matrix intensity of one disturbance is the scalar one
     Jm, dJm = gr.J_gradient("absorber", ["k"], W=av.vehicle.road.intensity_matrix(np.full((1, 1), 2.0)),
-                            design="lqr", **{k: float(x[0]) for k, x in values.items()})
-    J2, dJ2 = gr.J_gradient("absorber", ["k"], W=2.0, design="lqr", **{k: float(x[0]) for k, x in values.items()})
+                            control="lqr", **{k: float(x[0]) for k, x in values.items()})
+    J2, dJ2 = gr.J_gradient("absorber", ["k"], W=2.0, control="lqr", **{k: float(x[0]) for k, x in values.items()})
     np.testing.assert_allclose([Jm, *dJm], [J2, *dJ2], rtol=1e-12)
 
 
@@ -288,16 +288,16 @@ def test_large_batches_run_in_blocks_with_the_same_numbers_and_whole_batch_indic
     values = _with_an_undamped_member()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", av.BatchMemberWarning)
-        whole = gr.variance_gradient("absorber", W=1.0, design="passive", errors="nan", **values)
+        whole = gr.variance_gradient("absorber", W=1.0, control="passive", errors="nan", **values)
         monkeypatch.setattr(gr, "_BLOCK_BYTES", 1)  # one member per block
-        blocks = gr.variance_gradient("absorber", W=1.0, design="passive", errors="nan", **values)
+        blocks = gr.variance_gradient("absorber", W=1.0, control="passive", errors="nan", **values)
     np.testing.assert_array_equal(whole.value, blocks.value)
     np.testing.assert_allclose(blocks.gradient, whole.gradient, rtol=1e-12, equal_nan=True)
     with pytest.raises(ValueError, match="batch index 1"):
         gr.J_gradient("absorber", W=1.0, **values)
-    lqr = gr.J_gradient("absorber", ["k", "rho3"], W=1.0, design="lqr", **case("absorber")[0])
+    lqr = gr.J_gradient("absorber", ["k", "rho3"], W=1.0, control="lqr", **case("absorber")[0])
     monkeypatch.setattr(gr, "_BLOCK_BYTES", 10**9)
-    np.testing.assert_allclose(gr.J_gradient("absorber", ["k", "rho3"], W=1.0, design="lqr",
+    np.testing.assert_allclose(gr.J_gradient("absorber", ["k", "rho3"], W=1.0, control="lqr",
                                              **case("absorber")[0]).gradient, lqr.gradient, rtol=1e-12)
 
 
@@ -308,8 +308,8 @@ def test_J_is_stationary_in_the_gains_the_total_derivative_equals_the_explicit_o
     values, _ = case(name)
     model = av.load_model(name)
     sensors = SENSORS if design == "lqg" else None
-    J, dJ = gr.J_gradient(name, W=1.0, design=design, sensors=sensors, **values)
-    v, dv = gr.variance_gradient(name, W=1.0, design=design, sensors=sensors, **values)
+    J, dJ = gr.J_gradient(name, W=1.0, control=design, sensors=sensors, **values)
+    v, dv = gr.variance_gradient(name, W=1.0, control=design, sensors=sensors, **values)
     w = model.output_weights(**model.split_values(values)[1])
     dw = np.array([[1.0 if dict(model.cost_terms).get(o) == k else 0.0 for o in model.outputs]
                    for k in model.parameters + model.weights])
@@ -456,8 +456,8 @@ def test_gradients_of_a_two_road_car_under_correlated_roads_match_scipys_central
     values = dict(base_values(name), rho0=1.0, rho1=5e4, rho2=5e3, rho3=1e-5)
     Wm = 1e-3 * np.array([[1.0, 0.6], [0.6, 0.9]])
     sensors = {"heave_acceleration": 1e-3, "stroke_front": 1e-6, "stroke_rear": 1e-6} if design == "lqg" else None
-    J, dJ = J_gradient(model, W=intensity_matrix(Wm), design=design, sensors=sensors, **values)
-    v, dv = variance_gradient(model, W=intensity_matrix(Wm), design=design, sensors=sensors, **values)
+    J, dJ = J_gradient(model, W=intensity_matrix(Wm), control=design, sensors=sensors, **values)
+    v, dv = variance_gradient(model, W=intensity_matrix(Wm), control=design, sensors=sensors, **values)
     J0, v0 = _scipy_measures(model, values, Wm, design, sensors)
     assert J == pytest.approx(J0, rel=1e-10)
     floor = 1e-12 * v0.max()  # a passive loop's actuator force is identically zero
@@ -469,3 +469,180 @@ def test_gradients_of_a_two_road_car_under_correlated_roads_match_scipys_central
         assert abs(dJ[k] - (Jp - Jm) / (2 * h)) * values[name] < 1e-6 * J0, name
         err = np.abs(dv[k] - (vp - vm) / (2 * h)) * values[name] / np.maximum(v0, floor)
         assert err.max() < 1e-5, (name, err.max())
+
+
+# ------------------------------------------------------------------ frequency-shaped and delayed loops
+
+ACTIVE_WEIGHTS = dict(rho0=1.0, rho1=5e4, rho2=5e3, rho3=1e-5)
+
+
+@cache
+def two_road(name):
+    """The paper-like values of a two-road car with weights, and a random log-direction over every name."""
+    model = av.load_model(name)
+    values = dict(base_values(name), **{k: ACTIVE_WEIGHTS[k] for k in model.weights})
+    direction = np.random.default_rng(SEED).standard_normal((1, len(model.parameters) + len(model.weights)))
+    return values, direction
+
+
+def measures(name, control, **route):
+    """J, the variances and a_w^2 of av.design(...) (the public route), each a function of the values."""
+    loop = lambda v: av.design(name, control, **route, **v)  # noqa: E731
+    return (lambda v: loop(v).J(W=1.0),
+            lambda v: np.stack(list(loop(v).rms(W=1.0).values()), axis=-1) ** 2,
+            lambda v: loop(v).weighted_rms(W=1.0, output=ACCELERATION[name], weighting="Wk") ** 2)
+
+
+DELAYED = [("half_car", "passive", "speed"), ("half_car_absorbers", "lqr", "speed"),
+           ("half_car_absorbers", "shaped", "tracks")]
+
+
+def route_of(name, kind):
+    if kind == "speed":
+        return {"speed": 20.0}
+    values = two_road(name)[0]
+    return {"tracks": av.vehicle.tracks.wheelbase(20.0, values["a"] + values["b"], rear=(False, True))}
+
+
+def test_shaped_gradients_match_central_differences_of_the_shaped_designs_J_rms_and_a_w_entry_by_entry():
+    """absorber, control="shaped": every entry of J_gradient, variance_gradient (the weighted output
+    included) and weighted_variance_gradient against central differences of design(..., "shaped")."""
+    name = "absorber"
+    values = dict(paper_absorber_values(), **positive_weights(name))
+    names = names_of(name)
+    fJ, fv, fa = measures(name, "shaped")
+    J, dJ = gr.J_gradient(name, W=1.0, control="shaped", **values)
+    v, dv = gr.variance_gradient(name, W=1.0, control="shaped", **values)
+    a2, da2 = gr.weighted_variance_gradient(name, W=1.0, control="shaped", **values)
+    assert J == pytest.approx(fJ(values), rel=1e-12)
+    np.testing.assert_allclose(v, fv(values)[:-1], rtol=1e-12, atol=1e-14 * v.max())
+    assert a2 == pytest.approx(fa(values), rel=1e-12)
+    # the shaped loop's own weighted output is a_w (same weighting, same acceleration)
+    v_w, dv_w = gr.variance_gradient(name, W=1.0, control="shaped", outputs="sprung_acceleration_Wk", **values)
+    np.testing.assert_allclose([v_w[0], *dv_w[:, 0]], [a2, *da2], rtol=1e-9)
+    for k, n in enumerate(names):
+        h = 1e-5 * values[n]
+        up, down = values | {n: values[n] + h}, values | {n: values[n] - h}
+        assert abs(dJ[k] - (fJ(up) - fJ(down)) / (2 * h)) * values[n] < 1e-7 * J, n
+        fd = (fv(up) - fv(down))[:-1] / (2 * h)
+        floor = 1e-9 * v.max()
+        assert (np.abs(dv[k] - fd) * values[n] <= 1e-6 * np.maximum(v, floor)).all(), n
+        assert abs(da2[k] - (fa(up) - fa(down)) / (2 * h)) * values[n] < 1e-6 * a2, n
+
+
+def paper_absorber_values():
+    from helpers import paper_absorber
+
+    return paper_absorber()
+
+
+def _scipy_shaped_J(values):
+    """J of the frequency-shaped LQR of the absorber with SciPy directly: the plant with the Wk filter in series
+    with the sprung acceleration, solve_continuous_are for its gain, solve_continuous_lyapunov for the loop."""
+    from avabsorber.vehicle.iso2631 import weighting_filter
+
+    model = av.load_model("absorber")
+    params = {p: values[p] for p in model.parameters}
+    A, B1, B2 = (np.asarray(M) for M in model.state_space(**params))
+    C, D = (np.asarray(M) for M in model.output_matrices(**params))
+    w = np.asarray(model.output_weights(**{k: values[k] for k in model.weights}), dtype=float)
+    row = model.output_index("sprung_acceleration")
+    Aw, Bw, Cw, _ = weighting_filter("Wk")
+    n, nw = A.shape[0], Aw.shape[0]
+    Aa = np.block([[A, np.zeros((n, nw))], [Bw @ C[row:row + 1], Aw]])
+    B1a, B2a = np.vstack([B1, np.zeros((nw, B1.shape[1]))]), np.vstack([B2, Bw @ D[row:row + 1]])
+    Cz = np.block([[C, np.zeros((len(C), nw))], [np.zeros((1, n)), Cw]])
+    Dz = np.vstack([D, np.zeros((1, D.shape[1]))])
+    wz = np.append(w, w[row])
+    wz[row] = 0.0
+    Q, N, R = Cz.T @ (wz[:, None] * Cz), Cz.T @ (wz[:, None] * Dz), Dz.T @ (wz[:, None] * Dz)
+    P = sl.solve_continuous_are(Aa, B2a, Q, R, s=N)
+    K = np.linalg.solve(R, B2a.T @ P + N.T)
+    X = sl.solve_continuous_lyapunov(Aa - B2a @ K, -B1a @ B1a.T)
+    Ccl = Cz - Dz @ K
+    return float(wz @ np.diag(Ccl @ X @ Ccl.T))
+
+
+def test_shaped_J_gradient_matches_central_differences_of_scipys_riccati_and_lyapunov_solvers():
+    name = "absorber"
+    values = dict(paper_absorber_values(), **positive_weights(name))
+    J, dJ = gr.J_gradient(name, W=1.0, control="shaped", **values)
+    assert J == pytest.approx(_scipy_shaped_J(values), rel=1e-9)
+    for k, n in enumerate(names_of(name)):
+        h = 1e-3 * values[n]  # SciPy's Riccati residual (~1e-11 of J) rules out smaller steps
+        fd = (_scipy_shaped_J(values | {n: values[n] + h}) - _scipy_shaped_J(values | {n: values[n] - h})) / (2 * h)
+        assert abs(dJ[k] - fd) * values[n] < 2e-6 * J, n
+
+
+@pytest.mark.parametrize("name, control, kind", DELAYED)
+def test_delayed_gradients_match_central_differences_of_the_delayed_designs_measures(name, control, kind):
+    """On the wheelbase delay (speed=: the delays move with a and b; tracks=: fixed delays), the whole gradient
+    of J, the variances and a_w^2 along a random log-direction against design(..., speed= or tracks=)."""
+    values, direction = two_road(name)
+    names = names_of(name)
+    route = route_of(name, kind)
+    fJ, fv, fa = measures(name, control, **route)
+    one = {k: np.array([x]) for k, x in values.items()}
+    J, dJ = gr.J_gradient(name, W=1.0, control=control, **route, **one)
+    v, dv = gr.variance_gradient(name, W=1.0, control=control, **route, **one)
+    a2, da2 = gr.weighted_variance_gradient(name, W=1.0, control=control, output=ACCELERATION[name], **route, **one)
+    np.testing.assert_allclose(J, fJ(one), rtol=1e-12)
+    p = len(av.load_model(name).outputs)
+    np.testing.assert_allclose(v, fv(one)[..., :p], rtol=1e-11, atol=1e-14 * v.max())
+    np.testing.assert_allclose(a2, fa(one), rtol=1e-11)
+    assert along(dJ, one, names, direction) == pytest.approx(directional(fJ, one, names, direction), rel=1e-6)
+    fd = directional(fv, one, names, direction)[..., :p]
+    np.testing.assert_allclose(along(dv, one, names, direction), fd, rtol=1e-5, atol=1e-7 * np.abs(fd).max())
+    assert along(da2, one, names, direction) == pytest.approx(directional(fa, one, names, direction), rel=1e-5)
+
+
+def _scipy_delayed(values, control):
+    """J and variances of half_car_absorbers at 20 m/s by a second route: the gain from SciPy's Riccati
+    solver, the delay tau = (a + b) / V of wheelbase() and delayed_state_covariance of that loop."""
+    from avabsorber.vehicle.delay import delayed_state_covariance
+    from avabsorber.vehicle.tracks import wheelbase
+
+    model = av.load_model("half_car_absorbers")
+    params = {p: values[p] for p in model.parameters}
+    A, B1, B2 = (np.asarray(M) for M in model.state_space(**params))
+    C, D = (np.asarray(M) for M in model.output_matrices(**params))
+    w = np.asarray(model.output_weights(**{k: values[k] for k in model.weights}), dtype=float)
+    K = np.zeros((B2.shape[1], A.shape[0]))
+    if control == "lqr":
+        Q, N, R = (np.asarray(M) for M in model.cost(**values))
+        K = np.linalg.solve(R, B2.T @ sl.solve_continuous_are(A, B2, Q, R, s=N) + N.T)
+    X = delayed_state_covariance(A - B2 @ K, B1, wheelbase(20.0, values["a"] + values["b"], rear=(False, True)), 1.0)
+    y = np.diag((C - D @ K) @ X @ (C - D @ K).T)
+    return float(w @ y), y
+
+
+@pytest.mark.parametrize("control", ["passive", "lqr"])
+def test_delayed_gradients_by_speed_match_central_differences_of_scipy_and_the_closed_form_covariance(control):
+    """Every entry, the lever arms a and b included (they move the delay): J_gradient and variance_gradient
+    with speed= against central differences of _scipy_delayed."""
+    name = "half_car_absorbers"
+    values = two_road(name)[0]
+    J, dJ = gr.J_gradient(name, W=1.0, control=control, speed=20.0, **values)
+    v, dv = gr.variance_gradient(name, W=1.0, control=control, speed=20.0, **values)
+    J0, v0 = _scipy_delayed(values, control)
+    assert J == pytest.approx(J0, rel=1e-9)
+    floor = 1e-12 * v0.max()
+    np.testing.assert_allclose(v, v0, rtol=1e-9, atol=floor)
+    for k, n in enumerate(names_of(name)):
+        h = 1e-5 * values[n]
+        (Jp, vp), (Jm, vm) = (_scipy_delayed(values | {n: values[n] + s}, control) for s in (h, -h))
+        assert abs(dJ[k] - (Jp - Jm) / (2 * h)) * values[n] < 1e-6 * J0, n
+        err = np.abs(dv[k] - (vp - vm) / (2 * h)) * values[n] / np.maximum(v0, 1e-9 * v0.max())
+        assert err.max() < 1e-5, (n, err.max())
+    # the delay moves with the lever arms: with the delay held fixed the gradient by a differs
+    fixed = av.vehicle.tracks.wheelbase(20.0, values["a"] + values["b"], rear=(False, True))
+    _, dJ_fixed = gr.J_gradient(name, ["a"], W=1.0, control=control, tracks=fixed, **values)
+    assert abs(dJ_fixed[0] - dJ[names_of(name).index("a")]) > 1e-4 * abs(dJ[names_of(name).index("a")])
+
+
+def test_design_is_the_deprecated_name_of_control_and_gives_the_same_gradient():
+    values = dict(paper_absorber_values(), **positive_weights("absorber"))
+    new = gr.J_gradient("absorber", ["k"], W=1.0, control="lqr", **values)
+    with pytest.warns(DeprecationWarning, match=r"J_gradient\(design=...\) is deprecated; use J_gradient\(control=...\)"):
+        old = gr.J_gradient("absorber", ["k"], W=1.0, design="lqr", **values)
+    np.testing.assert_array_equal(old.gradient, new.gradient)
