@@ -18,6 +18,16 @@ def values():
     return dict(paper_absorber(), **WEIGHTS_ACTIVE)
 
 
+@cache
+def two_road(name="half_car_absorbers"):
+    from helpers import base_values
+
+    from avabsorber import load_model
+
+    weights = dict(rho0=1.0, **WEIGHTS_ACTIVE)
+    return dict(base_values(name), **{k: weights[k] for k in load_model(name).weights})
+
+
 def J(*args, **kwargs):
     return gr.J_gradient("absorber", *args, **{"W": 1.0, **values(), **kwargs})
 
@@ -39,11 +49,28 @@ CASES = [
     pytest.param(lambda: J(3), TypeError, r"wrt must be a sequence .*; got int 3", id="gradient-wrt-number"),
     pytest.param(lambda: J({"k": 1}), TypeError, r"wrt must be a sequence .*; got dict", id="gradient-wrt-dict"),
     pytest.param(lambda: J(["k", 2]), TypeError, r"got the item 2 of type int", id="gradient-wrt-item-type"),
-    pytest.param(lambda: J(design="hinf"), ValueError, r"design must be one of 'passive', 'lqr', 'lqg'; got 'hinf'",
-                 id="gradient-design-unknown"),
-    pytest.param(lambda: J(design="lqg"), TypeError, r"design='lqg' needs sensors", id="gradient-lqg-no-sensors"),
+    pytest.param(lambda: J(control="hinf"), ValueError,
+                 r"J_gradient: control must be one of 'passive', 'lqr', 'lqg', 'shaped', 'preview'; got 'hinf'",
+                 id="gradient-control-unknown"),
+    pytest.param(lambda: J(control="lqr", design="lqr"), TypeError,
+                 r"J_gradient: give control= only \(design= is its deprecated name\); got control='lqr' and design=",
+                 id="gradient-control-and-design"),
+    pytest.param(lambda: J(control="lqg"), TypeError, r"control='lqg' needs sensors", id="gradient-lqg-no-sensors"),
     pytest.param(lambda: J(sensors={"sprung_acceleration": 1e-3}), TypeError,
-                 r"sensors are only used with design='lqg'", id="gradient-sensors-without-lqg"),
+                 r"sensors are only used with control='lqg'", id="gradient-sensors-without-lqg"),
+    pytest.param(lambda: J(control="preview"), ValueError,
+                 r"J_gradient: control='preview' has no exact gradient: its gain is the LQR of the Pade plant",
+                 id="gradient-preview-refused"),
+    pytest.param(lambda: gr.J_gradient("half_car_absorbers", W=1.0, control="lqg", speed=20.0,
+                                       sensors={"heave_acceleration": 1e-3}, **two_road()), ValueError,
+                 r"control='lqg' on delayed roads \(speed= or tracks=\) has no exact gradient", id="gradient-lqg-delayed"),
+    pytest.param(lambda: gr.variance_gradient("half_car", W=1.0, speed=20.0, tracks=gr.RoadTracks((0, 0), [0.0, 0.1]),
+                                              **two_road("half_car")), TypeError,
+                 r"variance_gradient: give tracks= or speed=", id="gradient-tracks-and-speed"),
+    pytest.param(lambda: gr.J_gradient("absorber", W=1.0, speed=20.0, **values()), ValueError,
+                 r"absorber: the model does not record where its road contacts are", id="gradient-speed-one-road"),
+    pytest.param(lambda: gr.variance_gradient("half_car_absorbers", W=1.0, control="lqr", speed=-1.0, **two_road()),
+                 ValueError, r"speed \(vehicle speed, m/s\)", id="gradient-speed-negative"),
     pytest.param(lambda: J(W=None), TypeError, r"J_gradient: W \(road-velocity intensity, m\^2/s\) is required",
                  id="gradient-W-missing"),
     pytest.param(lambda: J(W=-1.0), ValueError, r"W \(noise intensity\) must be finite and nonnegative",
@@ -58,7 +85,7 @@ CASES = [
     pytest.param(lambda: J(c=0.0, cd=0.0), ValueError, r"Hurwitz", id="gradient-undamped-passive"),
     pytest.param(lambda: J(c=np.array([2801.0, 0.0]), cd=np.array([90.0, 0.0])), ValueError,
                  r"Hurwitz.* at batch index 1", id="gradient-undamped-member-named"),
-    pytest.param(lambda: gr.J_gradient("conventional", W=1.0, design="lqr", ms=454.5, mn=45.45, k=27625.0,
+    pytest.param(lambda: gr.J_gradient("conventional", W=1.0, control="lqr", ms=454.5, mn=45.45, k=27625.0,
                                        c=2801.0, kp=221000.0, rho1=5e4, rho2=5e3), ValueError,
                  r"no actuator", id="gradient-lqr-without-actuator"),
     pytest.param(lambda: var(outputs=["sprung_acceleration", "ride"]), ValueError,
@@ -71,7 +98,7 @@ CASES = [
                  r"output 'tyre_deflection' is in m, not an acceleration", id="gradient-weighted-not-acceleration"),
     pytest.param(lambda: weighted(weighting="Wz"), ValueError, r"weighting must be one of Wk, .*got 'Wz'",
                  id="gradient-weighting-unknown"),
-    pytest.param(lambda: J(design="lqg", sensors={"sprung_acceleration": 0.0}), ValueError,
+    pytest.param(lambda: J(control="lqg", sensors={"sprung_acceleration": 0.0}), ValueError,
                  r"sensors\['sprung_acceleration'\] .* must be positive", id="gradient-lqg-noise-free-sensor"),
 ]
 
@@ -120,7 +147,7 @@ CASES += [
     # numpy's "setting an array element with a sequence ... inhomogeneous shape" named no value
     pytest.param(lambda: J(k=[2e4, [2e4, 3e4]]), TypeError, r"k must be a real number or an array of them",
                  id="gradient-ragged-value"),
-    pytest.param(lambda: J(design="lqg", sensors={"sprung_acceleration": np.full(4, 1e-3)}, k=np.full(3, 2e4)),
+    pytest.param(lambda: J(control="lqg", sensors={"sprung_acceleration": np.full(4, 1e-3)}, k=np.full(3, 2e4)),
                  ValueError, r"J_gradient: the sensor noise intensities must broadcast to the values' batch shape "
                  r"\(3,\); got sensors\['sprung_acceleration'\] \(4,\)", id="gradient-sensors-broadcast"),
 ]
