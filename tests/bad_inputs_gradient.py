@@ -70,7 +70,7 @@ CASES = [
     pytest.param(lambda: gr.J_gradient("absorber", W=1.0, speed=20.0, **values()), ValueError,
                  r"absorber: the model does not record where its road contacts are", id="gradient-speed-one-road"),
     pytest.param(lambda: gr.variance_gradient("half_car_absorbers", W=1.0, control="lqr", speed=-1.0, **two_road()),
-                 ValueError, r"speed \(vehicle speed, m/s\)", id="gradient-speed-negative"),
+                 ValueError, r"V \(vehicle speed, m/s\) must be finite and positive; got -1", id="gradient-speed-negative"),
     pytest.param(lambda: J(W=None), TypeError, r"J_gradient: W \(road-velocity intensity, m\^2/s\) is required",
                  id="gradient-W-missing"),
     pytest.param(lambda: J(W=-1.0), ValueError, r"W \(noise intensity\) must be finite and nonnegative",
