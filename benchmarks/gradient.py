@@ -62,10 +62,10 @@ def measure(name: str, design: str, size: int, measures: tuple) -> None:
     repeat = 5 if size <= 100 else 2
     if "J" in measures:
         _row(name, design, size, v, repeat, "J", lambda: make(name, **v).J(W=1.0),
-             lambda: gr.J_gradient(name, W=1.0, design=design, **v), target=3)
+             lambda: gr.J_gradient(name, W=1.0, control=design, **v), target=3)
     if "variances" in measures:
         _row(name, design, size, v, repeat, "variances", lambda: make(name, **v).rms(W=1.0),
-             lambda: gr.variance_gradient(name, W=1.0, design=design, **v), target=None)
+             lambda: gr.variance_gradient(name, W=1.0, control=design, **v), target=None)
 
 
 def _row(name, design, size, v, repeat, measure, alone, gradient, target) -> None:

@@ -344,7 +344,7 @@ def _add_optimise(sub) -> None:
             "and --set NAME=VALUE (which wins).  A varied name's value is the first start; its bounds "
             "default to value/10 .. value*10.\n\n"
             "  avabsorber optimise absorber --vary kd cd c\n"
-            "  avabsorber optimise absorber --vary c --design lqr --objective var:sprung_acceleration\n"
+            "  avabsorber optimise absorber --vary c --control lqr --objective var:sprung_acceleration\n"
             "  avabsorber optimise my_models/absorber_force.py --vary kd cd --noise f \\\n"
             "      --objective var:primary_displacement --set M=1 K=1 m=0.1 kd=0.1 cd=0.02 --starts 4"),
         epilog=_EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -352,7 +352,9 @@ def _add_optimise(sub) -> None:
     p.add_argument("--vary", nargs="+", required=True, metavar="NAME", help="the parameters to vary")
     p.add_argument("--objective", type=_objective_arg, default="J", metavar="J|var:OUTPUT|OUT=W,...",
                    help="what to minimise (default J, the model's cost)")
-    p.add_argument("--design", choices=("passive", "lqr"), default="passive", help="u = 0 (default) or LQR")
+    p.add_argument("--control", choices=("passive", "lqr"), default=None, help="u = 0 (default) or LQR")
+    p.add_argument("--design", choices=("passive", "lqr"), default=None,
+                   help="deprecated name of --control (still accepted, with a note on stderr)")
     p.add_argument("--noise", type=_noise_arg, default=None, metavar="road|CHANNEL|CH=C,...",
                    help="white-noise input: every road (default), one road or actuator channel, or a combination")
     p.add_argument("--set", type=_assignment, nargs="+", action="extend", default=[], metavar="NAME=VALUE",
@@ -380,11 +382,24 @@ def _optimise_values(args: argparse.Namespace) -> dict:
     else:
         base = None
     if base is None:
-        base = design_values(args.model, args.design == "lqr") if args.model in compared_models() else {}
+        base = design_values(args.model, args.control == "lqr") if args.model in compared_models() else {}
     sets = dict(args.assignments)
     if len(sets) != len(args.assignments):
         raise ValuesError("--set names a value twice")
     return dict(base) | sets
+
+
+def _resolve_control(args: argparse.Namespace) -> None:
+    """--control, or its deprecated name --design (a note on stderr); passive by default."""
+    from .values import ValuesError
+
+    if args.design is not None:
+        if args.control is not None:
+            raise ValuesError("give --control only (--design is its deprecated name)")
+        print("note: --design is deprecated; use --control", file=sys.stderr)
+        args.control = args.design
+    if args.control is None:
+        args.control = "passive"
 
 
 def _run_optimise(args: argparse.Namespace) -> int:
@@ -393,13 +408,14 @@ def _run_optimise(args: argparse.Namespace) -> int:
     from .values import ValuesError, _load
 
     model = _load(args.model)
+    _resolve_control(args)
     _check_optimise_names(args, model)
     bounds = dict(args.bounds)
     if len(bounds) != len(args.bounds):
         raise ValuesError("--bounds names a parameter twice")
     values = _optimise_values(args)
     _check_optimise_values(args, model, values)
-    result = optimise(model, args.vary, bounds or None, args.objective, noise=args.noise, design=args.design,
+    result = optimise(model, args.vary, bounds or None, args.objective, noise=args.noise, control=args.control,
                       starts=args.starts, W=args.intensity, seed=args.seed, **values)
     if args.json:
         print(dumps(result.to_dict()))
@@ -438,14 +454,14 @@ def _check_optimise_names(args: argparse.Namespace, model) -> None:
 
 def _check_optimise_values(args: argparse.Namespace, model, values: dict) -> None:
     """Values the command needs and was not given are usage errors (exit 2), as for plot: every
-    parameter not varied, and the weights of the cost for --objective J or --design lqr."""
+    parameter not varied, and the weights of the cost for --objective J or --control lqr."""
     from .values import ValuesError
 
     how = "give them with --set NAME=VALUE or --values FILE.json"
     missing = [p for p in model.parameters if p not in values and p not in args.vary]
     if missing:
         raise ValuesError(f"missing values of {model.name}: {', '.join(map(repr, missing))} ({how})")
-    need = "--design lqr" if args.design == "lqr" else "objective J" if args.objective == "J" else None
+    need = "--control lqr" if args.control == "lqr" else "objective J" if args.objective == "J" else None
     absent = [w for w in model.weights if w not in values]
     if need and absent:
         raise ValuesError(f"{need} needs the weights of {model.name}: {', '.join(map(repr, absent))} ({how})")

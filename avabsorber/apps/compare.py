@@ -219,11 +219,11 @@ def compare_layouts(xi=paper.XI_GRID, models=None) -> list:
         weights = {w: weights[w] for w in names}
         extra = dict(extra)
         if model == "inerter_suspension":
-            grid = sweep(model, active=False, **values, c=c[:, None], b=INERTANCES[None, :], **weights, W=W)
+            grid = sweep(model, control="passive", **values, c=c[:, None], b=INERTANCES[None, :], **weights, W=W)
             j = int(np.argmin(grid.J.min(axis=0)))
             extra["b"] = float(INERTANCES[j])
             values = values | {"b": extra["b"]}
-        res = sweep(model, active=active, **values, c=c, **weights, W=W)
+        res = sweep(model, control="lqr" if active else "passive", **values, c=c, **weights, W=W)
         i = int(np.argmin(res.J))
         best = {k: float(v) for k, v in values.items()} | {"c": float(c[i])} | weights
         a_w = _a_w(_design(model, active, best), W)

@@ -97,7 +97,7 @@ def nondominated(points: np.ndarray) -> np.ndarray:
 
 
 def pareto_front(model="absorber", vary=("kd", "cd", "c"), outputs=OUTPUTS, weights=None, *, W, bounds=None,
-                 design: str = "passive", **values) -> ParetoFront:
+                 control: str | None = None, design: str | None = None, **values) -> ParetoFront:
     """Optimise the weighted sum of normalised variances for each weighting; see the module docstring.
 
     Parameters
@@ -114,10 +114,12 @@ def pareto_front(model="absorber", vary=("kd", "cd", "c"), outputs=OUTPUTS, weig
         Road-velocity intensity [m^2/s] on every road (required: the r.m.s. values
         scale with sqrt(W), the optima do not), e.g. ``road.road_intensity(("iso", "C"), 25.0)``;
         the optimiser takes a scalar intensity.
-    bounds, design
+    bounds, control
         As in :func:`~avabsorber.vehicle.optimisation.optimise` (noise through the roads).
+    design : str, optional
+        Deprecated name of ``control`` (warns).
     **values
-        Every parameter (and weight for ``design="lqr"``) of the model.
+        Every parameter (and weight for ``control="lqr"``) of the model.
     """
     model = load_model(model)
     if W is None:
@@ -141,11 +143,12 @@ def pareto_front(model="absorber", vary=("kd", "cd", "c"), outputs=OUTPUTS, weig
             or not (w.sum(axis=1) > 0).all():
         raise ValueError(f"{expected}; got shape {w.shape}")
     w = w / w.sum(axis=1, keepdims=True)
+    design = _control_of(control, design)
     reference = _variances(model, outputs, design, W, values)
     rms, params, converged = [], [], []
     for row in w:
         objective = {o: float(wi / v) for o, wi, v in zip(outputs, row, reference) if wi > 0}
-        r = optimise(model, list(vary), bounds, objective, design=design, W=W, **values)
+        r = optimise(model, list(vary), bounds, objective, control=design, W=W, **values)
         b = r.best
         rms.append(np.sqrt(_variances(model, outputs, design, W, r.values(b))))
         params.append(r.x[b])
@@ -156,10 +159,23 @@ def pareto_front(model="absorber", vary=("kd", "cd", "c"), outputs=OUTPUTS, weig
                        np.array(converged), units)
 
 
+def _control_of(control, design) -> str:
+    """``control``, or its deprecated name ``design`` (with a warning); "passive" by default."""
+    if design is not None:
+        from ..vehicle.closed_loop import _deprecated
+
+        if control is not None:
+            raise TypeError(f"pareto_front: give control= only (design= is its deprecated name); got control="
+                            f"{control!r} and design={design!r}")
+        _deprecated("pareto_front(design=...)", "pareto_front(control=...)", stacklevel=4)
+        return design
+    return "passive" if control is None else control
+
+
 def _variances(model, outputs, design, W, values) -> np.ndarray:
     """Each output's variance at ``values``: the design's r.m.s. squared (as the optimiser's objective)."""
     if design not in ("passive", "lqr"):
-        raise ValueError(f"design must be 'passive' or 'lqr'; got {design!r}")
+        raise ValueError(f"control must be 'passive' or 'lqr'; got {design!r}")
     rms = _loop_of(model, design, **values).rms(W=W)
     return np.array([float(rms[name]) ** 2 for name in outputs])
 

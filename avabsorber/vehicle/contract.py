@@ -468,7 +468,7 @@ def template_names(source: str) -> frozenset:
 def runtime_keywords(packages: tuple = ("avabsorber.vehicle",)) -> dict:
     """Names the runtime's entry points take beside a model's values: {name: where}.
 
-    ``passive_design(model, *, errors, **values)``, ``sweep(model, *, active, W,
+    ``passive_design(model, *, errors, **values)``, ``sweep(model, *, control, W,
     ...)`` and every other public function or method that takes a model's
     parameters and weights as ``**values`` also has named arguments of its own;
     a layout parameter or weight of the same name could never be passed.  The

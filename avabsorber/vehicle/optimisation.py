@@ -357,7 +357,7 @@ def _check_feedthrough(problem_model: Model, weights: np.ndarray, noise: np.ndar
 def _problem(model, vary, bounds, objective, noise, design, W, values: dict) -> _Problem:
     model = load_model(model)
     if design not in DESIGNS:
-        raise ValueError(f"design must be one of {', '.join(DESIGNS)}; got {design!r}")
+        raise ValueError(f"control must be one of {', '.join(DESIGNS)}; got {design!r}")
     if design == "lqr" and model.m == 0:
         raise ValueError(f"design='lqr': {model.name} has no actuator; use design='passive'")
     W = _number("W", W)
@@ -415,10 +415,10 @@ def _road_gradient(problem: _Problem, values: dict) -> tuple:
     """F and dF/dtheta (K, V) for noise through the roads: :mod:`.gradient`'s exact gradients."""
     W, rows = _road_intensity(problem), np.flatnonzero(problem.weights)
     if problem.is_J:
-        g = J_gradient(problem.model, problem.vary, W=W, design=problem.design, errors="nan", **values)
+        g = J_gradient(problem.model, problem.vary, W=W, control=problem.design, errors="nan", **values)
         return g.value, g.gradient
     g = variance_gradient(problem.model, problem.vary, W=W, outputs=[problem.model.outputs[i] for i in rows],
-                          design=problem.design, errors="nan", **values)
+                          control=problem.design, errors="nan", **values)
     w = problem.weights[rows]
     return g.value @ w, g.gradient @ w
 
@@ -763,9 +763,23 @@ def _starts(problem: _Problem, starts, given: dict, seed) -> np.ndarray:
     return X0
 
 
+def _control_of(control, design) -> str:
+    """``control``, or its deprecated name ``design`` (with a warning); "passive" by default."""
+    if design is not None:
+        from .closed_loop import _deprecated
+
+        if control is not None:
+            raise TypeError(f"optimise: give control= only (design= is its deprecated name); got control={control!r} "
+                            f"and design={design!r}")
+        _deprecated("optimise(design=...)", "optimise(control=...)", stacklevel=4)
+        return design
+    return "passive" if control is None else control
+
+
 def optimise(model, vary: Sequence, bounds: Mapping | None = None, objective="J", *, noise=None,
-             design: str = "passive", starts=None, W: float = 1.0, seed: int | None = 0, gtol: float = 1e-10,
-             ftol: float = 1e-15, maxiter: int = 500, **fixed) -> OptimisationResult:
+             control: str | None = None, design: str | None = None, starts=None, W: float = 1.0,
+             seed: int | None = 0, gtol: float = 1e-10, ftol: float = 1e-15, maxiter: int = 500,
+             **fixed) -> OptimisationResult:
     """Minimise an H2 objective over some parameters of a model, from one or many starts at once.
 
     Parameters
@@ -787,8 +801,10 @@ def optimise(model, vary: Sequence, bounds: Mapping | None = None, objective="J"
         The white-noise input: every road channel (default), one channel
         (a disturbance or, with ``design="passive"``, an actuator used as a
         white force), or ``{channel: coefficient}``.
-    design : {"passive", "lqr"}
-        u = 0, or the LQR design of the model's cost at every step.
+    control : {"passive", "lqr"}
+        u = 0 (the default), or the LQR design of the model's cost at every step.
+    design : str, optional
+        Deprecated name of ``control`` (warns).
     starts : None, int or array_like (N, V)
         None: the given values of the varied names; N: those (if given) and
         points drawn (``seed``) log-uniformly (uniformly for bounds from 0)
@@ -828,6 +844,7 @@ def optimise(model, vary: Sequence, bounds: Mapping | None = None, objective="J"
         batched evaluation holds in memory (``_MEMORY_BUDGET``, 1 GiB: about
         19 000 starts of the paper's absorber varying three parameters).
     """
+    design = _control_of(control, design)
     problem = _problem(model, vary, bounds, objective, noise, design, W, fixed)
     for name, value in (("gtol", gtol), ("ftol", ftol)):
         if _number(name, value) <= 0:

@@ -1,6 +1,6 @@
 """Sweeps over parameter grids: J and r.m.s. of every output, batched.
 
-``sweep(model, active=True, W=W, c=c_grid, kd=kd_grid[:, None], ...)`` broadcasts
+``sweep(model, control="lqr", W=W, c=c_grid, kd=kd_grid[:, None], ...)`` broadcasts
 the parameters and weights (numpy rules) to a grid of shape S, evaluates the
 passive or LQR design of every grid point in chunks (memory stays bounded by
 ``chunk_size`` designs at a time), and returns J (eq. 12 under white road
@@ -187,7 +187,8 @@ def _progress_printer(stream=sys.stderr) -> Callable:
     return report
 
 
-def sweep(model, *, active: bool, W=None, road=None, V=None, control: str | None = None, order: int | None = None,
+def sweep(model, *, control: str | None = None, active: bool | None = None, W=None, road=None, V=None,
+          order: int | None = None,
           chunk_size: int = 4096, progress=None, client=None, errors: str = "raise", rtol: float = 1e-10,
           **values) -> SweepResult:
     """Evaluate J and r.m.s. over a broadcast grid of parameters, weights, W and V.
@@ -195,8 +196,13 @@ def sweep(model, *, active: bool, W=None, road=None, V=None, control: str | None
     Parameters
     ----------
     model : str, path or Model
-    active : bool
-        LQR design (True) or u = 0 (False); a real bool.
+    control : {"passive", "lqr", "preview"}
+        u = 0, the model's LQR (its gain ignores any delay), or with a delay
+        the preview LQR of the Pade-augmented plant
+        (``design(model, "preview", ...)``), which needs ``order``.
+    active : bool, optional
+        Deprecated (warns): ``active=True`` is ``control="lqr"``,
+        ``active=False`` ``control="passive"``.
     W : float, array_like or IntensityMatrix
         Two-sided intensity of the road velocity [m^2/s], a value of the grid
         (see the module docstring).  Required, unless ``road`` is given.
@@ -209,11 +215,6 @@ def sweep(model, *, active: bool, W=None, road=None, V=None, control: str | None
         contacts are tied by the wheelbase delay at V and J and r.m.s. are
         exact in it; then W is the intensity of the model's road *tracks*
         (one for a half car, left and right for a full car).
-    control : {"lqr", "preview"}, optional
-        With ``active=True`` and a delay: the model's LQR (the default; its
-        gain ignores the delay) or the preview LQR of the Pade-augmented
-        plant (:func:`~avabsorber.vehicle.delay.preview_lqr_design`), which
-        needs ``order``.
     order : int, optional
         The Pade order of the preview controller's road filter.
     chunk_size : int
@@ -237,7 +238,7 @@ def sweep(model, *, active: bool, W=None, road=None, V=None, control: str | None
         J and the r.m.s. of every output over the grid, and the outcome.
     """
     model = load_model(model)
-    active = _flag("active", active)
+    control = _sweep_control(control, active)
     errors = _check_errors(errors)
     rtol = _real_option("rtol", rtol)
     chunk_size = _count("chunk_size", chunk_size)
@@ -249,7 +250,7 @@ def sweep(model, *, active: bool, W=None, road=None, V=None, control: str | None
     if "V" in model.parameters:
         raise ValueError(f"{model.name}: a parameter is named 'V', which sweep reserves for the speed")
     delayed = V is not None and _has_delay(model)
-    mode = _sweep_mode(model, active, control, order, rtol, delayed)
+    mode = _sweep_mode(model, control, order, rtol, delayed)
     if V is not None and not delayed and road is None:
         raise TypeError(f"sweep: V (speed) has no effect on {model.name}: its road contacts are not at several "
                         "positions along the car (no wheelbase delay) and no road=(source, class) is given")
@@ -275,7 +276,7 @@ def sweep(model, *, active: bool, W=None, road=None, V=None, control: str | None
     size = int(np.prod(shape, dtype=int))
     if size == 0:
         empty = np.empty(shape)
-        return SweepResult(empty, {o: np.empty(shape) for o in model.outputs}, shape, active,
+        return SweepResult(empty, {o: np.empty(shape) for o in model.outputs}, shape, control != "passive",
                            BatchOutcome.none(shape), mode.control, delayed)
     flat = [np.broadcast_to(a, shape).reshape(-1) for a in arrays]
     flat_W = np.broadcast_to(W_batch, shape + W_core).reshape((size,) + W_core)
@@ -286,7 +287,7 @@ def sweep(model, *, active: bool, W=None, road=None, V=None, control: str | None
     out, outcome = _run_chunks(model, model_ref, mode, names, chunks, Ws, starts, shape, errors, client, report)
     _warn("sweep", outcome)
     return SweepResult(out[..., 0], {o: out[..., i + 1] for i, o in enumerate(model.outputs)},
-                       shape, active, outcome, mode.control, delayed)
+                       shape, control != "passive", outcome, mode.control, delayed)
 
 
 def _has_delay(model) -> bool:
@@ -305,13 +306,25 @@ def _tracks_q(model) -> int:
     return counts.pop()
 
 
-def _sweep_mode(model, active: bool, control, order, rtol: float, delayed: bool) -> _Mode:
+def _sweep_control(control, active) -> str:
+    """The control from ``control=``, or from the deprecated ``active=`` (with a warning)."""
+    if active is not None:
+        from .closed_loop import _deprecated
+
+        active = _flag("active", active)
+        _deprecated("sweep(active=...)", "sweep(control='passive' or 'lqr')", stacklevel=4)
+        if control is None:
+            return "lqr" if active else "passive"
+        if not active:
+            raise TypeError(f"sweep: control={control!r} is for active designs (active=True); a passive sweep has none")
     if control is None:
-        control = "lqr" if active else "passive"
-    elif not active:
-        raise TypeError(f"sweep: control={control!r} is for active designs (active=True); a passive sweep has none")
-    elif control not in ("lqr", "preview"):
-        raise ValueError(f"control must be 'lqr' or 'preview'; got {control!r}")
+        raise TypeError("sweep: control= is required: 'passive', 'lqr' or 'preview'")
+    if control not in ("passive", "lqr", "preview"):
+        raise ValueError(f"control must be 'passive', 'lqr' or 'preview'; got {control!r}")
+    return control
+
+
+def _sweep_mode(model, control: str, order, rtol: float, delayed: bool) -> _Mode:
     if control == "preview":
         if not delayed:
             raise TypeError("sweep: control='preview' previews the wheelbase delay: give V (the speed) for a model "

@@ -72,13 +72,14 @@ def _weights_grid(p: dict) -> dict:
     c = damping_from_ratio(xi, p["ms"], p["k"])[:, None, None]
     r1, r2 = RHO_GRID[None, :, None], RHO_GRID[None, None, :]
     rho3 = paper.WEIGHTS_ACTIVE["rho3"]
-    passive = sweep("absorber", active=False, W=PER_UNIT_W, **absorber_values(p, c[:, 0, 0]), rho1=1.0, rho2=1.0,
+    passive = sweep("absorber", control="passive", W=PER_UNIT_W, **absorber_values(p, c[:, 0, 0]), rho1=1.0, rho2=1.0,
                     rho3=0.0)
     model = load_model("absorber")
     w = model.output_weights(rho1=r1, rho2=r2, rho3=0.0)  # (1, 17, 17, p)
     Jp = sum(w[..., i] * passive.rms[o][:, None, None] ** 2 for i, o in enumerate(model.outputs))
-    Ja = sweep("absorber", active=True, W=PER_UNIT_W, **absorber_values(p, c), rho1=r1, rho2=r2, rho3=rho3).J
-    Jc = sweep("conventional", active=False, W=PER_UNIT_W, **quarter_car_values(p, p["copt"]), rho1=RHO_GRID[:, None],
+    Ja = sweep("absorber", control="lqr", W=PER_UNIT_W, **absorber_values(p, c), rho1=r1, rho2=r2, rho3=rho3).J
+    Jc = sweep("conventional", control="passive", W=PER_UNIT_W, **quarter_car_values(p, p["copt"]),
+               rho1=RHO_GRID[:, None],
                rho2=RHO_GRID[None, :]).J
     Jpm, Jam = Jp.min(0), Ja.min(0)
     return {"C2": xi[Jp.argmin(0)], "C3": xi[Ja.argmin(0)], "C4": 100 * (1 - Jam / Jc),

@@ -79,7 +79,7 @@ def h2_optimal_absorber(parameters: dict, weights: dict, xi_opt: float, W: float
     p = parameters
     c = float(damping_from_ratio(xi_opt, p["ms"], p["k"]))
     values = {k: p[k] for k in ("ms", "mn", "md", "k", "kp", "kd", "cd")} | {"c": c}
-    result = optimise("absorber", ["kd", "cd", "c"], None, "J", design="passive", starts=H2_STARTS, W=W,
+    result = optimise("absorber", ["kd", "cd", "c"], None, "J", control="passive", starts=H2_STARTS, W=W,
                       **values, **weights)
     b, x = result.best, result.optimum
     return {

@@ -60,7 +60,7 @@ def optimal_xi(p: dict, weights: dict, active: bool, grid=paper.XI_GRID) -> tupl
     Returns ``(xi_opt, J(xi_opt), sweep over the grid)``.
     """
     c = damping_from_ratio(grid, p["ms"], p["k"])
-    res = sweep("absorber", active=active, W=PER_UNIT_W, **absorber_values(p, c), **weights)
+    res = sweep("absorber", control="lqr" if active else "passive", W=PER_UNIT_W, **absorber_values(p, c), **weights)
     i = int(np.argmin(res.J))
     lo, hi = grid[max(i - 1, 0)], grid[min(i + 1, grid.size - 1)]
 
