@@ -144,7 +144,7 @@ def test_a_passive_sweep_with_undamped_points_returns_the_others():
     assert unstable.sum() == 1 and unstable[0, 0]
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        res = av.sweep("absorber", active=False, W=1.0, errors="nan", chunk_size=4, **values)
+        res = av.sweep("absorber", control="passive", W=1.0, errors="nan", chunk_size=4, **values)
     assert [w.category for w in caught] == [BatchMemberWarning]
     assert "sweep" in str(caught[0].message)
     np.testing.assert_array_equal(res.outcome.failed, unstable)
@@ -225,7 +225,7 @@ def test_an_lqr_sweep_with_unstabilisable_points_returns_the_others():
                   rho1=10.0, rho3=0.1)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        res = av.sweep(model, active=True, W=1.0, errors="nan", chunk_size=4, **values)
+        res = av.sweep(model, control="lqr", W=1.0, errors="nan", chunk_size=4, **values)
     assert [w.category for w in caught] == [BatchMemberWarning]
     assert res.outcome.indices == [(0, 0)]
     for i, j in [(0, 1), (1, 0), (1, 1), (2, 0), (2, 1)]:
