@@ -5,6 +5,7 @@ the export shares.  Collected by tests/test_bad_inputs.py.  Nothing expensive at
 designs are built on first use (and cached).
 """
 
+import dataclasses
 import numpy as np
 import pytest
 
@@ -56,10 +57,8 @@ CASES = [
     pytest.param(lambda: limits.static_equilibrium(passive(), ms=1.0), TypeError, r"parameters \(ms\) are only for a model",
                  id="static-params-for-closed-loop"),
     pytest.param(lambda: limits.static_equilibrium(None), TypeError, "model must be a catalogue name", id="static-none"),
-    pytest.param(lambda: limits.static_equilibrium(failed()), ValueError, "the design failed at batch index 1",
-                 id="static-failed-design"),
-    pytest.param(lambda: limits.tyre_load(failed(), W), ValueError, "the design failed at batch index 1",
-                 id="tyre-failed-design"),
+    pytest.param(lambda: limits.tyre_load(dataclasses.replace(failed(), errors="raise"), W), ValueError,
+                 "the design failed at batch index 1", id="tyre-failed-design"),
     pytest.param(lambda: limits.tyre_load(passive(), None), TypeError, r"W \(road-velocity intensity", id="tyre-W-missing"),
     pytest.param(lambda: limits.tyre_load(passive(), W, tyre="sprung_acceleration"), ValueError,
                  r"tyre must be a length output \(m\)", id="tyre-not-a-length"),

@@ -295,3 +295,49 @@ def test_old_names_warn_and_give_the_same_loop():
         assert lqg.K is lqg.controller.K
     with pytest.warns(DeprecationWarning, match="ClosedLoop"):
         assert av.vehicle.LQGDesign is av.ClosedLoop
+
+
+@pytest.mark.parametrize("key", CASES, ids=lambda k: "-".join(k))
+def test_every_loop_pickles_and_copies_to_the_same_measures(loops, key):
+    """Loops travel to workers: a pickled loop loads its model again by name and answers the same J."""
+    import copy
+    import pickle
+
+    loop = loops[key]
+    for other in (pickle.loads(pickle.dumps(loop)), copy.deepcopy(loop)):
+        assert other.model.name == loop.model.name and other.control == loop.control
+        np.testing.assert_allclose(av.J(other, W), av.J(loop, W), rtol=1e-12)
+    assert loop == loop and loop != copy.deepcopy(loop)  # identity, as for any mutable-array holder
+    hash(loop)
+
+
+def test_a_batch_with_a_failed_member_answers_nan_there_in_every_measure():
+    """errors="nan": an undamped member (c = cd = 0) is NaN in every covariance measure, with one warning each,
+    and the other member keeps its value; its static equilibrium is the plant's."""
+    from avabsorber.numerics.outcome import BatchMemberWarning
+
+    values = dict(P, c=np.array([P["c"], 0.0]), cd=np.array([P["cd"], 0.0]))
+    loop = av.design("absorber", errors="nan", **values)
+    one = av.design("absorber", **P)
+    with pytest.warns(BatchMemberWarning):
+        r = av.rms(loop, W)["sprung_acceleration"]
+    assert np.isnan(r[1]) and r[0] == pytest.approx(av.rms(one, W)["sprung_acceleration"], rel=1e-12)
+    with pytest.warns(BatchMemberWarning):
+        assert np.isnan(av.J(loop, W)[1]) and np.isnan(av.weighted_rms(loop, W)[1])
+    with pytest.warns(BatchMemberWarning):
+        load = av.tyre_load(loop, W)
+    assert np.isnan(load.lift_off[1]) and np.isfinite(load.lift_off[0])
+    with pytest.warns(BatchMemberWarning):
+        p = av.travel_exceedance(loop, W, {"suspension_stroke": 0.05})["suspension_stroke"]
+    assert np.isnan(p[1]) and np.isfinite(p[0])
+    own = av.static_equilibrium(one).state  # no damper carries a static load: the same sag
+    np.testing.assert_allclose(av.static_equilibrium(loop).state[1], own, rtol=1e-12, atol=1e-12 * np.abs(own).max())
+
+
+def test_arguments_that_a_control_does_not_use_and_negligible_delays_are_refused():
+    with pytest.raises(TypeError, match="output= and weighting= are for control='shaped'"):
+        av.design("absorber", "lqr", weighting="Wd", **P)
+    with pytest.raises(ValueError, match="does not broadcast with the parameters"):
+        av.design("absorber", "lqr", weights={"absorber_stroke": np.ones(3)}, **dict(P, c=np.array([2e3, 3e3])))
+    with pytest.raises(ValueError, match="shorter than 1e-4 of the plant's fastest time scale"):
+        av.design("half_car_absorbers", "preview", speed=1e9, order=4, **HALF)

@@ -281,3 +281,29 @@ def test_a_noise_input_matrix_without_columns_gives_zero_covariance_for_single_d
         np.testing.assert_array_equal(X, 0.0)
     with pytest.raises(av.NotStableError, match="A must be Hurwitz"):
         av.state_covariance(-A, np.zeros((2, 0)))
+
+
+# --- modes on the imaginary axis to rounding
+
+
+def test_an_undamped_mode_has_no_covariance_even_when_rounding_puts_it_left_of_the_axis():
+    """A mass on a spring with a zero damper computes as Re(lambda) ~ -1e-16 |lambda|; the doubling then
+    converges to X ~ 1e14 of nothing.  Refused (one by one and in a batch, in any time and state units);
+    a damping of 1e-9 of critical is a steady state, its closed form diag(1 / (4 zeta w^3), 1 / (4 zeta w))."""
+    def oscillator(zeta, w=74.0, units=1.0, time=1.0):
+        A = np.array([[0.0, 1.0], [-w ** 2, -2 * zeta * w]]) * time
+        T = np.diag([units, 1.0])
+        return T @ A @ np.linalg.inv(T), T @ np.array([[0.0], [1.0]])
+
+    for units, time in ((1.0, 1.0), (1e6, 1.0), (1.0, 1e-4)):
+        A, B = oscillator(0.0, units=units, time=time)
+        A = A + np.array([[0.0, 0.0], [0.0, -1e-16]])  # the rounding a derivation leaves
+        with pytest.raises(av.NotStableError, match="Hurwitz"):
+            av.state_covariance(A, B, 1.0)
+        X, outcome = av.state_covariance(np.stack([A, oscillator(0.1)[0]]), np.stack([B, B]), 1.0, errors="nan",
+                                         return_outcome=True)
+        assert outcome.indices == [(0,)] and np.isnan(X[0]).all() and np.isfinite(X[1]).all()
+    A, B = oscillator(1e-9)
+    X = av.state_covariance(A, B, 1.0)
+    exact = np.diag([1 / (4e-9 * 74.0 ** 3), 1 / (4e-9 * 74.0)])
+    np.testing.assert_allclose(X, exact, rtol=1e-6, atol=1e-9 * exact.max())

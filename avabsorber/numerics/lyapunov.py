@@ -367,9 +367,11 @@ def _solve_members(A, code, unstable_code: int, Q=None, F=None) -> np.ndarray:
     As = A[todo]
     Qs, Fs = (None if M is None else M[todo] for M in (Q, F))
     Xs, ok = _smith(As, Q=Qs, F=Fs)
+    axis = _on_the_axis(As, Xs, Qs, Fs, ok)
+    ok &= ~axis
     if not ok.all():
         bad = np.flatnonzero(~ok)
-        unstable = _unstable(As[bad])
+        unstable = axis[bad] | _unstable(As[bad])
         code[todo[bad[unstable]]] = unstable_code
         # Stable but slow to converge (eigenvalues spread over many decades): solve directly.
         for i in bad[~unstable]:
@@ -381,6 +383,31 @@ def _solve_members(A, code, unstable_code: int, Q=None, F=None) -> np.ndarray:
         Xs[bad[unstable]] = np.nan
     X[todo] = Xs
     return X
+
+
+def _on_the_axis(A, X, Q, F, ok) -> np.ndarray:
+    """Members whose doubling converged although an eigenvalue of A lies on the imaginary axis to rounding.
+
+    An undamped mode (a passive design without dampers) computes as Re(lambda) ~ -1e-16 |lambda|: the
+    doubling then converges to a finite but meaningless X of size ~ ||Q|| / |Re lambda|.  Only members
+    whose X is that large against ||Q|| / ||A|| are examined (a cheap first filter), then the
+    eigenvalues of A balanced by a diagonal similarity (free of the states' units) decide: a real part
+    within 64 n eps ||A_b|| of the axis is rounding, and the member has no steady state.
+    """
+    out = np.zeros(A.shape[0], dtype=bool)
+    fro = lambda M: np.sqrt(np.einsum("bij,bij->b", M, M))
+    size_Q = fro(Q) if Q is not None else np.einsum("bij,bij->b", F, F)
+    ratio = fro(X) * fro(A) / np.maximum(size_Q, np.finfo(float).tiny)
+    suspect = np.flatnonzero(ok & np.isfinite(ratio) & (ratio > 1e8))
+    if suspect.size:
+        from scipy.linalg import matrix_balance  # only for the few members that need it
+
+        n = A.shape[-1]
+        for i in suspect:
+            Ab, _ = matrix_balance(A[i], permute=False)
+            margin = -np.linalg.eigvals(Ab).real.max()
+            out[i] = margin <= 64 * n * np.finfo(float).eps * np.abs(Ab).sum(axis=0).max()
+    return out
 
 
 def _run(kinds: tuple, arrays: tuple, shape: tuple, option, workers) -> tuple:

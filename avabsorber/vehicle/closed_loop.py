@@ -68,7 +68,7 @@ def _deprecated(old: str, new: str, stacklevel: int = 3) -> None:
     warnings.warn(DeprecatedNameWarning(f"{old} is deprecated; use {new}"), stacklevel=stacklevel)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Controller:
     """How a closed loop's controller was made.
 
@@ -129,7 +129,7 @@ class Controller:
         return self.state_space()
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class ClosedLoop:
     """z' = A z + B1 d(t - tau) + B_noise v, y = C z, for a batch of designs of one model.
 

@@ -453,6 +453,19 @@ def _flat_delayed_covariance(A, B1, tracks: RoadTracks, W, errors: str) -> tuple
 # --------------------------------------------------------------------------- closed loops on delayed roads
 
 
+def _refuse_negligible_delay(A, tracks: RoadTracks, where: str) -> None:
+    """A delay far shorter than the plant's fastest mode has Pade states far faster than the plant: the
+    synthesis on them is ill-conditioned and gains nothing over ignoring the delay.  Refused by name."""
+    delays = np.asarray(tracks.delay)[..., list(tracks.delayed_columns())]
+    fastest = np.abs(np.linalg.eigvals(np.asarray(A).reshape((-1,) + np.shape(A)[-2:]))).max()
+    shortest = float(delays[delays > 0].min(initial=np.inf))
+    if shortest * fastest < 1e-4:
+        raise ValueError(f"{where}: the delay {shortest:.3g} s is shorter than 1e-4 of the plant's fastest time "
+                         f"scale (1/{fastest:.3g} s): its Pade states would make the synthesis ill-conditioned and "
+                         "change nothing; design without the delay in the controller (control='lqr', or 'lqg' "
+                         "without speed=/tracks=), whose measures still use the exact delay")
+
+
 def _augmented_names(model, tracks: RoadTracks, order: int) -> tuple:
     """The states of :func:`pade_augment`: the model's, then ``pade_<column>_<k>`` per delayed column."""
     extra = [f"pade_{model.disturbances[j]}_{k + 1}" for j in tracks.delayed_columns() for k in range(order)]
@@ -479,6 +492,7 @@ def _preview(p, tracks: RoadTracks, order: int, errors: str, rtol: float, speed)
     model = p.model
     A, B1, B2, C, D = p.matrices
     Q, N, R = p.cost("preview")
+    _refuse_negligible_delay(A, tracks, "design (preview)")
     Aa, Ba = pade_augment(A, B1, tracks, order)
     n = A.shape[-1]
     # batched weights widen the batch too (Q, N, R)

@@ -121,7 +121,7 @@ def _road_tracks(model, tracks, speed, values: Mapping):
 
 
 def design(model, control: str = "passive", *, tracks: RoadTracks | None = None, speed=None,
-           order: int | None = None, sensors: Mapping | None = None, W=None, weighting="Wk",
+           order: int | None = None, sensors: Mapping | None = None, W=None, weighting=None,
            output: str | None = None, weights: Mapping | None = None, errors: str = "raise",
            rtol: float = 1e-10, **values) -> ClosedLoop:
     """A closed loop of the model: passive, LQR, LQG, frequency-shaped or preview (see the module).
@@ -146,9 +146,9 @@ def design(model, control: str = "passive", *, tracks: RoadTracks | None = None,
         white noise [unit^2 s].
     W : float, array_like or IntensityMatrix, for ``"lqg"``
         The road intensity the filter is designed for [m^2/s].
-    weighting, output : for ``"shaped"``
+    weighting, output : for ``"shaped"`` only
         The ISO 2631-1 weighting ("Wk" by default) and the acceleration it
-        weights (the model's comfort output by default).
+        weights (the model's comfort acceleration by default).
     weights : mapping {output name: weight}, optional
         Output weights of J that replace or add to the model's (Q, N, R then
         from C, D and the weights, eq. 14).
@@ -176,6 +176,9 @@ def design(model, control: str = "passive", *, tracks: RoadTracks | None = None,
     delayed = bool((tracks.delay > 0).any())
     if control != "lqg" and (sensors is not None or W is not None):
         raise TypeError(f"design: sensors= and W= are for control='lqg', not {control!r}")
+    if control != "shaped" and (output is not None or weighting is not None):
+        raise TypeError(f"design: output= and weighting= are for control='shaped' (the acceleration its cost "
+                        f"weighs), not {control!r}")
     if control == "preview" or (control == "lqg" and delayed):
         if order is None:
             raise TypeError(f"design: control={control!r} on delayed roads needs order= (the Pade order of the "
@@ -198,7 +201,7 @@ def design(model, control: str = "passive", *, tracks: RoadTracks | None = None,
     elif control == "shaped":
         from .iso2631 import _shaped
 
-        loop = _shaped(p, output, weighting, tracks, errors, rtol, speed)
+        loop = _shaped(p, output, "Wk" if weighting is None else weighting, tracks, errors, rtol, speed)
     else:
         from .delay import _preview
 

@@ -136,6 +136,19 @@ def _loop_response(loop, omega, inputs: str) -> np.ndarray:
     if inputs not in ("road", "noise", "all"):
         raise ValueError(f'inputs must be "road", "noise" or "all"; got {inputs!r}')
     parts = []
+    failed = np.asarray(loop.outcome.failed)
+    if failed.any():  # an errors="nan" loop: its failed members (NaN matrices) answer NaN
+        if loop.errors == "raise":
+            loop._errors("raise", "frequency_response")
+        from dataclasses import replace
+
+        stand_in = lambda M, fill: np.where(failed[..., None, None], fill, M)
+        n = loop.A.shape[-1]
+        ok = replace(loop, A=stand_in(loop.A, -np.eye(n)), B1=stand_in(loop.B1, 0.0), C=stand_in(loop.C, 0.0),
+                     G=stand_in(loop.G, 0.0), outcome=None,
+                     B_noise=None if loop.B_noise is None else stand_in(loop.B_noise, 0.0))
+        H = _loop_response(ok, omega, inputs)
+        return np.where(failed[..., None, None, None], np.nan, H)
     if inputs != "noise":
         H = frequency_response(loop.A, loop.B1, loop.C, omega=omega)
         parts.append(H if not loop.delayed and loop.tracks.track == tuple(range(loop.tracks.r))

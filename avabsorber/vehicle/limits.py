@@ -181,13 +181,13 @@ def _plant(system, params: dict) -> tuple:
         if params:
             raise TypeError(f"parameters ({', '.join(sorted(params))}) are only for a model; "
                             "a ClosedLoop already has its matrices")
+        model = system.model
+        if system.plant is not None:  # the plant does not depend on whether the controller's design succeeded  # the model's own states, actuators off: no filter, Pade or estimator states
+            A, B1, _, C, _ = (np.asarray(M) for M in system.plant)
+            return model, A, B1, C, None
         if not system.outcome.ok:
             raise ValueError(f"closed_loop: the design failed{_at(system.outcome.failed)}; "
                              "its static state is that of its model: use static_equilibrium(model, **params)")
-        model = system.model
-        if system.plant is not None:  # the model's own states, actuators off: no filter, Pade or estimator states
-            A, B1, _, C, _ = (np.asarray(M) for M in system.plant)
-            return model, A, B1, C, None
         A = np.asarray(system.lqr.A if system.lqr is not None else system.A)
         B1, C = np.asarray(system.B1), np.asarray(system.C)
         if A.shape[-1] != model.n or B1.shape[-2:] != (model.n, len(model.disturbances)):
@@ -389,7 +389,9 @@ def tyre_load(closed_loop, W, *, tyre=None, g: float = G):
         raise ValueError(f"output {tyre!r} carries no static load (its static deflection is 0): it is not the tyre")
     rms = _stationary_rms(cl, W)[tyre]
     ratio = rms / np.abs(xs)
-    return TyreLoad(ratio, lift_off_probability(ratio), rms, np.broadcast_to(xs, np.shape(rms)))
+    failed = np.isnan(ratio)  # members of an errors="nan" loop that failed (their rms is NaN, warned once)
+    lift = np.where(failed, np.nan, lift_off_probability(np.where(failed, 0.0, ratio)))
+    return TyreLoad(ratio, lift, rms, np.broadcast_to(xs, np.shape(rms)))
 
 
 def travel_exceedance(closed_loop, W, limits: dict) -> dict:
@@ -409,7 +411,9 @@ def travel_exceedance(closed_loop, W, limits: dict) -> dict:
         if cl.model.output_units and cl.model.output_units[row] != "m":
             raise ValueError(f"limits: output {name!r} is in {cl.model.output_units[row]}, not a travel (m)")
     rms = _stationary_rms(cl, W)
-    return {name: exceedance_probability(rms[name], limit) for name, limit in limits.items()}
+    # NaN where a member of an errors="nan" loop failed (its rms is NaN, warned once)
+    return {name: np.where(np.isnan(rms[name]), np.nan, exceedance_probability(np.nan_to_num(rms[name]), limit))
+            for name, limit in limits.items()}
 
 
 def _stationary_rms(cl, W) -> dict:

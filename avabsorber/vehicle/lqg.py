@@ -212,6 +212,9 @@ def _lqg(p: Plant, sensors, W, tracks: RoadTracks, order, errors: str, rtol: flo
     Wm = _intensity(W, q)
     delayed = bool((tracks.delay > 0).any())
     if delayed:
+        from .delay import _refuse_negligible_delay
+
+        _refuse_negligible_delay(A, tracks, "design (lqg)")
         Aa, Ba = pade_augment(A, B1, tracks, order)
         labels = _augmented_names(model, tracks, order)
     else:

@@ -71,6 +71,17 @@ class Model:
         self.body_points: dict = {name: tuple(terms) for name, terms in getattr(module, "BODY_POINTS", ())}
         self.road_cutoff: str = getattr(module, "ROAD_CUTOFF", "")
 
+    def __reduce__(self):
+        """Pickled as how to load it again (its catalogue name or file), so loops travel to workers.
+
+        The receiving process loads and checks the file itself; a model made from a module object that
+        has no file cannot be pickled, and says so.
+        """
+        if self.source == self.module.NAME and self.source not in catalogue() or self.source is None:
+            raise TypeError(f"{self.name}: a model made from a module object without a file cannot be pickled; "
+                            "load it with load_model(path)")
+        return (load_model, (self.source,))
+
     def __repr__(self) -> str:
         return (
             f"Model({self.name!r}: {len(self.states)} states, {len(self.controls)} controls, "

@@ -126,4 +126,10 @@ def plant(model, values: Mapping, weights: Mapping | None = None) -> Plant:
     if len(given) == len(model.weights):
         model.cost(**params, **given)  # checks the weights' values
     w, symbolic = _weights(model, weights, given)
+    if w is not None:
+        try:
+            np.broadcast_shapes(A.shape[:-2], w.shape[:-1])
+        except ValueError:
+            raise ValueError(f"weights: the output weights' batch shape {w.shape[:-1]} does not broadcast with the "
+                             f"parameters' {A.shape[:-2]}") from None
     return Plant(model, params, A, B1, B2, C, D, w, symbolic, given)
