@@ -97,7 +97,7 @@ def _assemble(p: Plant, A, B1, C, G, controller: Controller, outcome: BatchOutco
             names[key] = _wide(shape, names[key])
     if w is not None:
         w = np.broadcast_to(w, shape + w.shape[-1:])
-    tracks = RoadTracks(tracks.track, np.broadcast_to(tracks.delay, shape + (tracks.r,)))
+    tracks = RoadTracks._checked(tracks.track, np.broadcast_to(tracks.delay, shape + (tracks.r,)))
     if np.shape(outcome.failed) != shape:
         from .h2 import _widen
 

@@ -54,6 +54,7 @@ class Plant:
     w: np.ndarray | None
     symbolic: bool
     weight_values: dict
+    generated_cost: tuple | None = None
 
     @property
     def matrices(self) -> tuple:
@@ -65,7 +66,7 @@ class Plant:
             raise TypeError(f"{where}: {self.model.name}'s cost needs its weights "
                             f"({', '.join(self.model.weights)}) or weights={{output: weight}}")
         if self.symbolic:
-            return self.model.cost(**self.params, **self.weight_values)
+            return self.generated_cost
         T = lambda M: np.swapaxes(M, -1, -2)
         wC, wD = self.w[..., :, None] * self.C, self.w[..., :, None] * self.D
         Q, N, R = T(self.C) @ wC, T(self.C) @ wD, T(self.D) @ wD
@@ -123,8 +124,8 @@ def plant(model, values: Mapping, weights: Mapping | None = None) -> Plant:
     given = {n: values[n] for n in model.weights if n in values}
     A, B1, B2 = model.state_space(**params)  # names a missing parameter
     C, D = model.output_matrices(**params)
-    if len(given) == len(model.weights):
-        model.cost(**params, **given)  # checks the weights' values
+    # the generated eq. (14), which also checks the weights' values: computed once, kept for the design
+    cost = model.cost(**params, **given) if len(given) == len(model.weights) else None
     w, symbolic = _weights(model, weights, given)
     if w is not None:
         try:
@@ -132,4 +133,4 @@ def plant(model, values: Mapping, weights: Mapping | None = None) -> Plant:
         except ValueError:
             raise ValueError(f"weights: the output weights' batch shape {w.shape[:-1]} does not broadcast with the "
                              f"parameters' {A.shape[:-2]}") from None
-    return Plant(model, params, A, B1, B2, C, D, w, symbolic, given)
+    return Plant(model, params, A, B1, B2, C, D, w, symbolic, given, cost)

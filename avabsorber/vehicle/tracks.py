@@ -66,6 +66,14 @@ class RoadTracks:
         object.__setattr__(self, "track", track)
         object.__setattr__(self, "delay", np.array(delay))
 
+    @classmethod
+    def _checked(cls, track: tuple, delay: np.ndarray) -> "RoadTracks":
+        """Tracks already validated (the same tie, its delays broadcast to a batch): no checks again."""
+        out = object.__new__(cls)
+        object.__setattr__(out, "track", track)
+        object.__setattr__(out, "delay", delay)
+        return out
+
     @property
     def r(self) -> int:
         """Number of disturbance columns."""
@@ -253,7 +261,7 @@ def _tracks(tracks, r: int) -> RoadTracks:
 
 def independent_tracks(r: int) -> RoadTracks:
     """r columns, each its own track, none delayed: the tie of a model whose road inputs are independent."""
-    return RoadTracks(tuple(range(r)), np.zeros(r))
+    return RoadTracks._checked(tuple(range(r)), np.zeros(r))
 
 
 def _trivial(tracks: RoadTracks) -> bool:
