@@ -33,34 +33,71 @@ It builds on :mod:`avabsorber.numerics` and the generated models; the
 applications (:mod:`avabsorber.apps`) build on it, never the other way round.
 """
 
-from . import cars, closed_loop, delay, interop, iso2631, limits, profiles, road, tracks, transient, tuning
-from .decoupled import decoupled_half_car
-from .closed_loop import CONTROLS, ClosedLoop, Controller, J, J_of_gain, output_covariance, rms, state_covariance
+import importlib as _importlib
+import sys as _sys
+
+# The modules' former paths (``avabsorber.vehicle.model``, ``.h2``, ``.sweep``, ...), kept for imports:
+# each is the room's module itself (one object, so patching either patches both), registered before
+# anything else loads because the generated models import ``avabsorber.vehicle.generated_support``.
+_FORMER_PATHS = {
+    "generated_support": "models.generated_support",
+    "contract": "models.contract",
+    "model": "models.model",
+    "cars": "models.cars",
+    "plant": "models.plant",
+    "road": "roads.road",
+    "tracks": "roads.tracks",
+    "profiles": "roads.profiles",
+    "h2": "loop.h2",
+    "closed_loop": "loop.closed_loop",
+    "frequency": "measures.frequency",
+    "interop": "measures.interop",
+    "limits": "measures.limits",
+    "simulate": "measures.simulate",
+    "iso2631": "measures.iso2631",
+    "transient": "measures.transient",
+    "design": "designs.design",
+    "lqg": "designs.lqg",
+    "tuning": "designs.tuning",
+    "decoupled": "designs.decoupled",
+    "gradient": "studies.gradient",
+    "sweep": "studies.sweep",
+    "optimisation": "studies.optimisation",
+}
+for _old, _new in _FORMER_PATHS.items():
+    _module = _importlib.import_module(f"{__name__}.{_new}")
+    _sys.modules[f"{__name__}.{_old}"] = _module
+    globals()[_old] = _module
+del _old, _new, _module
+
+from . import delay
+from .designs.decoupled import decoupled_half_car
+from .loop.closed_loop import CONTROLS, ClosedLoop, Controller, J, J_of_gain, output_covariance, rms, state_covariance
 from .delay import wheelbase_design
-from .design import design, lqr_design, passive_design
-from .plant import Plant, plant
-from .tracks import RoadTracks, left_right_intensity, model_tracks, road_tracks, wheelbase
-from .frequency import frequency_response, road_displacement_response
-from .h2 import h2_cost, output_rms
-from .interop import to_control, to_scipy
-from .iso2631 import (
+from .designs.design import design, lqr_design, passive_design
+from .models.plant import Plant, plant
+from .roads.tracks import RoadTracks, left_right_intensity, model_tracks, road_tracks, wheelbase
+from .measures.frequency import frequency_response, road_displacement_response
+from .loop.h2 import h2_cost, output_rms
+from .measures.interop import to_control, to_scipy
+from .measures.iso2631 import (
     WEIGHTINGS, Weighting, append_weighting, filter_signal, frequency_shaped_lqr,
     get_weighting, signal_rms, weight_output, weighted_rms, weighting_filter, weighting_response,
 )
-from .lqg import lqg_design, sensor_matrices
-from .profiles import RoadInput, iso8608_profile
-from .transient import Transient, simulate_profile
-from .limits import (
+from .designs.lqg import lqg_design, sensor_matrices
+from .roads.profiles import RoadInput, iso8608_profile
+from .measures.transient import Transient, simulate_profile
+from .measures.limits import (
     StaticEquilibrium, TyreLoad, exceedance_probability, lift_off_probability, static_equilibrium,
     travel_exceedance, tyre_load,
 )
-from .gradient import Gradient, J_gradient, h2_cost_gradient, variance_gradient, weighted_variance_gradient
-from .model import Model, catalogue, load_model
-from .optimisation import OptimisationResult, optimise
-from .road import ROAD_SOURCES, IntensityMatrix, intensity_matrix, road_intensity
-from .simulate import CoarseStepWarning, Simulation, actuator_power, simulate_lti, simulate_road
-from .sweep import SweepResult, sweep
-from .tuning import absorber_mass, c_opt, damping_from_ratio, damping_ratio, den_hartog
+from .studies.gradient import Gradient, J_gradient, h2_cost_gradient, variance_gradient, weighted_variance_gradient
+from .models.model import Model, catalogue, load_model
+from .studies.optimisation import OptimisationResult, optimise
+from .roads.road import ROAD_SOURCES, IntensityMatrix, intensity_matrix, road_intensity
+from .measures.simulate import CoarseStepWarning, Simulation, actuator_power, simulate_lti, simulate_road
+from .studies.sweep import SweepResult, sweep
+from .designs.tuning import absorber_mass, c_opt, damping_from_ratio, damping_ratio, den_hartog
 
 __all__ = [
     "CONTROLS", "ClosedLoop", "Controller", "J", "J_of_gain", "Plant", "design", "plant", "rms", "state_covariance",

@@ -53,11 +53,11 @@ from ..numerics._checks import _array, _at, _broadcast, _output_matrix, _input_m
 from ..numerics.lqr import lqr
 from ..numerics.lyapunov import state_covariance
 from ..numerics.outcome import BatchMemberWarning, BatchOutcome, _check_errors, _warn
-from .frequency import frequency_response
-from .h2 import _refuse_inaccurate, _rms, _widen
-from .model import load_model
-from .road import IntensityMatrix, _count, _given_intensity, _intensity, _refuse_ambiguous_square, white_noise
-from .tracks import RoadTracks, _positive, _tracks, left_right_intensity, model_tracks, road_tracks, wheelbase
+from .measures.frequency import frequency_response
+from .loop.h2 import _refuse_inaccurate, _rms, _widen
+from .models.model import load_model
+from .roads.road import IntensityMatrix, _count, _given_intensity, _intensity, _refuse_ambiguous_square, white_noise
+from .roads.tracks import RoadTracks, _positive, _tracks, left_right_intensity, model_tracks, road_tracks, wheelbase
 
 __all__ = [
     "MAX_ORDER",
@@ -207,7 +207,7 @@ def pade_error(omega, tau, order: int) -> np.ndarray:
     -------
     ndarray, shape (*S, F)
     """
-    from .frequency import _frequencies
+    from .measures.frequency import _frequencies
 
     p = _order(order)
     w = _frequencies(omega)
@@ -308,7 +308,7 @@ def tie_response(H, omega, tracks: RoadTracks) -> np.ndarray:
     -------
     ndarray of complex, shape (*S', F, p, q)
     """
-    from .frequency import _frequencies
+    from .measures.frequency import _frequencies
 
     w = _frequencies(omega)
     if H is None:
@@ -336,7 +336,7 @@ def delayed_frequency_response(closed_loop, omega, tracks: RoadTracks | None = N
     :class:`~avabsorber.vehicle.closed_loop.ClosedLoop` brings its tracks;
     ``tracks`` re-ties the road columns of a loop that has none delayed.
     """
-    from .closed_loop import ClosedLoop
+    from .loop.closed_loop import ClosedLoop
 
     if not isinstance(closed_loop, ClosedLoop):
         raise TypeError(f"closed_loop must be a ClosedLoop (from design); got {type(closed_loop).__name__}")
@@ -472,8 +472,8 @@ def _preview(p, tracks: RoadTracks, order: int, errors: str, rtol: float, speed)
     states as an internal filter of the undelayed front track
     (:func:`_preview_exact`): every measure is exact in the delay.
     """
-    from .closed_loop import Controller
-    from .design import _assemble, _lqr
+    from .loop.closed_loop import Controller
+    from .designs.design import _assemble, _lqr
 
     order = _order(order)
     model = p.model
@@ -511,8 +511,8 @@ def wheelbase_design(model, V, *, order: int, control: str = "passive", L=None, 
     Every measure of the loop uses the exact delay; ``order`` is used only
     inside the synthesis of a preview controller.
     """
-    from .closed_loop import _deprecated
-    from .design import design
+    from .loop.closed_loop import _deprecated
+    from .designs.design import design
 
     _deprecated("wheelbase_design(model, V, ...)", "design(model, control, speed=V, ...)")
     if (L is None) != (rear is None):
@@ -531,8 +531,8 @@ def wheelbase_design(model, V, *, order: int, control: str = "passive", L=None, 
 def preview_lqr_design(model, tracks: RoadTracks, order: int, *, errors: str = "raise", rtol: float = 1e-10,
                        **values):
     """Deprecated: ``design(model, "preview", tracks=tracks, order=order, **values)``."""
-    from .closed_loop import _deprecated
-    from .design import design
+    from .loop.closed_loop import _deprecated
+    from .designs.design import design
 
     _deprecated("preview_lqr_design(model, tracks, order, ...)", 'design(model, "preview", tracks=..., order=...)')
     return design(model, "preview", tracks=tracks, order=order, errors=errors, rtol=rtol, **values)
@@ -544,7 +544,7 @@ def delayed_closed_loop(closed_loop, tracks: RoadTracks, order: int = None):
     The loop's gain is its own (it feeds back the plant's states only); the
     result's measures use the exact delay.  ``order`` is ignored.
     """
-    from .closed_loop import _deprecated
+    from .loop.closed_loop import _deprecated
 
     _deprecated("delayed_closed_loop(loop, tracks, order)", "design(model, control, tracks=tracks, ...)")
     return _retie(closed_loop, tracks)
@@ -554,8 +554,8 @@ def _retie(closed_loop, tracks: RoadTracks):
     """A passive or LQR loop with its road columns tied to ``tracks`` (its gain sees the plant only)."""
     from dataclasses import replace
 
-    from .closed_loop import ClosedLoop
-    from .h2 import _widen
+    from .loop.closed_loop import ClosedLoop
+    from .loop.h2 import _widen
 
     if not isinstance(closed_loop, ClosedLoop) or closed_loop.delayed or closed_loop.control not in ("passive", "lqr"):
         raise TypeError(f"closed_loop must be a passive or LQR ClosedLoop without delay; got {closed_loop!r:.80}")
@@ -571,7 +571,7 @@ def _retie(closed_loop, tracks: RoadTracks):
 
 def __getattr__(name: str):
     if name == "DelayedClosedLoop":
-        from .closed_loop import ClosedLoop, _deprecated
+        from .loop.closed_loop import ClosedLoop, _deprecated
 
         _deprecated("DelayedClosedLoop", "ClosedLoop (every design returns one; loop.delayed says it has delays)")
         return ClosedLoop
@@ -704,8 +704,8 @@ def simulate_delayed_road(closed_loop, W, dt: float, steps: int, realisations: i
 
     ``tracks`` re-ties the road columns of a loop that has none delayed.
     """
-    from .closed_loop import _deprecated
-    from .simulate import simulate_road
+    from .loop.closed_loop import _deprecated
+    from .measures.simulate import simulate_road
 
     _deprecated("simulate_delayed_road", "simulate_road (exact in the delay for every loop)")
     if tracks is not None:

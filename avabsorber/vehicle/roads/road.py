@@ -21,9 +21,9 @@ import math
 
 import numpy as np
 
-from ..numerics._checks import _array, _real_option
+from ...numerics._checks import _array, _real_option
 # the one rule for reading an intensity lives in numerics; re-exported here, where the vehicle layer's users look
-from ..numerics.intensity import (IntensityMatrix, _covariance_defects, _intensity, _refuse_ambiguous_square,
+from ...numerics.intensity import (IntensityMatrix, _covariance_defects, _intensity, _refuse_ambiguous_square,
                                   intensity_matrix)
 
 __all__ = [

@@ -16,8 +16,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..numerics._checks import _array, _at
-from .model import load_model
+from ...numerics._checks import _array, _at
+from ..models.model import load_model
 from .road import IntensityMatrix
 
 __all__ = ["RoadTracks", "road_tracks", "wheelbase", "model_tracks", "left_right_intensity", "independent_tracks"]

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..numerics._checks import _array, _at, _broadcast, _output_matrix, _input_matrix, _square
+from ...numerics._checks import _array, _at, _broadcast, _output_matrix, _input_matrix, _square
 
 __all__ = ["frequency_response", "road_displacement_response"]
 
@@ -131,7 +131,7 @@ def frequency_response(A, B=None, C=None, D=None, *, omega=None, inputs: str = "
 
 def _loop_response(loop, omega, inputs: str) -> np.ndarray:
     """(*S, F, p, q [+ v]) of a closed loop: to its tracks, exact in the delays, and to its sensor noises."""
-    from .delay import tie_response
+    from ..delay import tie_response
 
     if inputs not in ("road", "noise", "all"):
         raise ValueError(f'inputs must be "road", "noise" or "all"; got {inputs!r}')
@@ -155,7 +155,7 @@ def _loop_response(loop, omega, inputs: str) -> np.ndarray:
 def _closed_loop(value):
     """``value`` if it is a ClosedLoop (imported only then: design imports this module's users)."""
     if type(value).__module__.startswith("avabsorber.vehicle"):
-        from .closed_loop import ClosedLoop
+        from ..loop.closed_loop import ClosedLoop
 
         if isinstance(value, ClosedLoop):
             return value

@@ -23,7 +23,7 @@ import types
 
 import numpy as np
 
-from .model import Model, load_model
+from ..models.model import Model, load_model
 
 __all__ = ["decoupled_half_car"]
 

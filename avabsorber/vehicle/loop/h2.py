@@ -37,10 +37,10 @@ import warnings
 
 import numpy as np
 
-from ..numerics._checks import _array, _at, _broadcast, _flag, _input_matrix, _nonfinite, _square, _transpose
-from ..numerics.lyapunov import state_covariance
-from ..numerics.outcome import BatchMemberWarning, BatchOutcome, _check_errors, _warn
-from .road import IntensityMatrix, _intensity, _not_covariance as _not_psd, _refuse_ambiguous_square
+from ...numerics._checks import _array, _at, _broadcast, _flag, _input_matrix, _nonfinite, _square, _transpose
+from ...numerics.lyapunov import state_covariance
+from ...numerics.outcome import BatchMemberWarning, BatchOutcome, _check_errors, _warn
+from ..roads.road import IntensityMatrix, _intensity, _not_covariance as _not_psd, _refuse_ambiguous_square
 
 __all__ = ["output_covariance", "output_rms", "h2_cost"]
 

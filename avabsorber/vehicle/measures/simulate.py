@@ -20,11 +20,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..numerics._checks import _array, _at, _broadcast, _output_matrix, _real_option, _square, _transpose
-from ..numerics.discretize import discretize
-from ..numerics.lyapunov import NotStableError, solve_discrete_lyapunov, state_covariance
-from ..numerics.outcome import BatchMemberWarning
-from .road import IntensityMatrix, _count, _intensity, white_noise
+from ...numerics._checks import _array, _at, _broadcast, _output_matrix, _real_option, _square, _transpose
+from ...numerics.discretize import discretize
+from ...numerics.lyapunov import NotStableError, solve_discrete_lyapunov, state_covariance
+from ...numerics.outcome import BatchMemberWarning
+from ..roads.road import IntensityMatrix, _count, _intensity, white_noise
 
 __all__ = ["simulate_lti", "Simulation", "simulate_road", "actuator_power", "CoarseStepWarning",
            "WARN_ERROR", "MAX_ERROR", "WARN_STEP", "MAX_STEP"]
@@ -387,8 +387,8 @@ def simulate_road(closed_loop, W, dt: float, steps: int, realisations: int = 1,
     Simulation
         Outputs of shape (*S, R, T).
     """
-    from .closed_loop import ClosedLoop  # the loop imports h2 and the solvers; simulate stays light
-    from .tracks import _trivial
+    from ..loop.closed_loop import ClosedLoop  # the loop imports h2 and the solvers; simulate stays light
+    from ..roads.tracks import _trivial
 
     if not isinstance(closed_loop, ClosedLoop):
         raise TypeError(f"closed_loop must be a ClosedLoop (from design); got {type(closed_loop).__name__}")
@@ -409,8 +409,8 @@ def simulate_road(closed_loop, W, dt: float, steps: int, realisations: int = 1,
         d = white_noise(noise_W, dt, steps, shape + (realisations, q), rng)
         y, _ = simulate_lti(loop.A, loop.B1, C, d, dt)
         return Simulation(np.arange(steps) * dt, {n: y[..., i] for i, n in enumerate(names)}, d, kept, dt)
-    from .delay import simulate_delayed_lti
-    from .tracks import RoadTracks
+    from ..delay import simulate_delayed_lti
+    from ..roads.tracks import RoadTracks
 
     B, tracks, full = loop._inputs(W)
     r, Q = tracks.r, tracks.q

@@ -35,13 +35,13 @@ from typing import Mapping
 
 import numpy as np
 
-from ..numerics._checks import _real_option
-from ..numerics.outcome import BatchMemberWarning, BatchOutcome, _check_errors, _warn
-from ..numerics.riccati import lqr
-from .closed_loop import CONTROLS, ClosedLoop, Controller, _deprecated
-from .model import load_model
-from .plant import Plant, plant
-from .tracks import RoadTracks, _positive, _tracks, model_tracks
+from ...numerics._checks import _real_option
+from ...numerics.outcome import BatchMemberWarning, BatchOutcome, _check_errors, _warn
+from ...numerics.riccati import lqr
+from ..loop.closed_loop import CONTROLS, ClosedLoop, Controller, _deprecated
+from ..models.model import load_model
+from ..models.plant import Plant, plant
+from ..roads.tracks import RoadTracks, _positive, _tracks, model_tracks
 
 __all__ = ["CONTROLS", "ClosedLoop", "design", "passive_design", "lqr_design"]
 
@@ -99,7 +99,7 @@ def _assemble(p: Plant, A, B1, C, G, controller: Controller, outcome: BatchOutco
         w = np.broadcast_to(w, shape + w.shape[-1:])
     tracks = RoadTracks(tracks.track, np.broadcast_to(tracks.delay, shape + (tracks.r,)))
     if np.shape(outcome.failed) != shape:
-        from .h2 import _widen
+        from ..loop.h2 import _widen
 
         outcome = _widen(outcome, shape)
     return ClosedLoop(p.model, A, B1, C, G, w, controller.lqr, outcome, errors, tracks=tracks,
@@ -108,7 +108,7 @@ def _assemble(p: Plant, A, B1, C, G, controller: Controller, outcome: BatchOutco
 
 def _road_tracks(model, tracks, speed, values: Mapping):
     """(tracks, speed): given, from the model's road positions at ``speed``, or each column its own road."""
-    from .tracks import independent_tracks
+    from ..roads.tracks import independent_tracks
 
     r = len(model.disturbances)
     if tracks is not None and speed is not None:
@@ -196,11 +196,11 @@ def design(model, control: str = "passive", *, tracks: RoadTracks | None = None,
                             "intensity the filter is designed for)")
         loop = _lqg(p, sensors, W, tracks, order, errors, rtol, speed)
     elif control == "shaped":
-        from .iso2631 import _shaped
+        from ..measures.iso2631 import _shaped
 
         loop = _shaped(p, output, weighting, tracks, errors, rtol, speed)
     else:
-        from .delay import _preview
+        from ..delay import _preview
 
         loop = _preview(p, tracks, order, errors, rtol, speed)
     if errors == "nan":

@@ -42,12 +42,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..numerics._checks import _at, _flag
-from ..numerics.outcome import BatchOutcome, _check_errors, _warn
+from ...numerics._checks import _at, _flag
+from ...numerics.outcome import BatchOutcome, _check_errors, _warn
 from .h2 import _cost, _covariance, _given_covariance, _rms, _widen
-from .model import Model
-from .road import IntensityMatrix, _given_intensity, _intensity
-from .tracks import RoadTracks, _trivial, independent_tracks
+from ..models.model import Model
+from ..roads.road import IntensityMatrix, _given_intensity, _intensity
+from ..roads.tracks import RoadTracks, _trivial, independent_tracks
 
 __all__ = ["CONTROLS", "Controller", "ClosedLoop", "state_covariance", "output_covariance", "rms", "J", "J_of_gain"]
 
@@ -374,50 +374,50 @@ class ClosedLoop:
     def weighted_rms(self, W=None, output: str | None = None, weighting=None, *, road=None, V=None,
                      errors: str | None = None, return_outcome: bool = False):
         """:func:`~avabsorber.vehicle.iso2631.weighted_rms` of this loop (ISO 2631-1 a_w)."""
-        from .iso2631 import weighted_rms
+        from ..measures.iso2631 import weighted_rms
 
         W = self._intensity_of(W, road, V, "weighted_rms")
         return weighted_rms(self, W, output, weighting, errors=errors, return_outcome=return_outcome)
 
     def frequency_response(self, omega, *, inputs: str = "road"):
         """:func:`~avabsorber.vehicle.frequency.frequency_response` of this loop."""
-        from .frequency import frequency_response
+        from ..measures.frequency import frequency_response
 
         return frequency_response(self, omega=omega, inputs=inputs)
 
     def to_control(self, member=None):
         """:func:`~avabsorber.vehicle.interop.to_control` of this loop."""
-        from .interop import to_control
+        from ..measures.interop import to_control
 
         return to_control(self, member=member)
 
     def to_scipy(self, member=None):
         """:func:`~avabsorber.vehicle.interop.to_scipy` of this loop."""
-        from .interop import to_scipy
+        from ..measures.interop import to_scipy
 
         return to_scipy(self, member=member)
 
     def static_equilibrium(self, g: float | None = None):
         """:func:`~avabsorber.vehicle.limits.static_equilibrium` of this loop's plant."""
-        from .limits import G, static_equilibrium
+        from ..measures.limits import G, static_equilibrium
 
         return static_equilibrium(self, G if g is None else g)
 
     def tyre_load(self, W=None, *, tyre=None, road=None, V=None, g: float | None = None):
         """:func:`~avabsorber.vehicle.limits.tyre_load` of this loop (every tyre by default)."""
-        from .limits import G, tyre_load
+        from ..measures.limits import G, tyre_load
 
         return tyre_load(self, self._intensity_of(W, road, V, "tyre_load"), tyre=tyre, g=G if g is None else g)
 
     def travel_exceedance(self, W=None, limits: dict | None = None, *, road=None, V=None) -> dict:
         """:func:`~avabsorber.vehicle.limits.travel_exceedance` of this loop."""
-        from .limits import travel_exceedance
+        from ..measures.limits import travel_exceedance
 
         return travel_exceedance(self, self._intensity_of(W, road, V, "travel_exceedance"), limits)
 
     def simulate_road(self, W, dt: float, steps: int, realisations: int = 1, outputs=None, rng=None):
         """:func:`~avabsorber.vehicle.simulate.simulate_road` of this loop."""
-        from .simulate import simulate_road
+        from ..measures.simulate import simulate_road
 
         return simulate_road(self, W, dt, steps, realisations, outputs, rng)
 
@@ -427,7 +427,7 @@ class ClosedLoop:
 
     def simulate_profile(self, road, **options):
         """:func:`~avabsorber.vehicle.transient.simulate_profile` of this loop."""
-        from .transient import simulate_profile
+        from ..measures.transient import simulate_profile
 
         return simulate_profile(self, road, **options)
 
@@ -486,7 +486,7 @@ _OLD_ATTRIBUTES = {
 
 def _delayed_covariance(A, B, tracks: RoadTracks, Wm: np.ndarray, errors: str) -> tuple:
     """(X, outcome) exact in the delays over any batch shape (flattened for the per-member solver)."""
-    from .delay import _flat_delayed_covariance
+    from ..delay import _flat_delayed_covariance
 
     shape = np.broadcast_shapes(A.shape[:-2], B.shape[:-2], tracks.shape, Wm.shape[:-2])
     size = int(np.prod(shape, dtype=int))
@@ -540,7 +540,7 @@ def state_covariance(closed_loop, *args, **kwargs):
         Also return the :class:`~avabsorber.numerics.outcome.BatchOutcome`.
     """
     if not isinstance(closed_loop, ClosedLoop):
-        from ..numerics.lyapunov import state_covariance as of_matrices
+        from ...numerics.lyapunov import state_covariance as of_matrices
 
         return of_matrices(closed_loop, *args, **kwargs)
     return _state_covariance_of(closed_loop, *args, **kwargs)
@@ -621,7 +621,7 @@ def J_of_gain(closed_loop: ClosedLoop, G, W, *, errors: str = "raise") -> np.nda
     the plant's states alone, shape (*S, m, n), acts with zeros on the
     filter's states.  ``errors="nan"`` gives NaN where A - B2 G is not Hurwitz.
     """
-    from ..numerics._checks import _array
+    from ...numerics._checks import _array
     from .h2 import h2_cost
 
     loop = _loop(closed_loop, "J_of_gain")

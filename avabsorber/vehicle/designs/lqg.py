@@ -36,17 +36,17 @@ from typing import Mapping
 
 import numpy as np
 
-from ..numerics._checks import _array, _at, _flag, _real_option
-from ..numerics.kalman import KalmanResult, NotDetectableError, lqe
-from ..numerics.lyapunov import state_covariance
-from ..numerics.outcome import BatchMemberWarning, BatchOutcome
-from .h2 import _widen
-from ..numerics.riccati import LQRResult
-from .closed_loop import ClosedLoop, Controller, _deprecated
-from .model import Model, load_model
-from .plant import Plant
-from .road import IntensityMatrix, _intensity
-from .tracks import RoadTracks
+from ...numerics._checks import _array, _at, _flag, _real_option
+from ...numerics.kalman import KalmanResult, NotDetectableError, lqe
+from ...numerics.lyapunov import state_covariance
+from ...numerics.outcome import BatchMemberWarning, BatchOutcome
+from ..loop.h2 import _widen
+from ...numerics.riccati import LQRResult
+from ..loop.closed_loop import ClosedLoop, Controller, _deprecated
+from ..models.model import Model, load_model
+from ..models.plant import Plant
+from ..roads.road import IntensityMatrix, _intensity
+from ..roads.tracks import RoadTracks
 
 __all__ = ["NotDetectableError", "lqg_design", "sensor_matrices"]
 
@@ -137,8 +137,8 @@ def _lqg(p: Plant, sensors, W, tracks: RoadTracks, order, errors: str, rtol: flo
     in z = (x, x_hat), or z = (x, e), e = x - x_hat, without delay (the
     block-triangular form of the separation principle).
     """
-    from ..numerics.riccati import lqr
-    from .delay import _augmented_names, pade_augment
+    from ...numerics.riccati import lqr
+    from ..delay import _augmented_names, pade_augment
     from .design import _assemble
 
     if not isinstance(sensors, Mapping):

@@ -49,10 +49,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..numerics._checks import _array, _at, _broadcast, _output_matrix, _flag, _input_matrix, _real_option, _square
-from ..numerics.outcome import BatchMemberWarning, BatchOutcome, _check_errors, _warn
-from ..numerics.riccati import LQRResult, lqr
-from .h2 import h2_cost, output_rms
+from ...numerics._checks import _array, _at, _broadcast, _output_matrix, _flag, _input_matrix, _real_option, _square
+from ...numerics.outcome import BatchMemberWarning, BatchOutcome, _check_errors, _warn
+from ...numerics.riccati import LQRResult, lqr
+from ..loop.h2 import h2_cost, output_rms
 
 __all__ = [
     "Weighting", "WEIGHTINGS", "get_weighting", "weighting_response", "weighting_filter",
@@ -275,7 +275,7 @@ def _acceleration_row(model, output, weighting=None) -> int:
 
 
 def _closed_loop(system, where: str):
-    from .closed_loop import ClosedLoop  # the loop imports h2; keep the import order one-way
+    from ..loop.closed_loop import ClosedLoop  # the loop imports h2; keep the import order one-way
 
     if not isinstance(system, ClosedLoop):
         raise TypeError(f"{where} must be a ClosedLoop (from design); got {type(system).__name__}")
@@ -376,7 +376,7 @@ def weighted_rms(closed_loop, W, output: str | None = None, weighting=None, *,
     -------
     a_w : ndarray, shape S [m/s^2]
     """
-    from .closed_loop import rms
+    from ..loop.closed_loop import rms
 
     return_outcome = _flag("return_outcome", return_outcome)
     cl = _closed_loop(closed_loop, "closed_loop")
@@ -487,8 +487,8 @@ def _shaped(p, output, weighting, tracks, errors: str, rtol: float, speed):
     The loop's outputs are the model's then the weighted one, with these
     weights; its J is the shaped cost.
     """
-    from .closed_loop import Controller
-    from .design import _assemble, _lqr
+    from ..loop.closed_loop import Controller
+    from ..designs.design import _assemble, _lqr
 
     model = p.model
     wt = get_weighting(weighting)
@@ -529,8 +529,8 @@ def _shaped(p, output, weighting, tracks, errors: str, rtol: float, speed):
 def frequency_shaped_lqr(model, output: str = "sprung_acceleration", weighting="Wk", *,
                          rtol: float = 1e-10, **values):
     """Deprecated: ``design(model, "shaped", output=output, weighting=weighting, **values)``."""
-    from .closed_loop import _deprecated
-    from .design import design
+    from ..loop.closed_loop import _deprecated
+    from ..designs.design import design
 
     _deprecated("frequency_shaped_lqr(model, ...)", 'design(model, "shaped", output=..., weighting=...)')
     return design(model, "shaped", output=output, weighting=weighting, rtol=rtol, **values)
@@ -538,7 +538,7 @@ def frequency_shaped_lqr(model, output: str = "sprung_acceleration", weighting="
 
 def __getattr__(name: str):
     if name in ("ShapedDesign", "WeightedSystem"):
-        from .closed_loop import ClosedLoop, _deprecated
+        from ..loop.closed_loop import ClosedLoop, _deprecated
 
         _deprecated(name, "ClosedLoop (every design, weighted or shaped, is one)")
         return ClosedLoop

@@ -48,10 +48,10 @@ from typing import Callable
 
 import numpy as np
 
-from ..numerics._checks import _array, _at, _real_option, _transpose
-from ..numerics.discretize import discretize, foh_discretize
+from ...numerics._checks import _array, _at, _real_option, _transpose
+from ...numerics.discretize import discretize, foh_discretize
 from .limits import G as GRAVITY  # the one gravity of the library
-from .profiles import RoadInput
+from ..roads.profiles import RoadInput
 from .simulate import CoarseStepWarning
 
 __all__ = ["Transient", "PEAK_STEP", "GRAVITY", "simulate_profile", "simulate_samples", "peak", "vdv",
@@ -213,7 +213,7 @@ def static_load(model, g: float = GRAVITY, **params) -> np.ndarray:
     gives the same load as -k_t times the static tyre deflection, by solving
     the equilibrium of every body; the tests check one against the other.)
     """
-    from .model import load_model
+    from ..models.model import load_model
 
     model = load_model(model)
     g = _real_option("g (m/s^2)", g)
@@ -232,7 +232,7 @@ def static_load(model, g: float = GRAVITY, **params) -> np.ndarray:
 
 def _closed_loop(system):
     """``system`` if it is a ClosedLoop whose every member succeeded."""
-    from .closed_loop import ClosedLoop
+    from ..loop.closed_loop import ClosedLoop
 
     loop = system
     if not isinstance(loop, ClosedLoop):
@@ -337,7 +337,7 @@ def _loop_track_names(loop) -> tuple:
     """The loop's q road tracks by name: its road columns, or each track by its front contact."""
     if loop.tracks.track == tuple(range(loop.tracks.r)):
         return tuple(loop.road_names)
-    from .delay import _track_names
+    from ..delay import _track_names
 
     return _track_names(loop.model, loop.tracks) if loop.tracks.r == len(loop.model.disturbances) else tuple(
         f"track{k + 1}" for k in range(loop.tracks.q))
@@ -352,7 +352,7 @@ def _simulate_delayed(loop, C, d: np.ndarray, dt: float, hold: str, x0) -> np.nd
     shifted piecewise-linear road is then piecewise linear on the same grid);
     another delay is refused rather than approximated.
     """
-    from .delay import simulate_delayed_lti
+    from ..delay import simulate_delayed_lti
 
     if x0 is not None:
         raise ValueError("x0: a loop with delayed road contacts starts at rest (the delayed road before t = 0 is "

@@ -27,7 +27,7 @@ __all__ = ["Model", "load_model", "catalogue"]
 
 def catalogue() -> tuple:
     """Names of the shipped models."""
-    from .. import generated
+    from ... import generated
 
     return tuple(generated.MODELS)
 

@@ -45,8 +45,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..numerics import _checks
-from ..numerics._checks import _real_option
+from ...numerics import _checks
+from ...numerics._checks import _real_option
 from .road import ISO_GD, N0, _generator, _lookup
 
 __all__ = ["RoadInput", "ISO8608_BAND", "MIN_SAMPLES", "iso8608_psd", "iso8608_profile", "bump", "pothole",

@@ -72,7 +72,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..numerics._checks import _array, _at, _real_option
+from ...numerics._checks import _array, _at, _real_option
 
 __all__ = [
     "G", "StaticEquilibrium", "static_equilibrium", "tyre_outputs", "TyreLoad", "tyre_load",
@@ -174,8 +174,8 @@ def _velocity_rows(model) -> tuple:
 
 def _plant(system, params: dict) -> tuple:
     """(model, open-loop A, B1, C of the outputs with u = 0, coordinates T or None) of a model or a loop."""
-    from .closed_loop import ClosedLoop
-    from .model import load_model
+    from ..loop.closed_loop import ClosedLoop
+    from ..models.model import load_model
 
     if isinstance(system, ClosedLoop):
         if params:
@@ -251,8 +251,8 @@ def static_equilibrium(system, g: float = G, **params) -> StaticEquilibrium:
 
 def tyre_outputs(system, **params) -> tuple:
     """The tyre deflections of a model or closed loop: its outputs of role ``road_holding``, in their order."""
-    from .closed_loop import ClosedLoop
-    from .model import load_model
+    from ..loop.closed_loop import ClosedLoop
+    from ..models.model import load_model
 
     if isinstance(system, ClosedLoop):
         if params:
@@ -329,7 +329,7 @@ class TyreLoad:
 
 
 def _closed(closed_loop):
-    from .closed_loop import ClosedLoop
+    from ..loop.closed_loop import ClosedLoop
 
     if not isinstance(closed_loop, ClosedLoop):
         raise TypeError(f"closed_loop must be a ClosedLoop (from design); "
@@ -414,6 +414,6 @@ def travel_exceedance(closed_loop, W, limits: dict) -> dict:
 
 def _stationary_rms(cl, W) -> dict:
     """The r.m.s. of every output (exact in any wheelbase delay, with any sensor noise)."""
-    from .closed_loop import rms
+    from ..loop.closed_loop import rms
 
     return rms(cl, W)

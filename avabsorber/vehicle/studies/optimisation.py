@@ -57,11 +57,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..numerics._checks import _MEMORY_BUDGET
-from ..numerics.outcome import BatchMemberWarning
+from ...numerics._checks import _MEMORY_BUDGET
+from ...numerics.outcome import BatchMemberWarning
 from .gradient import J_gradient, h2_cost_gradient, variance_gradient
-from .model import Model, load_model
-from .road import intensity_matrix
+from ..models.model import Model, load_model
+from ..roads.road import intensity_matrix
 
 __all__ = ["DESIGNS", "OptimisationResult", "optimise"]
 

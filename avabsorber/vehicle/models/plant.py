@@ -19,7 +19,7 @@ from typing import Mapping
 
 import numpy as np
 
-from ..numerics._checks import _array
+from ...numerics._checks import _array
 from .model import Model, load_model
 
 __all__ = ["Plant", "plant"]

@@ -48,8 +48,8 @@ class Signals:
 
 def _batched(system, params: dict) -> tuple:
     """(A, B, C, D, states, inputs, outputs, failed mask) of any supported system, batched."""
-    from .closed_loop import ClosedLoop
-    from .model import Model, load_model
+    from ..loop.closed_loop import ClosedLoop
+    from ..models.model import Model, load_model
 
     if isinstance(system, (str, bytes, Model)) or hasattr(system, "__fspath__") or _is_module(system):
         model = load_model(system)

@@ -86,13 +86,13 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ..numerics._checks import _array, _at, _broadcast, _output_matrix
-from ..numerics.lyapunov import solve_lyapunov
-from ..numerics.outcome import BatchMemberWarning, BatchOutcome, _check_errors, _warn
-from .design import design as _loop_of
-from .h2 import _covariance, _weights, _widen
-from .model import Model, load_model
-from .road import IntensityMatrix, _intensity
+from ...numerics._checks import _array, _at, _broadcast, _output_matrix
+from ...numerics.lyapunov import solve_lyapunov
+from ...numerics.outcome import BatchMemberWarning, BatchOutcome, _check_errors, _warn
+from ..designs.design import design as _loop_of
+from ..loop.h2 import _covariance, _weights, _widen
+from ..models.model import Model, load_model
+from ..roads.road import IntensityMatrix, _intensity
 
 __all__ = ["DESIGNS", "Gradient", "J_gradient", "h2_cost_gradient", "variance_gradient", "weighted_variance_gradient"]
 
@@ -725,7 +725,7 @@ def weighted_variance_gradient(model, wrt=None, *, W, output: str = "sprung_acce
     Gradient
         ``value`` a_w^2 of shape S, ``gradient`` of shape (*S, P).
     """
-    from .iso2631 import _acceleration_row, get_weighting, weighting_filter
+    from ..measures.iso2631 import _acceleration_row, get_weighting, weighting_filter
 
     where = "weighted_variance_gradient"
     model, names, design, errors = _start(model, wrt, design, sensors, errors, W, where)

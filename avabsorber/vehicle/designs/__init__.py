@@ -1,0 +1,3 @@
+"""designs."""
+
+__all__: list = []

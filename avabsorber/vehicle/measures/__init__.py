@@ -1,0 +1,3 @@
+"""measures."""
+
+__all__: list = []
