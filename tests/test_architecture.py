@@ -227,16 +227,9 @@ def _describe_circles(layer: str) -> str:
     return "; ".join(lines)
 
 
-# The vehicle layer's circle of today (being restructured): when it is gone the xfail turns into a
-# failure, and this mark goes.
-VEHICLE_CIRCLE = ("the vehicle layer's 7 modules delay, design, frequency, interop, iso2631, limits and "
-                  "simulate import each other, held apart by function-local imports: e.g. delay imports "
-                  "interop, which imports delay; design imports interop, iso2631 and limits, which import design")
-
-
 @pytest.mark.parametrize("layer", [
     "numerics",
-    pytest.param("vehicle", marks=pytest.mark.xfail(strict=True, reason=VEHICLE_CIRCLE)),
+    "vehicle",
     "apps",
     "derive",
 ])

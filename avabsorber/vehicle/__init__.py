@@ -54,10 +54,8 @@ _FORMER_PATHS = {
     "interop": "measures.interop",
     "limits": "measures.limits",
     "simulate": "measures.simulate",
-    "iso2631": "measures.iso2631",
     "transient": "measures.transient",
     "design": "designs.design",
-    "lqg": "designs.lqg",
     "tuning": "designs.tuning",
     "decoupled": "designs.decoupled",
     "gradient": "studies.gradient",
@@ -70,10 +68,10 @@ for _old, _new in _FORMER_PATHS.items():
     globals()[_old] = _module
 del _old, _new, _module
 
-from . import delay
+from . import delay, deprecated, iso2631, lqg
 from .designs.decoupled import decoupled_half_car
 from .loop.closed_loop import CONTROLS, ClosedLoop, Controller, J, J_of_gain, output_covariance, rms, state_covariance
-from .delay import wheelbase_design
+from .deprecated import frequency_shaped_lqr, lqg_design, wheelbase_design
 from .designs.design import design, lqr_design, passive_design
 from .models.plant import Plant, plant
 from .roads.tracks import RoadTracks, left_right_intensity, model_tracks, road_tracks, wheelbase
@@ -81,10 +79,10 @@ from .measures.frequency import frequency_response, road_displacement_response
 from .loop.h2 import h2_cost, output_rms
 from .measures.interop import to_control, to_scipy
 from .measures.iso2631 import (
-    WEIGHTINGS, Weighting, append_weighting, filter_signal, frequency_shaped_lqr,
+    WEIGHTINGS, Weighting, append_weighting, filter_signal,
     get_weighting, signal_rms, weight_output, weighted_rms, weighting_filter, weighting_response,
 )
-from .designs.lqg import lqg_design, sensor_matrices
+from .designs.lqg import sensor_matrices
 from .roads.profiles import RoadInput, iso8608_profile
 from .measures.transient import Transient, simulate_profile
 from .measures.limits import (
@@ -121,14 +119,7 @@ __all__ = [
 ]
 
 
-# Names kept for one release: each warns and names its replacement.
-_DEPRECATED = {"LQGDesign": "lqg", "DelayedClosedLoop": "delay", "ShapedDesign": "iso2631",
-               "WeightedSystem": "iso2631"}
-
-
 def __getattr__(name: str):
-    if name in _DEPRECATED:
-        import importlib
-
-        return getattr(importlib.import_module(f"{__name__}.{_DEPRECATED[name]}"), name)
+    if name in deprecated.OLD_TYPES:  # names kept for one release: each warns and names its replacement
+        return deprecated.old_type(name)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

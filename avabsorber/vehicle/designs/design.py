@@ -9,15 +9,15 @@
   (:mod:`.lqg`);
 - ``"shaped"``: the LQR of the plant with an ISO 2631-1 weighting filter in
   series with an acceleration, whose weighted value replaces it in the cost
-  (:mod:`.iso2631`);
+  (:mod:`.shaped`);
 - ``"preview"``: the LQR of the plant with Pade states of the wheelbase
-  delay, which feeds the front road forward to the rear (:mod:`.delay`).
+  delay, which feeds the front road forward to the rear (:mod:`.preview`, :mod:`.pade`).
 
 Each runs on a one-road model or on several road contacts tied by the
 wheelbase delay (``speed=``, from the model's road positions, or
 ``tracks=``); every measure of the resulting loop uses the exact delay.
 The cost's weights are the model's (rho1, rho2, rho3 by keyword), changed or
-extended per output by ``weights={output: weight}`` (:mod:`.plant`).
+extended per output by ``weights={output: weight}`` (:mod:`~avabsorber.vehicle.models.plant`).
 
 Per-member outcomes: ``errors="raise"`` (the default) raises naming the
 batch indices of the designs that fail; ``errors="nan"`` returns NaN for
@@ -30,94 +30,20 @@ closed-loop A is not Hurwitz (a passive design with undamped modes).
 
 from __future__ import annotations
 
-import warnings
 from typing import Mapping
 
-import numpy as np
-
 from ...numerics._checks import _real_option
-from ...numerics.outcome import BatchMemberWarning, BatchOutcome, _check_errors, _warn
-from ...numerics.riccati import lqr
-from ..loop.closed_loop import CONTROLS, ClosedLoop, Controller, _deprecated
+from ...numerics.outcome import _check_errors, _warn
+from ..loop.closed_loop import CONTROLS, ClosedLoop, _deprecated
 from ..models.model import load_model
-from ..models.plant import Plant, plant
-from ..roads.tracks import RoadTracks, _positive, _tracks, model_tracks
+from ..models.plant import plant
+from ..roads.tracks import RoadTracks
+from .lqg import _lqg
+from .preview import _preview
+from .shaped import _shaped
+from .state_feedback import _control, _road_tracks, _state_feedback
 
 __all__ = ["CONTROLS", "ClosedLoop", "design", "passive_design", "lqr_design"]
-
-
-def _control(control) -> str:
-    if not isinstance(control, str) or control not in CONTROLS:
-        raise ValueError(f"control must be one of {', '.join(map(repr, CONTROLS))}; got {control!r}")
-    return control
-
-
-def _wide(shape: tuple, M) -> np.ndarray:
-    return np.ascontiguousarray(np.broadcast_to(M, shape + np.shape(M)[-2:]))
-
-
-def _lqr(A, B2, Q, N, R, errors: str, rtol: float):
-    """The batched LQR of eq. (15)-(16) with the loop's errors rule (one warning, from the caller)."""
-    if errors == "raise":
-        result = lqr(A, B2, Q, R, N, rtol=rtol)
-    else:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", BatchMemberWarning)
-            result = lqr(A, B2, Q, R, N, rtol=rtol, errors="nan")
-    outcome = getattr(result, "outcome", None) or BatchOutcome.none(result.G.shape[:-2])
-    return result, outcome
-
-
-def _state_feedback(p: Plant, control: str, tracks: RoadTracks, errors: str, rtol: float, speed) -> ClosedLoop:
-    """The passive or LQR loop of the plant (the gain ignores any delay: it feeds back x only)."""
-    A, B1, B2, C, D = p.matrices
-    if control == "passive":
-        w = p.w
-        shape = np.broadcast_shapes(A.shape[:-2], () if w is None else w.shape[:-1], tracks.shape)
-        G, result, outcome = np.zeros(shape + (p.model.m, p.model.n)), None, BatchOutcome.none(shape)
-        A_cl, C_cl = _wide(shape, A), _wide(shape, C)
-    else:
-        Q, N, R = p.cost("lqr")
-        result, outcome = _lqr(A, B2, Q, N, R, errors, rtol)
-        shape = np.broadcast_shapes(result.G.shape[:-2], tracks.shape)
-        G = _wide(shape, result.G)
-        A_cl, C_cl = _wide(shape, result.A_cl), _wide(shape, C) - _wide(shape, D) @ G
-    return _assemble(p, A_cl, _wide(shape, B1), C_cl, G, Controller(control, lqr=result), outcome, errors,
-                     tracks, speed)
-
-
-def _assemble(p: Plant, A, B1, C, G, controller: Controller, outcome: BatchOutcome, errors: str,
-              tracks: RoadTracks, speed, **names) -> ClosedLoop:
-    """The loop, every array widened to one batch shape (the designs', the weights' and the delays')."""
-    w = p.w
-    shape = np.broadcast_shapes(A.shape[:-2], () if w is None else w.shape[:-1], tracks.shape)
-    A, B1, C, G = (_wide(shape, M) for M in (A, B1, C, G))
-    for key in ("B_noise", "V_noise"):
-        if names.get(key) is not None:
-            names[key] = _wide(shape, names[key])
-    if w is not None:
-        w = np.broadcast_to(w, shape + w.shape[-1:])
-    tracks = RoadTracks(tracks.track, np.broadcast_to(tracks.delay, shape + (tracks.r,)))
-    if np.shape(outcome.failed) != shape:
-        from ..loop.h2 import _widen
-
-        outcome = _widen(outcome, shape)
-    return ClosedLoop(p.model, A, B1, C, G, w, controller.lqr, outcome, errors, tracks=tracks,
-                      controller=controller, speed=speed, plant=p.matrices, **names)
-
-
-def _road_tracks(model, tracks, speed, values: Mapping):
-    """(tracks, speed): given, from the model's road positions at ``speed``, or each column its own road."""
-    from ..roads.tracks import independent_tracks
-
-    r = len(model.disturbances)
-    if tracks is not None and speed is not None:
-        raise TypeError("design: give tracks= or speed= (the delays from the model's road positions), not both")
-    if speed is not None:
-        return model_tracks(model, speed, **values), _positive("speed (vehicle speed, m/s)", speed)
-    if tracks is None:
-        return independent_tracks(r), None
-    return _tracks(tracks, r), None
 
 
 def design(model, control: str = "passive", *, tracks: RoadTracks | None = None, speed=None,
@@ -189,19 +115,13 @@ def design(model, control: str = "passive", *, tracks: RoadTracks | None = None,
     if control in ("passive", "lqr"):
         loop = _state_feedback(p, control, tracks, errors, rtol, speed)
     elif control == "lqg":
-        from .lqg import _lqg
-
         if sensors is None or W is None:
             raise TypeError("design: control='lqg' needs sensors= {name: noise intensity} and W= (the road "
                             "intensity the filter is designed for)")
         loop = _lqg(p, sensors, W, tracks, order, errors, rtol, speed)
     elif control == "shaped":
-        from ..measures.iso2631 import _shaped
-
         loop = _shaped(p, output, weighting, tracks, errors, rtol, speed)
     else:
-        from ..delay import _preview
-
         loop = _preview(p, tracks, order, errors, rtol, speed)
     if errors == "nan":
         _warn("design", loop.outcome)

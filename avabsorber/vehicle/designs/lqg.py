@@ -42,13 +42,15 @@ from ...numerics.lyapunov import state_covariance
 from ...numerics.outcome import BatchMemberWarning, BatchOutcome
 from ..loop.h2 import _widen
 from ...numerics.riccati import LQRResult
-from ..loop.closed_loop import ClosedLoop, Controller, _deprecated
+from ..loop.closed_loop import ClosedLoop, Controller
 from ..models.model import Model, load_model
 from ..models.plant import Plant
 from ..roads.road import IntensityMatrix, _intensity
 from ..roads.tracks import RoadTracks
+from .pade import _augmented_names, pade_augment
+from .state_feedback import _assemble
 
-__all__ = ["NotDetectableError", "lqg_design", "sensor_matrices"]
+__all__ = ["NotDetectableError", "sensor_matrices"]
 
 
 def sensor_matrices(model: Model, sensors, **params) -> tuple:
@@ -138,8 +140,6 @@ def _lqg(p: Plant, sensors, W, tracks: RoadTracks, order, errors: str, rtol: flo
     block-triangular form of the separation principle).
     """
     from ...numerics.riccati import lqr
-    from ..delay import _augmented_names, pade_augment
-    from .design import _assemble
 
     if not isinstance(sensors, Mapping):
         raise TypeError(f"sensors must be a mapping {{output or state name: noise intensity}}; "
@@ -199,16 +199,3 @@ def _lqg(p: Plant, sensors, W, tracks: RoadTracks, order, errors: str, rtol: flo
                      B_noise=Bv, V_noise=wide(kalman.V), noise_names=tuple(f"noise_{s}" for s in names))
 
 
-def lqg_design(model, sensors: Mapping, W, *, errors: str = "raise", rtol: float = 1e-10, **values) -> ClosedLoop:
-    """Deprecated: ``design(model, "lqg", sensors=sensors, W=W, **values)``."""
-    from .design import design
-
-    _deprecated("lqg_design(model, sensors, W, ...)", 'design(model, "lqg", sensors=..., W=..., ...)')
-    return design(model, "lqg", sensors=sensors, W=W, errors=errors, rtol=rtol, **values)
-
-
-def __getattr__(name: str):
-    if name == "LQGDesign":
-        _deprecated("LQGDesign", "ClosedLoop (every design returns one)")
-        return ClosedLoop
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

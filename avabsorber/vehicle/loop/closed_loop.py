@@ -42,9 +42,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ...numerics._checks import _at, _flag
+from ...numerics._checks import _array, _at, _flag
 from ...numerics.outcome import BatchOutcome, _check_errors, _warn
-from .h2 import _cost, _covariance, _given_covariance, _rms, _widen
+from .delayed_covariance import _flat_delayed_covariance
+from .h2 import _cost, _covariance, _given_covariance, _rms, _widen, h2_cost
 from ..models.model import Model
 from ..roads.road import IntensityMatrix, _given_intensity, _intensity
 from ..roads.tracks import RoadTracks, _trivial, independent_tracks
@@ -351,7 +352,8 @@ class ClosedLoop:
                              f"got {X.shape}")
         return X, self.outcome.merge(_widen(outcome, self.shape))
 
-    # ------------------------------------------------------------------ thin aliases of the measures
+    # ------------------------------------------------------------------ thin aliases of its own measures
+    # (the aliases of the other measures are attached by avabsorber.vehicle.measures.loop_methods)
 
     def state_covariance(self, W=None, *, road=None, V=None, errors: str | None = None,
                          return_outcome: bool = False):
@@ -371,65 +373,9 @@ class ClosedLoop:
         """:func:`J` of this loop."""
         return J(self, W, X, road=road, V=V, errors=errors, return_outcome=return_outcome)
 
-    def weighted_rms(self, W=None, output: str | None = None, weighting=None, *, road=None, V=None,
-                     errors: str | None = None, return_outcome: bool = False):
-        """:func:`~avabsorber.vehicle.iso2631.weighted_rms` of this loop (ISO 2631-1 a_w)."""
-        from ..measures.iso2631 import weighted_rms
-
-        W = self._intensity_of(W, road, V, "weighted_rms")
-        return weighted_rms(self, W, output, weighting, errors=errors, return_outcome=return_outcome)
-
-    def frequency_response(self, omega, *, inputs: str = "road"):
-        """:func:`~avabsorber.vehicle.frequency.frequency_response` of this loop."""
-        from ..measures.frequency import frequency_response
-
-        return frequency_response(self, omega=omega, inputs=inputs)
-
-    def to_control(self, member=None):
-        """:func:`~avabsorber.vehicle.interop.to_control` of this loop."""
-        from ..measures.interop import to_control
-
-        return to_control(self, member=member)
-
-    def to_scipy(self, member=None):
-        """:func:`~avabsorber.vehicle.interop.to_scipy` of this loop."""
-        from ..measures.interop import to_scipy
-
-        return to_scipy(self, member=member)
-
-    def static_equilibrium(self, g: float | None = None):
-        """:func:`~avabsorber.vehicle.limits.static_equilibrium` of this loop's plant."""
-        from ..measures.limits import G, static_equilibrium
-
-        return static_equilibrium(self, G if g is None else g)
-
-    def tyre_load(self, W=None, *, tyre=None, road=None, V=None, g: float | None = None):
-        """:func:`~avabsorber.vehicle.limits.tyre_load` of this loop (every tyre by default)."""
-        from ..measures.limits import G, tyre_load
-
-        return tyre_load(self, self._intensity_of(W, road, V, "tyre_load"), tyre=tyre, g=G if g is None else g)
-
-    def travel_exceedance(self, W=None, limits: dict | None = None, *, road=None, V=None) -> dict:
-        """:func:`~avabsorber.vehicle.limits.travel_exceedance` of this loop."""
-        from ..measures.limits import travel_exceedance
-
-        return travel_exceedance(self, self._intensity_of(W, road, V, "travel_exceedance"), limits)
-
-    def simulate_road(self, W, dt: float, steps: int, realisations: int = 1, outputs=None, rng=None):
-        """:func:`~avabsorber.vehicle.simulate.simulate_road` of this loop."""
-        from ..measures.simulate import simulate_road
-
-        return simulate_road(self, W, dt, steps, realisations, outputs, rng)
-
     def J_of_gain(self, G, W=None, *, road=None, V=None, errors: str = "raise") -> np.ndarray:
         """:func:`J_of_gain` of this loop."""
         return J_of_gain(self, G, self._intensity_of(W, road, V, "J_of_gain"), errors=errors)
-
-    def simulate_profile(self, road, **options):
-        """:func:`~avabsorber.vehicle.transient.simulate_profile` of this loop."""
-        from ..measures.transient import simulate_profile
-
-        return simulate_profile(self, road, **options)
 
     # ------------------------------------------------------------------ names kept for one release
 
@@ -486,8 +432,6 @@ _OLD_ATTRIBUTES = {
 
 def _delayed_covariance(A, B, tracks: RoadTracks, Wm: np.ndarray, errors: str) -> tuple:
     """(X, outcome) exact in the delays over any batch shape (flattened for the per-member solver)."""
-    from ..delay import _flat_delayed_covariance
-
     shape = np.broadcast_shapes(A.shape[:-2], B.shape[:-2], tracks.shape, Wm.shape[:-2])
     size = int(np.prod(shape, dtype=int))
     n, r, q = A.shape[-1], B.shape[-1], Wm.shape[-1]
@@ -621,9 +565,6 @@ def J_of_gain(closed_loop: ClosedLoop, G, W, *, errors: str = "raise") -> np.nda
     the plant's states alone, shape (*S, m, n), acts with zeros on the
     filter's states.  ``errors="nan"`` gives NaN where A - B2 G is not Hurwitz.
     """
-    from ...numerics._checks import _array
-    from .h2 import h2_cost
-
     loop = _loop(closed_loop, "J_of_gain")
     if loop.control not in ("lqr", "shaped") or loop.delayed or loop.lqr is None:
         raise ValueError(f"J_of_gain: a {loop.control} loop{' with delays' if loop.delayed else ''} has no "

@@ -11,6 +11,8 @@ from __future__ import annotations
 import numpy as np
 
 from ...numerics._checks import _array, _at, _broadcast, _output_matrix, _input_matrix, _square
+from ..loop.closed_loop import ClosedLoop
+from ..roads.tracks import RoadTracks, _tracks
 
 __all__ = ["frequency_response", "road_displacement_response"]
 
@@ -131,8 +133,6 @@ def frequency_response(A, B=None, C=None, D=None, *, omega=None, inputs: str = "
 
 def _loop_response(loop, omega, inputs: str) -> np.ndarray:
     """(*S, F, p, q [+ v]) of a closed loop: to its tracks, exact in the delays, and to its sensor noises."""
-    from ..delay import tie_response
-
     if inputs not in ("road", "noise", "all"):
         raise ValueError(f'inputs must be "road", "noise" or "all"; got {inputs!r}')
     parts = []
@@ -154,12 +154,7 @@ def _loop_response(loop, omega, inputs: str) -> np.ndarray:
 
 def _closed_loop(value):
     """``value`` if it is a ClosedLoop (imported only then: design imports this module's users)."""
-    if type(value).__module__.startswith("avabsorber.vehicle"):
-        from ..loop.closed_loop import ClosedLoop
-
-        if isinstance(value, ClosedLoop):
-            return value
-    return None
+    return value if isinstance(value, ClosedLoop) else None
 
 
 def road_displacement_response(H_velocity, omega) -> np.ndarray:
@@ -193,3 +188,69 @@ def road_displacement_response(H_velocity, omega) -> np.ndarray:
     if not np.isfinite(H).all():
         raise ValueError("H_velocity must be finite; it has NaN or inf")
     return 1j * w[:, None, None] * H
+
+
+# --------------------------------------------------------------------------- exact in the delay
+
+
+def _tie_matrix(w: np.ndarray, tracks: RoadTracks) -> np.ndarray:
+    """E(jw) of shape (*S, F, r, q): E[j, k] = e^(-j w tau_j) where column j is on track k."""
+    phase = np.exp(-1j * tracks.delay[..., None, :] * w[:, None])  # (*S, F, r)
+    return phase[..., None] * tracks.combination()
+
+
+def tie_response(H, omega, tracks: RoadTracks) -> np.ndarray:
+    """The response to each track from the response to each column: H_q(jw) = H(jw) E(jw).
+
+    E[j, k] = e^(-j w tau_j) where column j is on track k, 0 elsewhere (the
+    exact delay).
+
+    Parameters
+    ----------
+    H : array_like of complex, shape (*S, F, p, r)
+        Responses to the r disturbance columns (:func:`frequency_response` of
+        A, B1, C).
+    omega : array_like, shape (F,)
+        Its angular frequencies [rad/s].
+    tracks : RoadTracks
+        r columns.
+
+    Returns
+    -------
+    ndarray of complex, shape (*S', F, p, q)
+    """
+    w = _frequencies(omega)
+    if H is None:
+        raise TypeError("H must be a real or complex array of shape (*S, F, p, r); got None")
+    H = np.asarray(H)
+    if H.dtype.kind not in "iufc":
+        raise TypeError(f"H must be a real or complex array; got dtype {H.dtype}")
+    if H.ndim < 3 or H.shape[-3] != w.size:
+        raise ValueError(f"H must have shape (*S, F, p, r) with F = {w.size} frequencies (len(omega)); "
+                         f"got {H.shape}")
+    if not np.isfinite(H).all():
+        raise ValueError("H must be finite; it has NaN or inf")
+    tracks = _tracks(tracks, H.shape[-1])
+    E = _tie_matrix(w, tracks)
+    try:
+        return H @ E
+    except ValueError:
+        raise ValueError(f"batch shapes do not broadcast: H {H.shape[:-3]}, tracks' delay {tracks.shape}") from None
+
+
+def delayed_frequency_response(closed_loop, omega, tracks: RoadTracks | None = None) -> np.ndarray:
+    """Response of a closed loop's outputs to each road track, with the exact delay, (*S', F, p, q).
+
+    H_q(jw) = C (jw I - A)^-1 B1 E(jw) (see :func:`tie_response`).  A
+    :class:`~avabsorber.vehicle.closed_loop.ClosedLoop` brings its tracks;
+    ``tracks`` re-ties the road columns of a loop that has none delayed.
+    """
+    if not isinstance(closed_loop, ClosedLoop):
+        raise TypeError(f"closed_loop must be a ClosedLoop (from design); got {type(closed_loop).__name__}")
+    if tracks is not None:
+        if closed_loop.delayed:
+            raise TypeError("the closed loop has its own delayed tracks; do not pass tracks")
+        tracks = _tracks(tracks, closed_loop.B1.shape[-1])
+    else:
+        tracks = closed_loop.tracks
+    return tie_response(frequency_response(closed_loop.A, closed_loop.B1, closed_loop.C, omega=omega), omega, tracks)

@@ -409,7 +409,7 @@ def simulate_road(closed_loop, W, dt: float, steps: int, realisations: int = 1,
         d = white_noise(noise_W, dt, steps, shape + (realisations, q), rng)
         y, _ = simulate_lti(loop.A, loop.B1, C, d, dt)
         return Simulation(np.arange(steps) * dt, {n: y[..., i] for i, n in enumerate(names)}, d, kept, dt)
-    from ..delay import simulate_delayed_lti
+    from .delayed_simulation import simulate_delayed_lti
     from ..roads.tracks import RoadTracks
 
     B, tracks, full = loop._inputs(W)

@@ -337,7 +337,7 @@ def _loop_track_names(loop) -> tuple:
     """The loop's q road tracks by name: its road columns, or each track by its front contact."""
     if loop.tracks.track == tuple(range(loop.tracks.r)):
         return tuple(loop.road_names)
-    from ..delay import _track_names
+    from ..roads.tracks import _track_names
 
     return _track_names(loop.model, loop.tracks) if loop.tracks.r == len(loop.model.disturbances) else tuple(
         f"track{k + 1}" for k in range(loop.tracks.q))
@@ -352,7 +352,7 @@ def _simulate_delayed(loop, C, d: np.ndarray, dt: float, hold: str, x0) -> np.nd
     shifted piecewise-linear road is then piecewise linear on the same grid);
     another delay is refused rather than approximated.
     """
-    from ..delay import simulate_delayed_lti
+    from .delayed_simulation import simulate_delayed_lti
 
     if x0 is not None:
         raise ValueError("x0: a loop with delayed road contacts starts at rest (the delayed road before t = 0 is "

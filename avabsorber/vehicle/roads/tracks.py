@@ -259,3 +259,13 @@ def independent_tracks(r: int) -> RoadTracks:
 def _trivial(tracks: RoadTracks) -> bool:
     """True when no column is delayed and every column is its own track (the tie is the identity)."""
     return tracks.track == tuple(range(tracks.r)) and not (tracks.delay > 0).any()
+
+
+def _track_names(model, tracks: RoadTracks) -> tuple:
+    """Each track named by the disturbance of its least delayed column (its front contact)."""
+    delay = tracks.delay.reshape(-1, tracks.r).max(axis=0)
+    names = []
+    for k in range(tracks.q):
+        cols = [j for j, t in enumerate(tracks.track) if t == k]
+        names.append(model.disturbances[min(cols, key=lambda j: delay[j])])
+    return tuple(names)

@@ -53,7 +53,7 @@ from ...numerics._checks import _array, _flag, _real_option
 from ...numerics.outcome import BatchMemberWarning, BatchOutcome, _check_errors, _warn
 from ..designs.design import design as _loop_of
 from ..models.model import load_model
-from ..delay import RoadTracks
+from ..roads.tracks import RoadTracks
 from ..loop.h2 import _rms
 from ..roads.road import IntensityMatrix, _count, _given_intensity, _refuse_ambiguous_square
 
@@ -146,7 +146,8 @@ def _delayed(model, mode: _Mode, V, values: dict, W, errors: str) -> tuple:
     is :func:`~avabsorber.vehicle.delay.preview_lqr_design` under the exact
     delay (its Pade states the controller's filter of the front road).
     """
-    from ..delay import _flat_delayed_covariance, model_tracks
+    from ..loop.delayed_covariance import _flat_delayed_covariance
+    from ..roads.tracks import model_tracks
 
     # a single point (the bisection of a failed chunk) as a batch of one: the exact route works on flat batches
     values = {k: np.atleast_1d(v) for k, v in values.items()}
@@ -318,7 +319,7 @@ def _sweep_mode(model, active: bool, control, order, rtol: float, delayed: bool)
                             "whose road contacts lie at several positions (ROAD_POSITIONS)")
         if order is None:
             raise TypeError("sweep: control='preview' needs order= (the Pade order of its road filter, e.g. 4)")
-        from ..delay import _order
+        from ..designs.pade import _order
 
         order = _order(order)
     elif order is not None:
