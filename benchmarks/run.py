@@ -373,22 +373,22 @@ def section_simulate(args) -> None:
     import scipy.signal as ss
     from threadpoolctl import threadpool_limits
 
-    from avabsorber.vehicle import simulate
+    from avabsorber.numerics import recursion
 
     Phi, Gamma = av.discretize(design.A, design.B1, 1e-3)
     D = np.zeros((design.C.shape[0], 1))
     for roads, steps in ((1, 100_000), (4, 100_000), (32, 20_000)):
         d = np.random.default_rng(SEED).standard_normal((steps, roads, 1))
-        threshold = simulate._BLOCKED_BELOW
+        threshold = recursion._BLOCKED_BELOW
         times = {"ours": [], "stepwise": []}
         with threadpool_limits(limits=1):
             for _ in range(5):  # alternating rounds, so a change of load moves both alike
                 for name, setting in (("ours", threshold), ("stepwise", 0)):
-                    simulate._BLOCKED_BELOW = setting
+                    recursion._BLOCKED_BELOW = setting
                     try:
                         times[name].append(best(lambda: av.simulate_lti(design.A, design.B1, design.C, d, 1e-3), 1))
                     finally:
-                        simulate._BLOCKED_BELOW = threshold
+                        recursion._BLOCKED_BELOW = threshold
             dlsim = best(lambda: [ss.dlsim((Phi, Gamma, design.C, D, 1e-3), d[:, r]) for r in range(roads)], repeat=2)
         ours, stepwise = min(times["ours"]), min(times["stepwise"])
         label = f"simulate_lti {roads} road{'s' * (roads > 1)} x {steps} steps"

@@ -443,16 +443,17 @@ CASES = [
 
 def _lti(A=((-1.0,),), B=((1.0,),), C=((1.0,),), d=None, dt=0.1, x0=None):
     """simulate_lti down the blocked recursion, then down the step recursion (both must refuse)."""
+    from avabsorber.numerics import recursion
     from avabsorber.vehicle import simulate as sm
 
     d = np.ones((5, 1, 1)) if d is None else d
-    saved = sm._BLOCKED_BELOW
+    saved = recursion._BLOCKED_BELOW
     try:
         for below in (10**12, 0):  # everything blocked, then everything step by step
-            sm._BLOCKED_BELOW = below
+            recursion._BLOCKED_BELOW = below
             sm.simulate_lti(A, B, C, d, dt, x0)
     finally:
-        sm._BLOCKED_BELOW = saved
+        recursion._BLOCKED_BELOW = saved
 
 
 CASES += [

@@ -16,6 +16,7 @@ from helpers import base_values
 from helpers import catalogue_designs
 from helpers import weights
 from avabsorber.vehicle import simulate as sm
+from avabsorber.numerics import recursion as lti_rec
 
 SEED = 2016
 
@@ -146,15 +147,15 @@ def test_blocked_and_stepwise_recursions_match_scipy_dlsim_across_chunks(R, chun
     (R = 24) the step-by-step one (its first, a middle and its last realisation compared); small chunks
     split the time axis (997 states: several chunks whose lengths are not multiples of the blocks; 50:
     chunks of one step and a block of one)."""
-    monkeypatch.setattr(simulate, "_CHUNK_ELEMENTS", chunk)
+    monkeypatch.setattr(lti_rec, "_CHUNK_ELEMENTS", chunk)
     ran = set()
 
     def spy(name):
-        real = getattr(simulate, name)
+        real = getattr(lti_rec, name)
         return lambda *args: ran.add(name) or real(*args)
 
     for name in ("_steps", "_blocked"):
-        monkeypatch.setattr(simulate, name, spy(name))
+        monkeypatch.setattr(lti_rec, name, spy(name))
     designs = [av.lqr_design("absorber", **paper_absorber(c), **WEIGHTS_ACTIVE) for c in (900.0, 2500.0)]
     A = np.stack([d.A for d in designs])
     B, C = np.stack([d.B1 for d in designs]), np.stack([d.C for d in designs])
@@ -325,7 +326,7 @@ def _reference(A, B, C, d, dt, x0=None):
 @pytest.fixture(params=["blocked", "steps"])
 def recursion(request, monkeypatch):
     """Force one recursion for every size (the choice depends only on the size of the problem)."""
-    monkeypatch.setattr(sm, "_BLOCKED_BELOW", 10**12 if request.param == "blocked" else 0)
+    monkeypatch.setattr(lti_rec, "_BLOCKED_BELOW", 10**12 if request.param == "blocked" else 0)
     return request.param
 
 
@@ -436,7 +437,7 @@ def test_an_unexcited_unstable_mode_is_simulated_down_the_default_recursion():
 
 def test_the_step_recursion_simulates_an_unexcited_unstable_mode(monkeypatch):
     """The same case down the step recursion: what the blocked one should give."""
-    monkeypatch.setattr(sm, "_BLOCKED_BELOW", 0)
+    monkeypatch.setattr(lti_rec, "_BLOCKED_BELOW", 0)
     A, B, C = np.diag([10.0, -1.0]), [[0.0], [1.0]], [[0.0, 1.0]]
     d = np.random.default_rng(1).standard_normal((6000, 1, 1))
     y, _ = sm.simulate_lti(A, B, C, d, 1.0, [0.0, 1.0])

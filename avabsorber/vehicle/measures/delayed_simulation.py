@@ -11,7 +11,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ...numerics._checks import _array, _broadcast, _input_matrix, _output_matrix, _real_option, _square, _transpose
+from ...numerics._checks import _array, _broadcast, _input_matrix, _output_matrix, _real_option, _square
+from ...numerics.recursion import lti_recursion
 from ..roads.tracks import RoadTracks, _tracks
 
 __all__ = ["simulate_delayed_lti"]
@@ -104,22 +105,5 @@ def simulate_delayed_lti(A, B, C, d, tracks: RoadTracks, dt: float) -> np.ndarra
             taken = np.take_along_axis(d[..., track], np.maximum(idx, 0)[..., None], axis=0)
             u[..., col] = np.where((idx >= 0)[..., None], taken, 0.0)
     G = np.stack([Ge, Gl], axis=-1).reshape(shape + (n, 2 * r))
-    return _recurse(Phi, G, C, u)
-
-
-def _recurse(Phi: np.ndarray, G: np.ndarray, C: np.ndarray, u: np.ndarray) -> np.ndarray:
-    """y[k] = C x[k], x[k+1] = Phi x[k] + G u[k], x[0] = 0; u (T, *S, R, c) -> y (*S, R, T, p)."""
-    T, shape, R, n = u.shape[0], Phi.shape[:-2], u.shape[-2], Phi.shape[-1]
-    PhiT, CT = np.ascontiguousarray(_transpose(Phi)), np.ascontiguousarray(_transpose(C))
-    drive = u @ np.ascontiguousarray(_transpose(G))  # (T, *S, R, n): batch (T, *S) against (*S)
-    x = np.zeros(shape + (R, n))
-    xs = np.empty((T,) + shape + (R, n))
-    with np.errstate(over="ignore", invalid="ignore"):  # overflow is refused by name below
-        for i in range(T):
-            xs[i] = x
-            x = x @ PhiT + drive[i]
-    y = xs @ CT
-    if not np.isfinite(y).all():
-        raise ValueError("the simulation overflowed: the states grow beyond floating-point range "
-                         "(A has unstable modes); simulate fewer steps or a stable system")
+    y, _ = lti_recursion(Phi, G, C, u)
     return np.moveaxis(y, 0, -2)

@@ -50,8 +50,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ...numerics._checks import _array, _at, _broadcast, _output_matrix, _flag, _input_matrix, _real_option, _square
-from ...numerics.outcome import BatchMemberWarning, BatchOutcome, _check_errors, _warn
-from ..loop.h2 import h2_cost, output_rms
+from ...numerics.outcome import BatchMemberWarning, _check_errors, _warn
 
 __all__ = [
     "Weighting", "WEIGHTINGS", "get_weighting", "weighting_response", "weighting_filter",

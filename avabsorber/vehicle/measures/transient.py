@@ -48,8 +48,9 @@ from typing import Callable
 
 import numpy as np
 
-from ...numerics._checks import _array, _at, _real_option, _transpose
+from ...numerics._checks import _array, _at, _real_option
 from ...numerics.discretize import discretize, foh_discretize
+from ...numerics.recursion import lti_recursion
 from .limits import G as GRAVITY  # the one gravity of the library
 from ..roads.profiles import RoadInput
 from .simulate import CoarseStepWarning
@@ -424,38 +425,21 @@ def simulate_samples(A, B, C, d, dt: float, *, hold: str = "foh", x0=None) -> np
 
 
 def _simulate(A, B, C, d, dt: float, hold: str, x: np.ndarray) -> np.ndarray:
-    # d (T, c) shared by every member, or (T, *S, c) a member's own
-    rule = "...ij,tj->t...i" if d.ndim == 2 else "...ij,t...j->t...i"
+    """y (*S, p, T) of the held samples d (T, c) shared by every member, or (T, *S, c) a member's own."""
     if hold == "zoh":
-        Phi, G1 = discretize(A, B, dt)
-        drive = np.einsum(rule, G1, d)
-    else:
+        Phi, G = discretize(A, B, dt)
+        u = d[:-1]
+    else:  # x[k+1] = Phi x[k] + (G1 - G2) d[k] + G2 d[k+1]: one input of the two samples
         Phi, G1, G2 = foh_discretize(A, B, dt)
-        drive = np.einsum(rule, G1 - G2, d[:-1]) + np.einsum(rule, G2, d[1:])
-    shape = np.broadcast_shapes(Phi.shape[:-2], x.shape[:-1], C.shape[:-2])
-    Phi = np.broadcast_to(Phi, shape + Phi.shape[-2:])
-    drive = np.broadcast_to(drive, drive.shape[:1] + shape + drive.shape[-1:])
-    return _run(Phi, drive, np.broadcast_to(C, shape + C.shape[-2:]), np.broadcast_to(x, shape + x.shape[-1:]),
-                d.shape[0])
-
-
-def _run(Phi: np.ndarray, drive: np.ndarray, C: np.ndarray, x: np.ndarray, T: int) -> np.ndarray:
-    """y[..., :, k] = C x[k] for x[k+1] = Phi x[k] + drive[k]; shape (*S, p, T)."""
-    PhiT = np.ascontiguousarray(_transpose(Phi))
-    x = x[..., None, :]  # rows, so that each step is one stacked matmul
-    drive = drive[..., None, :]
-    xs = np.empty((T,) + x.shape)
-    with np.errstate(over="ignore", invalid="ignore"):  # overflow is refused by name below
-        for k in range(T):
-            xs[k] = x
-            if k < T - 1:
-                x = x @ PhiT + drive[k]
-    y = np.einsum("...pi,t...i->...pt", C, xs[..., 0, :])
-    if not np.isfinite(y).all():
-        bad = ~np.isfinite(y).reshape(y.shape[:-2] + (-1,)).all(axis=-1)
-        raise ValueError(f"the simulation overflowed{_at(bad)}: the states grow beyond floating-point range "
-                         "(the closed loop has unstable modes)")
-    return y
+        G, u = np.concatenate([G1 - G2, G2], axis=-1), np.concatenate([d[:-1], d[1:]], axis=-1)
+    shape = np.broadcast_shapes(Phi.shape[:-2], G.shape[:-2], x.shape[:-1], C.shape[:-2],
+                                d.shape[1:-1] if d.ndim > 2 else ())
+    wide = lambda M: np.broadcast_to(M, shape + M.shape[-2:])
+    # one realisation a member (R = 1); the T - 1 steps between the samples, then the last state's output
+    u = (u.reshape(u.shape[:1] + (1,) * len(shape) + u.shape[-1:]) if d.ndim == 2 else u)[..., None, :]
+    y, x_end = lti_recursion(wide(Phi), wide(G), wide(C), u, np.broadcast_to(x, shape + x.shape[-1:])[..., None, :])
+    y = np.concatenate([y, (x_end @ np.swapaxes(wide(C), -1, -2))[None]], axis=0)  # (T, *S, 1, p)
+    return np.moveaxis(y[..., 0, :], 0, -1)
 
 
 def _initial(x0, shape: tuple) -> np.ndarray:
