@@ -1,4 +1,13 @@
-"""Units-free coordinates for a Riccati problem: diagonal scalings by powers of two.
+"""Units-free coordinates: the one home of the runtime's diagonal scalings.
+
+- :func:`_osborne`: a balancing similarity D^-1 A D (powers of two), for the
+  Lyapunov solver and for naming the states of a mode (Kalman);
+- :func:`_equilibrate`: a two-sided equilibration D1 A D2 (Ruiz), for a rank
+  verdict free of the units of states and time (static equilibrium);
+- the Riccati problem's scalings below (:func:`_input_scaling`,
+  :func:`_state_scaling`, :func:`_scale`, :func:`_unscale_P`).
+
+For the Riccati problem:
 
 A user may give states, inputs and the cost in any units: x -> T x, u -> S u
 and J -> c J with diagonal T and S change A, B, Q, R, N (and P -> T^-T P T^-1 / ...)
@@ -120,3 +129,17 @@ def _osborne(A: np.ndarray, sweeps: int = 12) -> np.ndarray:
             if not moved:
                 break
     return np.ldexp(1.0, logs.T)
+
+
+def _equilibrate(A: np.ndarray, sweeps: int = 8) -> np.ndarray:
+    """D1 A D2 with diagonal D1, D2 taking every row and column towards unit max |entry| (Ruiz).
+
+    Not a similarity: its condition number is that of A with the units of
+    the states and of time removed, so a rank verdict taken on it does not
+    depend on them.
+    """
+    S = A.copy()
+    for _ in range(sweeps):
+        S = S / np.sqrt(np.maximum(np.abs(S).max(axis=-1, keepdims=True), np.finfo(float).tiny))
+        S = S / np.sqrt(np.maximum(np.abs(S).max(axis=-2, keepdims=True), np.finfo(float).tiny))
+    return S

@@ -124,6 +124,32 @@ def _real_option(name: str, value: object, *, positive: bool = True) -> float:
     return value
 
 
+def _positive(name: str, value: object) -> np.ndarray:
+    """``value`` as a finite positive array (any shape): a speed, a mass, a delay."""
+    a = _array(name, value, 0)  # refuses None, bool, str, complex, NaN and inf by name
+    if (a <= 0).any():
+        raise ValueError(f"{name} must be finite and positive; got {value!r}" if a.ndim == 0 else
+                         f"{name} must be finite and positive; got {a.min():g} (its smallest)")
+    return a
+
+
+def _nonnegative(name: str, value: object) -> np.ndarray:
+    """``value`` as a finite nonnegative array (any shape): a damping, a weight."""
+    a = _array(name, value, 0)
+    if (a < 0).any():
+        raise ValueError(f"{name} must be finite and nonnegative; got {value!r}" if a.ndim == 0 else
+                         f"{name} must be finite and nonnegative; got {a.min():g} (its smallest)")
+    return a
+
+
+def _count(name: str, value: object, minimum: int = 1) -> int:
+    """``value`` as an int >= minimum (a Python or numpy integer, never a bool)."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)) or value < minimum:
+        word = "positive" if minimum == 1 else f">= {minimum}"
+        raise ValueError(f"{name} must be a {word} integer; got {value!r}")
+    return int(value)
+
+
 def _flag(name: str, value: object) -> bool:
     """A boolean option; refuses strings such as 'no' that would be truthy."""
     if not isinstance(value, (bool, np.bool_)):

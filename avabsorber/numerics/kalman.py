@@ -43,6 +43,7 @@ from functools import cached_property
 
 import numpy as np
 
+from ._balance import _osborne
 from ._checks import _array, _batch, _broadcast, _input_matrix, _nonfinite, _real_option, _square, _transpose
 from .care import RiccatiError, solve_care
 from .intensity import _read_intensity
@@ -122,14 +123,6 @@ def _describe_states(weights: np.ndarray, names) -> str:
     return ", ".join(label(j) for j in idx)
 
 
-def _balanced(A: np.ndarray) -> np.ndarray:
-    """The diagonal t of a balancing similarity, A_b = diag(t)^-1 A diag(t) (powers of two)."""
-    from scipy.linalg import matrix_balance
-
-    _, (t, _) = matrix_balance(A, permute=False, separate=True)
-    return t
-
-
 def _unseen_modes_one(A: np.ndarray, C: np.ndarray) -> list:
     """(eigenvalue, share of every state) of the critical modes of one member that C does not see."""
     n = A.shape[-1]
@@ -138,7 +131,7 @@ def _unseen_modes_one(A: np.ndarray, C: np.ndarray) -> list:
     critical = (lam.real >= -_CRITICAL * np.abs(lam)) | (np.abs(lam) <= 1e3 * np.finfo(float).eps * size)
     if not critical.any():
         return []
-    t = _balanced(A)
+    t = _osborne(A[None])[0]  # A_b = diag(t)^-1 A diag(t), powers of two
     Ab = A / t[:, None] * t[None, :]
     Cb = C * t[None, :]
     norms = np.sqrt((Cb**2).sum(axis=-1))

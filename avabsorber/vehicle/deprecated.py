@@ -16,12 +16,13 @@ from typing import Mapping
 
 import numpy as np
 
+from ..numerics._checks import _positive
 from .designs.design import design
 from .designs.pade import _order
 from .loop.closed_loop import ClosedLoop, DeprecatedNameWarning, _deprecated
 from .loop.h2 import _widen
 from .measures.simulate import simulate_road
-from .roads.tracks import RoadTracks, _positive, _tracks, wheelbase
+from .roads.tracks import RoadTracks, _tracks, wheelbase
 
 __all__ = ["DeprecatedNameWarning", "lqg_design", "frequency_shaped_lqr", "wheelbase_design", "preview_lqr_design",
            "delayed_closed_loop", "simulate_delayed_road"]

@@ -15,10 +15,9 @@ from functools import lru_cache
 
 import numpy as np
 
-from ...numerics._checks import _array, _at, _broadcast, _input_matrix, _square
+from ...numerics._checks import _array, _at, _broadcast, _count, _input_matrix, _positive, _square
 from ..measures.frequency import _frequencies
-from ..roads.road import _count
-from ..roads.tracks import RoadTracks, _positive, _tracks
+from ..roads.tracks import RoadTracks, _tracks
 
 __all__ = ["MAX_ORDER", "pade", "pade_error", "pade_augment"]
 

@@ -15,12 +15,13 @@ import numpy as np
 
 import warnings
 
+from ...numerics._checks import _positive
 from ...numerics.outcome import BatchMemberWarning, BatchOutcome
 from ...numerics.riccati import lqr
 from ..loop.closed_loop import CONTROLS, ClosedLoop, Controller
 from ..loop.h2 import _widen
 from ..models.plant import Plant
-from ..roads.tracks import RoadTracks, _positive, _tracks, independent_tracks, model_tracks
+from ..roads.tracks import RoadTracks, _tracks, independent_tracks, model_tracks
 
 __all__: list = []
 

@@ -16,23 +16,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ...numerics._checks import _array
+from ...numerics._checks import _array, _nonnegative, _positive
 
 __all__ = ["c_opt", "den_hartog", "damping_ratio", "damping_from_ratio", "absorber_mass"]
-
-
-def _positive(name: str, value) -> np.ndarray:
-    a = _array(name, value, 0)  # refuses None, bool, str, complex, NaN and inf by name
-    if np.any(a <= 0):
-        raise ValueError(f"{name} must be finite and positive; got {value!r}")
-    return a
-
-
-def _nonnegative(name: str, value) -> np.ndarray:
-    a = _array(name, value, 0)
-    if np.any(a < 0):
-        raise ValueError(f"{name} must be finite and nonnegative; got {value!r}")
-    return a
 
 
 def _together(**arrays) -> None:

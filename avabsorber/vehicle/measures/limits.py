@@ -72,6 +72,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ...numerics._balance import _equilibrate
 from ...numerics._checks import _array, _at, _real_option
 
 __all__ = [
@@ -114,19 +115,6 @@ class StaticEquilibrium:
     g: float
 
 
-def _scaled(A: np.ndarray, sweeps: int = 8) -> np.ndarray:
-    """D1 A D2 with diagonal D1, D2 taking every row and column towards unit max |entry| (Ruiz).
-
-    Its condition number is that of A with the units of the states and of
-    time removed, so the rank verdict does not depend on them.
-    """
-    S = A.copy()
-    for _ in range(sweeps):
-        S = S / np.sqrt(np.maximum(np.abs(S).max(axis=-1, keepdims=True), np.finfo(float).tiny))
-        S = S / np.sqrt(np.maximum(np.abs(S).max(axis=-2, keepdims=True), np.finfo(float).tiny))
-    return S
-
-
 def _road_rates(model, A: np.ndarray, B1: np.ndarray) -> np.ndarray:
     """r of eq. (1): 1 on each road-elevation state (the last ones of a shaped road), else 0."""
     n, k = A.shape[-1], B1.shape[-1]
@@ -159,7 +147,7 @@ def _translation(model, A: np.ndarray, B1: np.ndarray) -> np.ndarray:
 
 
 def _check_held(model, A: np.ndarray) -> None:
-    cond = np.linalg.cond(_scaled(A))
+    cond = np.linalg.cond(_equilibrate(A))  # units of the states and of time removed
     bad = ~(cond < _COND_LIMIT)
     if bad.any():
         raise ValueError(f"{model.name}: no static equilibrium{_at(bad)}: a body is not held by springs "

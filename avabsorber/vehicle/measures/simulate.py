@@ -20,12 +20,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ...numerics._checks import _array, _at, _broadcast, _output_matrix, _real_option, _square, _transpose
+from ...numerics._checks import _array, _at, _broadcast, _count, _output_matrix, _real_option, _square, _transpose
 from ...numerics.discretize import discretize
 from ...numerics.recursion import lti_recursion
 from ...numerics.lyapunov import NotStableError, solve_discrete_lyapunov, state_covariance
 from ...numerics.outcome import BatchMemberWarning
-from ..roads.road import IntensityMatrix, _count, _intensity, white_noise
+from ..roads.road import IntensityMatrix, _intensity, white_noise
 
 __all__ = ["simulate_lti", "Simulation", "simulate_road", "actuator_power", "CoarseStepWarning",
            "WARN_ERROR", "MAX_ERROR", "WARN_STEP", "MAX_STEP"]

@@ -21,7 +21,7 @@ import math
 
 import numpy as np
 
-from ...numerics._checks import _array, _real_option
+from ...numerics._checks import _array, _count, _real_option
 # the one rule for reading an intensity lives in numerics; re-exported here, where the vehicle layer's users look
 from ...numerics.intensity import (IntensityMatrix, _covariance_defects, _intensity, _refuse_ambiguous_square,
                                   intensity_matrix)
@@ -172,14 +172,6 @@ def _not_covariance(X: np.ndarray, tolerance: float) -> np.ndarray:
     """Mask over the batch: True where a finite X is not symmetric positive semidefinite."""
     asymmetric, indefinite = _covariance_defects(X, tolerance)
     return asymmetric | indefinite
-
-
-def _count(name: str, value, minimum: int = 1) -> int:
-    """``value`` as an int >= minimum (a Python or numpy integer, never a bool)."""
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)) or value < minimum:
-        word = "positive" if minimum == 1 else f">= {minimum}"
-        raise ValueError(f"{name} must be a {word} integer; got {value!r}")
-    return int(value)
 
 
 def _factor(M: np.ndarray) -> np.ndarray:

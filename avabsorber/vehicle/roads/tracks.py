@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ...numerics._checks import _array, _at
+from ...numerics._checks import _array, _at, _positive
 from ..models.model import load_model
 from .road import IntensityMatrix
 
@@ -201,13 +201,6 @@ def model_tracks(model, V, track=None, **values) -> RoadTracks:
             raise ValueError(f"{model.name}: the contacts at the positions {positions} are not the same number "
                              "at each position; give track= (the track of each contact)")
     return RoadTracks(track, delay)
-
-
-def _positive(name: str, value) -> np.ndarray:
-    a = _array(name, value, 0)
-    if (a <= 0).any():
-        raise ValueError(f"{name} must be finite and positive; got {a.min():g}")
-    return a
 
 
 def left_right_intensity(W, correlation=0.0) -> IntensityMatrix:
