@@ -245,3 +245,11 @@ def test_the_circle_check_finds_a_circle_through_function_local_imports():
     # function-local imports count, resolved like module-level ones
     source = "import numpy\n\n\ndef f():\n    from .b import g\n    from .. import top\n    return g\n"
     assert _imports_in(source, "p.q") == [(1, "numpy"), (5, "p.q.b.g"), (6, "p.top")]
+
+
+def test_the_members_warnings_are_held_back_in_one_place():
+    """Suppressing the members' BatchMemberWarning so that the caller warns once is written once
+    (``numerics.outcome._quiet_members``); every other module uses it."""
+    idiom = 'simplefilter("ignore", BatchMemberWarning)'
+    holders = [str(p.relative_to(ROOT)) for p in SOURCES if idiom in p.read_text(encoding="utf-8")]
+    assert holders == ["avabsorber/numerics/outcome.py"], holders

@@ -47,7 +47,7 @@ from ._balance import _osborne
 from ._checks import _array, _batch, _broadcast, _input_matrix, _nonfinite, _real_option, _square, _transpose
 from .care import RiccatiError, solve_care
 from .intensity import _read_intensity
-from .outcome import BatchMemberWarning, BatchOutcome, _check_errors, _Verdicts
+from .outcome import BatchOutcome, _Verdicts, _check_errors, _quiet_members
 
 __all__ = ["KalmanResult", "NotDetectableError", "lqe", "undetectable_modes"]
 
@@ -267,7 +267,6 @@ _DUAL = ("the filter Riccati equation A P + P A^T - (P C^T + G S) V^-1 (C P + S^
 
 def _solve(flat: dict, verdicts: _Verdicts, rtol: float) -> tuple:
     """P and the residual of the members left (NaN elsewhere); failures of the dual CARE recorded."""
-    import warnings
 
     A, G, C, W, V, S = (flat[k] for k in "AGCWVS")
     b, n = A.shape[0], A.shape[-1]
@@ -278,8 +277,7 @@ def _solve(flat: dict, verdicts: _Verdicts, rtol: float) -> tuple:
         return P, res
     Gt = _transpose(G[todo])
     Q = G[todo] @ ((W[todo] + _transpose(W[todo])) / 2) @ Gt
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", BatchMemberWarning)
+    with _quiet_members():
         Pt, rt, outcome = solve_care(_transpose(A[todo]), _transpose(C[todo]), (Q + _transpose(Q)) / 2,
                                      (V[todo] + _transpose(V[todo])) / 2, G[todo] @ S[todo], rtol=rtol,
                                      errors="nan", return_residual=True, return_outcome=True)

@@ -10,6 +10,8 @@ still returns the rest.
 
 from __future__ import annotations
 
+from contextlib import contextmanager
+
 import warnings
 from dataclasses import dataclass, field
 
@@ -66,6 +68,19 @@ class BatchOutcome:
         """Failures of either (same batch shape); the first reason given wins."""
         failed = np.asarray(self.failed) | np.asarray(other.failed)
         return BatchOutcome(failed, {**other.reasons, **self.reasons})
+
+
+@contextmanager
+def _quiet_members():
+    """Hold back the members' :class:`BatchMemberWarning` inside: the caller warns once, for the whole batch.
+
+    The inner solves run with ``errors="nan"``; their outcomes are merged and
+    reported by one :func:`_warn` (or raised) by the caller, so a failed member
+    is named once, where the user called, not by every solve beneath.
+    """
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", BatchMemberWarning)
+        yield
 
 
 def _check_errors(errors: object) -> str:

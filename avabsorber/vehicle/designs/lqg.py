@@ -31,7 +31,6 @@ with P_c, P_f the LQR and filter Riccati solutions.
 
 from __future__ import annotations
 
-import warnings
 from typing import Mapping
 
 import numpy as np
@@ -39,7 +38,7 @@ import numpy as np
 from ...numerics._checks import _array, _at, _flag, _real_option
 from ...numerics.kalman import KalmanResult, NotDetectableError, lqe
 from ...numerics.lyapunov import state_covariance
-from ...numerics.outcome import BatchMemberWarning, BatchOutcome
+from ...numerics.outcome import BatchOutcome, _quiet_members
 from ..loop.h2 import _widen
 from ...numerics.riccati import LQRResult
 from ..loop.closed_loop import ClosedLoop, Controller
@@ -165,8 +164,7 @@ def _lqg(p: Plant, sensors, W, tracks: RoadTracks, order, errors: str, rtol: flo
                                          np.zeros(shape + (na - n, M.shape[-1]))], axis=-2)
     pad_cols = lambda M: np.concatenate([np.broadcast_to(M, shape + M.shape[-2:]),
                                          np.zeros(shape + (M.shape[-2], na - n))], axis=-1)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", BatchMemberWarning)
+    with _quiet_members():
         gain = lqr(Aa, pad_rows(B2), pad_cols(pad_rows(Q)), np.broadcast_to(R, shape + R.shape[-2:]), pad_rows(N),
                    rtol=rtol, errors=errors)
         kalman = lqe(Aa, Ba, pad_cols(C_m), IntensityMatrix(Wm), IntensityMatrix(V), rtol=rtol, errors=errors,

@@ -13,10 +13,9 @@ from typing import Mapping
 
 import numpy as np
 
-import warnings
 
 from ...numerics._checks import _positive
-from ...numerics.outcome import BatchMemberWarning, BatchOutcome
+from ...numerics.outcome import BatchOutcome, _quiet_members
 from ...numerics.riccati import lqr
 from ..loop.closed_loop import CONTROLS, ClosedLoop, Controller
 from ..loop.h2 import _widen
@@ -41,8 +40,7 @@ def _lqr(A, B2, Q, N, R, errors: str, rtol: float):
     if errors == "raise":
         result = lqr(A, B2, Q, R, N, rtol=rtol)
     else:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", BatchMemberWarning)
+        with _quiet_members():
             result = lqr(A, B2, Q, R, N, rtol=rtol, errors="nan")
     outcome = getattr(result, "outcome", None) or BatchOutcome.none(result.G.shape[:-2])
     return result, outcome

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ...numerics._checks import _array, _nonnegative, _positive
+from ...numerics._checks import _nonnegative, _positive
 
 __all__ = ["c_opt", "den_hartog", "damping_ratio", "damping_from_ratio", "absorber_mass"]
 

@@ -33,13 +33,12 @@ out negative.  Both are judged on the correlation matrix D^-1 X D^-1
 
 from __future__ import annotations
 
-import warnings
 
 import numpy as np
 
 from ...numerics._checks import _array, _at, _broadcast, _flag, _input_matrix, _nonfinite, _square, _transpose
 from ...numerics.lyapunov import state_covariance
-from ...numerics.outcome import BatchMemberWarning, BatchOutcome, _check_errors, _warn
+from ...numerics.outcome import BatchOutcome, _check_errors, _quiet_members, _warn
 from ..roads.road import IntensityMatrix, _intensity, _not_covariance as _not_psd, _refuse_ambiguous_square
 
 __all__ = ["output_covariance", "output_rms", "h2_cost"]
@@ -101,8 +100,7 @@ def _covariance(A, B1, W, errors: str) -> tuple:
     X = np.full((bad.size, n, n), np.nan)
     outcome = _failed(bad, "A or B1 holds NaN (its design failed)")
     if keep.size:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", BatchMemberWarning)
+        with _quiet_members():
             X[keep], sub = state_covariance(flat["A"][keep], flat["B1"][keep], IntensityMatrix(flat["W"][keep]),
                                             errors="nan", return_outcome=True)
         outcome = outcome.merge(_scatter(sub, keep, shape))

@@ -44,13 +44,12 @@ minimises what ISO 2631 measures.
 from __future__ import annotations
 
 import math
-import warnings
 from dataclasses import dataclass
 
 import numpy as np
 
 from ...numerics._checks import _array, _at, _broadcast, _output_matrix, _flag, _input_matrix, _real_option, _square
-from ...numerics.outcome import BatchMemberWarning, _check_errors, _warn
+from ...numerics.outcome import _check_errors, _quiet_members, _warn
 
 __all__ = [
     "Weighting", "WEIGHTINGS", "get_weighting", "weighting_response", "weighting_filter",
@@ -385,8 +384,7 @@ def weighted_rms(closed_loop, W, output: str | None = None, weighting=None, *,
     if errors == "raise" and not cl.outcome.ok:
         raise ValueError(f"weighted_rms: the design failed{_at(cl.outcome.failed)}; pass errors='nan' for NaN there")
     ws = weight_output(cl, output, weighting)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", BatchMemberWarning)
+    with _quiet_members():
         values, outcome = rms(ws, W, errors=errors, return_outcome=True)
     if errors == "nan":
         _warn("weighted_rms", outcome)

@@ -24,7 +24,7 @@ from ...numerics._checks import _array, _at, _broadcast, _count, _output_matrix,
 from ...numerics.discretize import discretize
 from ...numerics.recursion import lti_recursion
 from ...numerics.lyapunov import NotStableError, solve_discrete_lyapunov, state_covariance
-from ...numerics.outcome import BatchMemberWarning
+from ...numerics.outcome import _quiet_members
 from ..roads.road import IntensityMatrix, _intensity, white_noise
 
 __all__ = ["simulate_lti", "Simulation", "simulate_road", "actuator_power", "CoarseStepWarning",
@@ -166,8 +166,7 @@ def _variance_error(A, B1, C, Wm, dt: float, judged: np.ndarray) -> tuple:
     measured = np.zeros(size, dtype=bool)
     if not todo.size:
         return error, row, measured
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", BatchMemberWarning)
+    with _quiet_members():
         Xc, outcome = state_covariance(A[todo], B1[todo], IntensityMatrix(Wm[todo]), errors="nan",
                                        return_outcome=True)
     todo, Xc = todo[~outcome.failed], Xc[~outcome.failed]

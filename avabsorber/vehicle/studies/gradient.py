@@ -79,7 +79,6 @@ for LQR and LQG, the gain K.  Results are (value, gradient) pairs
 
 from __future__ import annotations
 
-import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import NamedTuple
@@ -88,7 +87,7 @@ import numpy as np
 
 from ...numerics._checks import _array, _at, _broadcast, _output_matrix
 from ...numerics.lyapunov import solve_lyapunov
-from ...numerics.outcome import BatchMemberWarning, BatchOutcome, _check_errors, _warn
+from ...numerics.outcome import BatchOutcome, _check_errors, _quiet_members, _warn
 from ..designs.design import design as _loop_of
 from ..loop.h2 import _covariance, _weights, _widen
 from ..models.model import Model, load_model
@@ -182,8 +181,7 @@ def _pair(dM: np.ndarray, X: np.ndarray) -> np.ndarray:
 
 
 def _quiet(solve, *args, **kwargs):
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", BatchMemberWarning)
+    with _quiet_members():
         return solve(*args, **kwargs)
 
 

@@ -51,14 +51,13 @@ from __future__ import annotations
 
 import math
 import numbers
-import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from ...numerics._checks import _MEMORY_BUDGET
-from ...numerics.outcome import BatchMemberWarning
+from ...numerics.outcome import _quiet_members
 from .gradient import J_gradient, h2_cost_gradient, variance_gradient
 from ..models.model import Model, load_model
 from ..roads.road import intensity_matrix
@@ -443,8 +442,7 @@ def _objective_gradient(problem: _Problem, theta: np.ndarray) -> tuple:
     """F and its gradient dF/dtheta at each row of ``theta`` (K, V), NaN where the design fails;
     one batched call."""
     values = _values(problem, theta)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", BatchMemberWarning)
+    with _quiet_members():
         F, dF = (_force_gradient if _through_actuators(problem) else _road_gradient)(problem, values)
     return np.broadcast_to(F, theta.shape[:1]), np.broadcast_to(dF, theta.shape)
 

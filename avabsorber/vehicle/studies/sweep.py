@@ -43,14 +43,13 @@ from __future__ import annotations
 
 import sys
 import time
-import warnings
 from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
 
 from ...numerics._checks import _array, _flag, _real_option
-from ...numerics.outcome import BatchMemberWarning, BatchOutcome, _check_errors, _warn
+from ...numerics.outcome import BatchOutcome, _check_errors, _quiet_members, _warn
 from ..designs.design import design as _loop_of
 from ..models.model import load_model
 from ..roads.tracks import RoadTracks
@@ -121,8 +120,7 @@ def _evaluate(model_ref, mode: _Mode, names: tuple, columns: list, W, errors: st
     model = load_model(model_ref)
     values = dict(zip(names, columns))
     V = values.pop("V", None)  # the speed: for the delay only (W already holds a road's intensity)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", BatchMemberWarning)
+    with _quiet_members():
         if mode.delayed:
             C, w, X, outcome = _delayed(model, mode, V, values, W, errors)
             Y = C @ X @ np.swapaxes(C, -1, -2)
