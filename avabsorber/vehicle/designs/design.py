@@ -1,4 +1,4 @@
-"""Designs of a model, one entry point: :func:`design` returns a :class:`~.closed_loop.ClosedLoop`.
+"""Designs of a model, one entry point: :func:`design` returns a :class:`~avabsorber.vehicle.loop.closed_loop.ClosedLoop`.
 
 ``control`` chooses the controller, with one vocabulary across the library
 (design, sweep, optimise, gradients, Pareto fronts and the command line):
