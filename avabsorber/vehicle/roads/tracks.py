@@ -16,8 +16,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..numerics._checks import _array, _at
-from .model import load_model
+from ...numerics._checks import _array, _at, _positive
+from ..models.model import load_model
 from .road import IntensityMatrix
 
 __all__ = ["RoadTracks", "road_tracks", "wheelbase", "model_tracks", "left_right_intensity", "independent_tracks"]
@@ -211,13 +211,6 @@ def model_tracks(model, V, track=None, **values) -> RoadTracks:
     return RoadTracks(track, delay)
 
 
-def _positive(name: str, value) -> np.ndarray:
-    a = _array(name, value, 0)
-    if (a <= 0).any():
-        raise ValueError(f"{name} must be finite and positive; got {a.min():g}")
-    return a
-
-
 def left_right_intensity(W, correlation=0.0) -> IntensityMatrix:
     """Intensity of a left and a right track: W [[1, rho], [rho, 1]].
 
@@ -267,3 +260,13 @@ def independent_tracks(r: int) -> RoadTracks:
 def _trivial(tracks: RoadTracks) -> bool:
     """True when no column is delayed and every column is its own track (the tie is the identity)."""
     return tracks.track == tuple(range(tracks.r)) and not (tracks.delay > 0).any()
+
+
+def _track_names(model, tracks: RoadTracks) -> tuple:
+    """Each track named by the disturbance of its least delayed column (its front contact)."""
+    delay = tracks.delay.reshape(-1, tracks.r).max(axis=0)
+    names = []
+    for k in range(tracks.q):
+        cols = [j for j, t in enumerate(tracks.track) if t == k]
+        names.append(model.disturbances[min(cols, key=lambda j: delay[j])])
+    return tuple(names)

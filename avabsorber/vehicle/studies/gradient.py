@@ -79,22 +79,21 @@ for LQR and LQG, the gain K.  Results are (value, gradient) pairs
 
 from __future__ import annotations
 
-import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
 
-from ..numerics._checks import _array, _at, _broadcast, _output_matrix
-from ..numerics.lyapunov import solve_lyapunov
-from ..numerics.outcome import BatchMemberWarning, BatchOutcome, _check_errors, _warn
-from .closed_loop import CONTROLS, _deprecated
-from .design import design as _loop_of
-from .h2 import _covariance, _weights, _widen
-from .model import Model, load_model
-from .road import IntensityMatrix, _intensity
-from .tracks import RoadTracks, _trivial
+from ...numerics._checks import _array, _at, _broadcast, _output_matrix
+from ...numerics.lyapunov import solve_lyapunov
+from ...numerics.outcome import BatchOutcome, _check_errors, _quiet_members, _warn
+from ..designs.design import design as _loop_of
+from ..loop.h2 import _covariance, _weights, _widen
+from ..models.model import Model, load_model
+from ..roads.road import IntensityMatrix, _intensity
+from ..loop.closed_loop import CONTROLS, _deprecated
+from ..roads.tracks import RoadTracks, _trivial
 
 __all__ = ["DESIGNS", "Gradient", "J_gradient", "h2_cost_gradient", "variance_gradient", "weighted_variance_gradient"]
 
@@ -207,8 +206,7 @@ def _pair(dM: np.ndarray, X: np.ndarray) -> np.ndarray:
 
 
 def _quiet(solve, *args, **kwargs):
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", BatchMemberWarning)
+    with _quiet_members():
         return solve(*args, **kwargs)
 
 
@@ -1004,7 +1002,7 @@ def weighted_variance_gradient(model, wrt=None, *, W, output: str = "sprung_acce
     Gradient
         ``value`` a_w^2 of shape S, ``gradient`` of shape (*S, P).
     """
-    from .iso2631 import _acceleration_row, get_weighting, weighting_filter
+    from ..measures.iso2631 import _acceleration_row, get_weighting, weighting_filter
 
     where = "weighted_variance_gradient"
     route = dict(tracks=tracks, speed=speed, weighting=weighting, output=output)

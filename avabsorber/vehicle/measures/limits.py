@@ -72,7 +72,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..numerics._checks import _array, _at, _real_option
+from ...numerics._balance import _equilibrate
+from ...numerics._checks import _array, _at, _real_option
 
 __all__ = [
     "G", "StaticEquilibrium", "static_equilibrium", "tyre_outputs", "TyreLoad", "tyre_load",
@@ -114,19 +115,6 @@ class StaticEquilibrium:
     g: float
 
 
-def _scaled(A: np.ndarray, sweeps: int = 8) -> np.ndarray:
-    """D1 A D2 with diagonal D1, D2 taking every row and column towards unit max |entry| (Ruiz).
-
-    Its condition number is that of A with the units of the states and of
-    time removed, so the rank verdict does not depend on them.
-    """
-    S = A.copy()
-    for _ in range(sweeps):
-        S = S / np.sqrt(np.maximum(np.abs(S).max(axis=-1, keepdims=True), np.finfo(float).tiny))
-        S = S / np.sqrt(np.maximum(np.abs(S).max(axis=-2, keepdims=True), np.finfo(float).tiny))
-    return S
-
-
 def _road_rates(model, A: np.ndarray, B1: np.ndarray) -> np.ndarray:
     """r of eq. (1): 1 on each road-elevation state (the last ones of a shaped road), else 0."""
     n, k = A.shape[-1], B1.shape[-1]
@@ -159,7 +147,7 @@ def _translation(model, A: np.ndarray, B1: np.ndarray) -> np.ndarray:
 
 
 def _check_held(model, A: np.ndarray) -> None:
-    cond = np.linalg.cond(_scaled(A))
+    cond = np.linalg.cond(_equilibrate(A))  # units of the states and of time removed
     bad = ~(cond < _COND_LIMIT)
     if bad.any():
         raise ValueError(f"{model.name}: no static equilibrium{_at(bad)}: a body is not held by springs "
@@ -174,8 +162,8 @@ def _velocity_rows(model) -> tuple:
 
 def _plant(system, params: dict) -> tuple:
     """(model, open-loop A, B1, C of the outputs with u = 0, coordinates T or None) of a model or a loop."""
-    from .closed_loop import ClosedLoop
-    from .model import load_model
+    from ..loop.closed_loop import ClosedLoop
+    from ..models.model import load_model
 
     if isinstance(system, ClosedLoop):
         if params:
@@ -251,8 +239,8 @@ def static_equilibrium(system, g: float = G, **params) -> StaticEquilibrium:
 
 def tyre_outputs(system, **params) -> tuple:
     """The tyre deflections of a model or closed loop: its outputs of role ``road_holding``, in their order."""
-    from .closed_loop import ClosedLoop
-    from .model import load_model
+    from ..loop.closed_loop import ClosedLoop
+    from ..models.model import load_model
 
     if isinstance(system, ClosedLoop):
         if params:
@@ -329,7 +317,7 @@ class TyreLoad:
 
 
 def _closed(closed_loop):
-    from .closed_loop import ClosedLoop
+    from ..loop.closed_loop import ClosedLoop
 
     if not isinstance(closed_loop, ClosedLoop):
         raise TypeError(f"closed_loop must be a ClosedLoop (from design); "
@@ -418,6 +406,6 @@ def travel_exceedance(closed_loop, W, limits: dict) -> dict:
 
 def _stationary_rms(cl, W) -> dict:
     """The r.m.s. of every output (exact in any wheelbase delay, with any sensor noise)."""
-    from .closed_loop import rms
+    from ..loop.closed_loop import rms
 
     return rms(cl, W)

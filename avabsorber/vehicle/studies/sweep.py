@@ -43,19 +43,18 @@ from __future__ import annotations
 
 import sys
 import time
-import warnings
 from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
 
-from ..numerics._checks import _array, _flag, _real_option
-from ..numerics.outcome import BatchMemberWarning, BatchOutcome, _check_errors, _warn
-from .design import design as _loop_of
-from .model import load_model
-from .delay import RoadTracks
-from .h2 import _rms
-from .road import IntensityMatrix, _count, _given_intensity, _refuse_ambiguous_square
+from ...numerics._checks import _array, _flag, _real_option
+from ...numerics.outcome import BatchOutcome, _check_errors, _quiet_members, _warn
+from ..designs.design import design as _loop_of
+from ..models.model import load_model
+from ..roads.tracks import RoadTracks
+from ..loop.h2 import _rms
+from ..roads.road import IntensityMatrix, _count, _given_intensity, _refuse_ambiguous_square
 
 __all__ = ["SweepResult", "sweep"]
 
@@ -121,8 +120,7 @@ def _evaluate(model_ref, mode: _Mode, names: tuple, columns: list, W, errors: st
     model = load_model(model_ref)
     values = dict(zip(names, columns))
     V = values.pop("V", None)  # the speed: for the delay only (W already holds a road's intensity)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", BatchMemberWarning)
+    with _quiet_members():
         if mode.delayed:
             C, w, X, outcome = _delayed(model, mode, V, values, W, errors)
             Y = C @ X @ np.swapaxes(C, -1, -2)
@@ -146,7 +144,8 @@ def _delayed(model, mode: _Mode, V, values: dict, W, errors: str) -> tuple:
     is :func:`~avabsorber.vehicle.delay.preview_lqr_design` under the exact
     delay (its Pade states the controller's filter of the front road).
     """
-    from .delay import _flat_delayed_covariance, model_tracks
+    from ..loop.delayed_covariance import _flat_delayed_covariance
+    from ..roads.tracks import model_tracks
 
     # a single point (the bisection of a failed chunk) as a batch of one: the exact route works on flat batches
     values = {k: np.atleast_1d(v) for k, v in values.items()}
@@ -331,7 +330,7 @@ def _sweep_mode(model, control: str, order, rtol: float, delayed: bool) -> _Mode
                             "whose road contacts lie at several positions (ROAD_POSITIONS)")
         if order is None:
             raise TypeError("sweep: control='preview' needs order= (the Pade order of its road filter, e.g. 4)")
-        from .delay import _order
+        from ..designs.pade import _order
 
         order = _order(order)
     elif order is not None:
