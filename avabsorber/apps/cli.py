@@ -403,7 +403,7 @@ def _resolve_control(args: argparse.Namespace) -> None:
 
 
 def _run_optimise(args: argparse.Namespace) -> int:
-    from ..vehicle.optimisation import optimise
+    from ..vehicle.studies.optimisation import optimise
     from .strict_json import dumps
     from .values import ValuesError, _load
 

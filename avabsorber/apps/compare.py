@@ -45,13 +45,14 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..vehicle import road
-from ..vehicle.decoupled import decoupled_half_car
-from ..vehicle.delay import delayed_state_covariance, left_right_intensity
-from ..vehicle.design import design as _loop_of
-from ..vehicle.iso2631 import append_weighting, weighted_rms
-from ..vehicle.model import load_model
-from ..vehicle.sweep import sweep
-from ..vehicle.tuning import damping_from_ratio, den_hartog
+from ..vehicle.designs.decoupled import decoupled_half_car
+from ..vehicle.loop.delayed_covariance import delayed_state_covariance
+from ..vehicle.roads.tracks import left_right_intensity
+from ..vehicle.designs.design import design as _loop_of
+from ..vehicle.measures.iso2631 import append_weighting, weighted_rms
+from ..vehicle.models.model import load_model
+from ..vehicle.studies.sweep import sweep
+from ..vehicle.designs.tuning import damping_from_ratio, den_hartog
 from ..vehicle import cars
 from .paper import data as paper
 

@@ -22,9 +22,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ..vehicle.design import design as _loop_of
-from ..vehicle.model import load_model
-from ..vehicle.optimisation import optimise
+from ..vehicle.designs.design import design as _loop_of
+from ..vehicle.models.model import load_model
+from ..vehicle.studies.optimisation import optimise
 
 __all__ = ["OUTPUTS", "ParetoFront", "weight_grid", "pareto_front", "nondominated", "pareto_figure",
            "write_pareto_figure"]
@@ -162,7 +162,7 @@ def pareto_front(model="absorber", vary=("kd", "cd", "c"), outputs=OUTPUTS, weig
 def _control_of(control, design) -> str:
     """``control``, or its deprecated name ``design`` (with a warning); "passive" by default."""
     if design is not None:
-        from ..vehicle.closed_loop import _deprecated
+        from ..vehicle.loop.closed_loop import _deprecated
 
         if control is not None:
             raise TypeError(f"pareto_front: give control= only (design= is its deprecated name); got control="

@@ -22,8 +22,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..vehicle import road
-from ..vehicle.design import design as _loop_of
-from ..vehicle.frequency import frequency_response
+from ..vehicle.designs.design import design as _loop_of
+from ..vehicle.measures.frequency import frequency_response
 from .values import ValuesError
 
 __all__ = ["FREQUENCIES_HZ", "ModelResponse", "model_response", "plot_file_name"]

@@ -155,7 +155,7 @@ def _keys(given: str, model) -> tuple:
 
 
 def _load(given: str):
-    from ..vehicle.model import load_model
+    from ..vehicle.models.model import load_model
 
     try:
         return load_model(given)

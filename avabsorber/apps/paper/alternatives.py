@@ -15,10 +15,10 @@ from __future__ import annotations
 import numpy as np
 
 from ...vehicle import road
-from ...vehicle.model import load_model
-from ...vehicle.simulate import simulate_road
-from ...vehicle.sweep import sweep
-from ...vehicle.tuning import damping_from_ratio
+from ...vehicle.models.model import load_model
+from ...vehicle.measures.simulate import simulate_road
+from ...vehicle.studies.sweep import sweep
+from ...vehicle.designs.tuning import damping_from_ratio
 from . import data as paper
 from .compute import (
     DT, OMEGA, PER_UNIT_W, SEED, absorber_values, c2_c6, c7_ratios, figure_2, frequency_responses, peak_gains,

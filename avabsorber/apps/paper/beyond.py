@@ -28,10 +28,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from ...vehicle.iso2631 import weighted_rms
-from ...vehicle.limits import tyre_load
-from ...vehicle.optimisation import optimise
-from ...vehicle.tuning import damping_from_ratio, damping_ratio
+from ...vehicle.measures.iso2631 import weighted_rms
+from ...vehicle.measures.limits import tyre_load
+from ...vehicle.studies.optimisation import optimise
+from ...vehicle.designs.tuning import damping_from_ratio, damping_ratio
 
 __all__ = ["DESIGNS", "WEIGHTING", "LABEL", "H2_LABEL", "H2_STARTS", "beyond_the_paper", "h2_optimal_absorber"]
 

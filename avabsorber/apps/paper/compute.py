@@ -19,11 +19,11 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ...vehicle import road
-from ...vehicle.design import design as _loop_of
-from ...vehicle.frequency import frequency_response
-from ...vehicle.simulate import simulate_road
-from ...vehicle.sweep import sweep
-from ...vehicle.tuning import damping_from_ratio
+from ...vehicle.designs.design import design as _loop_of
+from ...vehicle.measures.frequency import frequency_response
+from ...vehicle.measures.simulate import simulate_road
+from ...vehicle.studies.sweep import sweep
+from ...vehicle.designs.tuning import damping_from_ratio
 from . import data as paper
 
 __all__ = ["Computation", "compute", "PER_UNIT_W", "SEED", "OMEGA", "DT", "REALISATIONS", "absorber_values",

@@ -193,7 +193,7 @@ def reference_parameters() -> dict:
     kd = k ms md / (ms + md)^2 and cd = md / (ms + md) sqrt(3/2 kd ms^2 / (ms + md))
     (Den Hartog, eq. 17); copt = sqrt(k ms / 2) sqrt((kp + 2 k) / kp) (Table 1).
     """
-    from ...vehicle.tuning import c_opt, den_hartog  # the data stays cheap to import
+    from ...vehicle.designs.tuning import c_opt, den_hartog  # the data stays cheap to import
 
     t = TABLE_1
     ms, k, kp = t["ms"], t["k"], t["kp"]

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ...vehicle.tuning import damping_ratio
+from ...vehicle.designs.tuning import damping_ratio
 from . import data as paper
 
 __all__ = ["status", "c7_holds", "c8_holds", "c11_holds", "c12_holds", "judge"]

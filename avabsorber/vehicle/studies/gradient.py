@@ -176,7 +176,7 @@ def _shaped_output(model: Model, control: str, weighting, output) -> str | None:
     """The name of a shaped loop's weighted output (its last row), or None for other controls."""
     if control != "shaped":
         return None
-    from .iso2631 import _default_acceleration, get_weighting
+    from ..measures.iso2631 import _default_acceleration, get_weighting
 
     return f"{output or _default_acceleration(model)}_{get_weighting(weighting).name}"
 
@@ -336,7 +336,7 @@ def _shaped_derivatives(cl, dA, dB1, dB2, dC, dD, dw, D) -> tuple:
     dC_z = [[dC, 0], [Dw dc, 0]], dD_z = [dD; Dw dd]; and the weights w_z (the
     raw acceleration's weight moved to the weighted row) move as w does.
     """
-    from .iso2631 import _acceleration_row, weighting_filter
+    from ..measures.iso2631 import _acceleration_row, weighting_filter
 
     wt = cl.controller.weighting
     row = _acceleration_row(cl.model, cl.controller.output, wt)
@@ -403,7 +403,7 @@ def _lqg_loop(model, names, W, sensors, errors, rtol, values, fixed: bool) -> _L
     S, n = loop.shape, model.n
     dA, dB1, dB2, dC, dD, own, dw = _batch(model, names, values, S, every=not fixed)
     dw = np.broadcast_to(dw, S + dw.shape)
-    from .lqg import _combinations
+    from ..designs.lqg import _combinations
 
     P = dC.shape[-3]
     # a sensor's row is a combination of outputs (their rows move with p) and states (fixed rows)

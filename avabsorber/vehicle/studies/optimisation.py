@@ -523,7 +523,7 @@ def _starts(problem: _Problem, starts, given: dict, seed) -> np.ndarray:
 def _control_of(control, design) -> str:
     """``control``, or its deprecated name ``design`` (with a warning); "passive" by default."""
     if design is not None:
-        from .closed_loop import _deprecated
+        from ..loop.closed_loop import _deprecated
 
         if control is not None:
             raise TypeError(f"optimise: give control= only (design= is its deprecated name); got control={control!r} "

@@ -308,7 +308,7 @@ def _tracks_q(model) -> int:
 def _sweep_control(control, active) -> str:
     """The control from ``control=``, or from the deprecated ``active=`` (with a warning)."""
     if active is not None:
-        from .closed_loop import _deprecated
+        from ..loop.closed_loop import _deprecated
 
         active = _flag("active", active)
         _deprecated("sweep(active=...)", "sweep(control='passive' or 'lqr')", stacklevel=4)
