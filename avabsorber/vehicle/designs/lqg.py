@@ -42,12 +42,10 @@ from typing import Mapping
 
 import numpy as np
 
-from ...numerics._checks import _array, _at, _flag, _real_option
-from ...numerics.kalman import KalmanResult, NotDetectableError, lqe
-from ...numerics.lyapunov import state_covariance
+from ...numerics._checks import _array, _at
+from ...numerics.kalman import NotDetectableError, lqe
 from ...numerics.outcome import BatchOutcome, _quiet_members
 from ..loop.h2 import _widen
-from ...numerics.riccati import LQRResult
 from ..loop.closed_loop import ClosedLoop, Controller
 from ..models.model import Model, load_model
 from ..models.plant import Plant
