@@ -48,16 +48,16 @@ def _curves(figure):
             for i in range(len(axes) // 2)]
 
 
-def test_plot_active_draws_the_frequency_response_and_psd_of_the_lqr_design(tmp_path, drawn):
+def test_plot_lqr_draws_the_frequency_response_and_psd_of_the_lqr_design(tmp_path, drawn):
     values = tmp_path / "values.json"
     values.write_text(json.dumps({"absorber": ABSORBER}))
     out = tmp_path / "out"
-    code, stdout, stderr = call_main("plot", "absorber", "--values", values, "--active", "--outputs",
+    code, stdout, stderr = call_main("plot", "absorber", "--values", values, "--control", "lqr", "--outputs",
                                      "sprung_acceleration,actuator_force", "--road", "b", "--speed", "20",
                                      "--out", out)
     assert code == 0, stderr
     _image(out / "plot_absorber_lqr.png")
-    cl = av.lqr_design("absorber", **ABSORBER)
+    cl = av.design("absorber", "lqr", **ABSORBER)
     H = av.frequency_response(cl.A, cl.B1, cl.C, omega=2 * np.pi * FREQUENCIES_HZ)[..., 0]
     W = float(av.road.iso_intensity("B", 20.0))
     (acc, acc_psd, f), (force, force_psd, _) = _curves(drawn[-1])
@@ -106,7 +106,9 @@ def test_by_default_every_output_but_those_zero_in_the_design_is_drawn():
     m = av.load_model("absorber")
     passive = model_response(m, ABSORBER)
     assert passive.outputs == tuple(o for o in m.outputs if o != "actuator_force")  # u = 0
-    assert model_response(m, ABSORBER, active=True).outputs == m.outputs
+    assert model_response(m, ABSORBER, control="lqr").outputs == m.outputs
+    with pytest.warns(DeprecationWarning, match="control="):
+        assert model_response(m, ABSORBER, active=True).control == "lqr"
 
 
 def test_the_psd_integrates_to_the_variance_by_scipys_lyapunov_solver():
@@ -132,3 +134,15 @@ def test_plot_refuses_to_overwrite_without_force_and_leaves_the_file(tmp_path):
     code, _, stderr = call_main("plot", "conventional", "--out", tmp_path)
     assert code == 1 and "already holds plot_conventional_passive.png; use --force" in stderr
     assert target.read_bytes() == b"mine"
+
+
+def test_plot_active_is_the_deprecated_spelling_of_control_lqr(tmp_path, drawn):
+    values = tmp_path / "values.json"
+    values.write_text(json.dumps({"absorber": ABSORBER}))
+    code, _, stderr = call_main("plot", "absorber", "--values", values, "--active", "--outputs", "sprung_acceleration",
+                                "--out", tmp_path / "out")
+    assert code == 0 and "--active is deprecated; use --control lqr" in stderr
+    assert (tmp_path / "out" / "plot_absorber_lqr.png").exists()
+    code, _, stderr = call_main("plot", "absorber", "--values", values, "--active", "--control", "shaped",
+                                "--out", tmp_path / "other")
+    assert code == 2 and "not both" in stderr

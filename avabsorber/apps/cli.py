@@ -212,8 +212,8 @@ def _add_plot(sub) -> None:
         help="plot any model's frequency responses and road PSDs as PNG",
         description="Frequency responses |H| per unit road velocity of the chosen outputs of MODEL and their "
                     "one-sided PSDs 2 W |H|^2 on a road class at a speed, with each output's exact r.m.s.; "
-                    "the passive design (u = 0) or, with --active, the LQR design with the model's weights. "
-                    "Writes plot_<model>_<passive|lqr>.png into --out.\n\n" + _values_help().replace(
+                    "the passive design (u = 0), or with --control lqr or shaped the LQR or frequency-shaped "
+                    "design with the model's weights. Writes plot_<model>_<control>.png into --out.\n\n" + _values_help().replace(
                         "models: a shipped", "MODEL: a shipped"),
         func=_run_plot,
     )
@@ -226,7 +226,9 @@ def _add_plot(sub) -> None:
     p.add_argument("--speed", type=_speed, default=25.0, metavar="V", help="vehicle speed in m/s (default 25)")
     p.add_argument("--intensity", choices=("iso", "paper"), default="iso",
                    help="road intensity W of the class: ISO 8608 (default) or the paper's 2 pi Gr V")
-    p.add_argument("--active", action="store_true", help="the LQR design with the model's weights")
+    p.add_argument("--control", choices=("passive", "lqr", "shaped"), default=None,
+                   help="the design: passive (default), lqr or shaped, with the model's weights")
+    p.add_argument("--active", action="store_true", help="deprecated: --control lqr")
 
 
 def _run_plot(args: argparse.Namespace) -> int:
@@ -234,15 +236,20 @@ def _run_plot(args: argparse.Namespace) -> int:
     from .figures import write_model_figure
     from .plot import model_response, plot_file_name
     from .results import results_folder
-    from .values import resolve_models
+    from .values import ValuesError, resolve_models
 
     start = time.perf_counter()
+    if args.active and args.control not in (None, "lqr"):
+        raise ValuesError(f"give --control {args.control} or the deprecated --active (--control lqr), not both")
+    if args.active:
+        print("plot: --active is deprecated; use --control lqr", file=sys.stderr)
+    control = "lqr" if args.active else (args.control or "passive")
     spec, = resolve_models([args.model], args.values, every_entry_used=False)  # one model of a shared file
-    name = plot_file_name(spec.model.name, args.active)
+    name = plot_file_name(spec.model.name, control)
     with results_folder(args.out, [name], force=args.force) as staging:
-        values = spec.values if spec.values is not None else design_values(args.model, args.active)
+        values = spec.values if spec.values is not None else design_values(args.model, control != "passive")
         response = model_response(spec.model, values, outputs=args.outputs, road_class=args.road,
-                                  speed=args.speed, intensity=args.intensity, active=args.active)
+                                  speed=args.speed, intensity=args.intensity, control=control)
         where = (f"values: {args.values}" if spec.values is not None
                  else "values: the model's design in the equal-terms comparison (avabsorber compare)")
         write_model_figure(response, staging, name, where)

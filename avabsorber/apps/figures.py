@@ -338,7 +338,8 @@ def _write_model_figure(r, path: Path, where: str) -> Path:
     axes[0, 0].set_title("frequency response per unit road velocity h'")
     W = "ISO 8608" if r.intensity == "iso" else "the paper's 2π Gr V"
     axes[0, 1].set_title(f"one-sided PSD, class {r.road_class} road at {r.speed:g} m/s")
-    kind = "LQR (the model's weights)" if r.active else "passive (u = 0)"
+    kind = {"passive": "passive (u = 0)", "lqr": "LQR (the model's weights)",
+            "shaped": "frequency-shaped LQR (the model's weights, Wk)"}[r.control]
     fig.suptitle(f"{r.model}, {kind}; road intensity W = {r.W:.3g} m²/s ({W})" + (f"\n{where}" if where else ""),
                  fontsize=10)
     fig.savefig(path)

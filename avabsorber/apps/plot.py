@@ -37,7 +37,7 @@ class ModelResponse:
     """What ``avabsorber plot`` draws: per output, H(j 2 pi f) and G_y(f) on a road; the exact r.m.s."""
 
     model: str
-    active: bool
+    control: str
     values: dict
     outputs: tuple
     units: tuple
@@ -51,9 +51,13 @@ class ModelResponse:
     W: float
 
 
-def plot_file_name(model_name: str, active: bool) -> str:
-    """``plot_<model>_<passive|lqr>.png``."""
-    return f"plot_{model_name}_{'lqr' if active else 'passive'}.png"
+# The controls a plot designs from the model alone (LQG needs sensors, preview a speed and a Pade order).
+PLOT_CONTROLS = ("passive", "lqr", "shaped")
+
+
+def plot_file_name(model_name: str, control: str) -> str:
+    """``plot_<model>_<control>.png``."""
+    return f"plot_{model_name}_{control}.png"
 
 
 def _pick_outputs(model, closed_loop, outputs) -> tuple:
@@ -74,14 +78,15 @@ def _pick_outputs(model, closed_loop, outputs) -> tuple:
         dead = [o for o in chosen if o in zero]
         if dead:
             raise ValuesError(f"--outputs: {', '.join(map(repr, dead))} is zero in the passive design (u = 0); "
-                              "add --active for the LQR design")
+                              "add --control lqr for the LQR design")
     if not chosen:
         raise ValuesError(f"{model.name}: every output is zero in this design; nothing to plot")
     return chosen
 
 
 def model_response(model, values: dict, *, outputs=None, road_class: str = "C", speed: float = 25.0,
-                   intensity: str = "iso", active: bool = False, f=FREQUENCIES_HZ) -> ModelResponse:
+                   intensity: str = "iso", control: str = "passive", f=FREQUENCIES_HZ,
+                   active: bool | None = None) -> ModelResponse:
     """The frequency responses and road PSDs of ``outputs`` of one design of ``model`` at ``values``.
 
     Parameters
@@ -97,24 +102,33 @@ def model_response(model, values: dict, *, outputs=None, road_class: str = "C", 
         Vehicle speed [m/s], positive.
     intensity : {"iso", "paper"}
         W of the class: ISO 8608's 2 pi^2 n0^2 Gd(n0) V or the paper's 2 pi Gr V.
-    active : bool
-        The LQR design with the model's weights instead of the passive one.
+    control : {"passive", "lqr", "shaped"}
+        The design (:func:`~avabsorber.vehicle.designs.design.design`), with the model's weights.
     f : array_like
         Frequencies [Hz].
+    active : bool, optional
+        Deprecated: ``control="lqr"`` (True) or ``"passive"``.
     """
     if intensity not in _INTENSITIES:
         raise ValuesError(f"intensity must be one of {', '.join(_INTENSITIES)}; got {intensity!r}")
-    if active and model.m == 0:
-        raise ValuesError(f"--active: {model.name} has no actuator (CONTROLS is empty); plot it passive")
+    if active is not None:
+        from ..vehicle.loop.closed_loop import _deprecated
+
+        _deprecated("model_response(..., active=)", "model_response(..., control=)")
+        control = "lqr" if active else "passive"
+    if control not in PLOT_CONTROLS:
+        raise ValuesError(f"--control must be one of {', '.join(PLOT_CONTROLS)} for a plot; got {control!r}")
+    if control != "passive" and model.m == 0:
+        raise ValuesError(f"--control {control}: {model.name} has no actuator (CONTROLS is empty); plot it passive")
     W = float(_INTENSITIES[intensity](road_class, speed))
-    cl = _loop_of(model, "lqr" if active else "passive", **values)
+    cl = _loop_of(model, control, **values)
     chosen = _pick_outputs(model, cl, outputs)
     f = np.asarray(f, dtype=float)
-    H_all = frequency_response(cl.A, cl.B1, cl.C, omega=2 * np.pi * f)[..., 0]  # (F, p), per unit h'
-    rows = [model.output_index(o) for o in chosen]
+    H_all = frequency_response(cl, omega=2 * np.pi * f)[..., 0]  # (F, p), per unit velocity of the first road
+    rows = [cl.output_index(o) for o in chosen]
     H = {o: H_all[:, i] for o, i in zip(chosen, rows)}
     rms = cl.rms(W=W)
     units = tuple(model.output_units[i] if model.output_units else "?" for i in rows)
-    return ModelResponse(model.name, bool(active), dict(values), chosen, units, f, H,
+    return ModelResponse(model.name, control, dict(values), chosen, units, f, H,
                          {o: 2 * W * np.abs(h) ** 2 for o, h in H.items()}, {o: float(rms[o]) for o in chosen},
                          road_class.upper(), float(speed), intensity, W)
