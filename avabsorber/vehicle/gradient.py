@@ -233,7 +233,9 @@ class _Loop:
     parameters, when the weights move nothing but w; all P when they move a
     gain); dw has all P rows, shape (*S, P, p).  They hold the gains fixed (J's
     explicit derivative) or include the gains' derivatives, as the builder was asked.
-    ``adjoint`` is L of eq. (2) when known without a solve (P of an LQR loop).
+    ``adjoint`` is L of eq. (2) when known without a solve (P of an LQR loop).  On delayed roads
+    (Nz None) ``tracks`` ties the columns of B, ``noise`` the intensity of the undelayed columns
+    after the road's q tracks (an LQG loop's sensor noise), blkdiag(W, noise) the whole intensity.
     """
 
     A: np.ndarray
@@ -249,6 +251,7 @@ class _Loop:
     own: np.ndarray | None = None
     adjoint: np.ndarray | None = None
     tracks: object = None
+    noise: np.ndarray | None = None  # on delayed roads: the intensity of the inputs after the road's (sensors)
 
 
 # ------------------------------------------------------------------------------------------- derivatives
@@ -405,13 +408,7 @@ def _lqg_loop(model, names, W, sensors, errors, rtol, values, fixed: bool) -> _L
     S, n = loop.shape, model.n
     dA, dB1, dB2, dC, dD, own, dw = _batch(model, names, values, S, every=not fixed)
     dw = np.broadcast_to(dw, S + dw.shape)
-    from .lqg import _combinations
-
-    P = dC.shape[-3]
-    # a sensor's row is a combination of outputs (their rows move with p) and states (fixed rows)
-    dC_m = np.stack([sum((k[..., None, None] * dC[..., model.output_index(part), :] for part, k in combo.items()
-                          if part in model.outputs), np.zeros(S + (P, n)))
-                     for combo in _combinations(model, sensors).values()], axis=-2)
+    dC_m = _sensor_derivatives(model, sensors, dC, S)
     wide = lambda M: np.broadcast_to(M, S + M.shape[-2:])
     K, B2, L, C_m, V = design.K, wide(design.lqr.B), design.L, design.C_m, loop.V_noise
     params, _ = model.split_values(values)
@@ -431,7 +428,8 @@ def _lqg_loop(model, names, W, sensors, errors, rtol, values, fixed: bool) -> _L
         dK, failed = _gain_derivative(A_cl, B2, D, C_cl, loop.output_weights, R, design.lqr.P, K,
                                       dA, dB2, dC, dD, dw, errors)
         outcome = _merge_failed(outcome, failed, "the regulator gain's sensitivity equation could not be solved")
-        dL, failed = _filter_gain_derivative(loop, dA, dB1, dC_m, errors)
+        dL, failed = _filter_gain_derivative(design.kalman, L, C_m, loop.B1[..., :n, :], loop.V_noise,
+                                             dA, dB1, dC_m, errors)
         outcome = _merge_failed(outcome, failed, "the filter gain's sensitivity equation could not be solved")
     dAz = np.zeros(dA.shape[:-2] + (2 * n, 2 * n))
     B2e = B2[..., None, :, :]
@@ -445,18 +443,185 @@ def _lqg_loop(model, names, W, sensors, errors, rtol, values, fixed: bool) -> _L
     return _Loop(loop.A, B, Nz, loop.C, loop.output_weights, dAz, dBz, dCz, dw, outcome, own)
 
 
-def _filter_gain_derivative(loop, dA, dB1, dC_m, errors) -> tuple:
-    """(dL, failed) of the Kalman gain: the derivative of the filter Riccati equation (module docstring)."""
-    design = loop.controller
-    L, Pf, C_m = design.L, design.kalman.P, design.C_m
-    Ae = design.kalman.A_est
-    B1 = loop.B1[..., : loop.model.n, :]
+def _sensor_derivatives(model: Model, sensors, dC: np.ndarray, shape: tuple) -> np.ndarray:
+    """dC_m of the sensors, shape (*S, P, p_m, n): a sensor's row is a combination of outputs (their rows
+    move with the parameters) and states (fixed rows)."""
+    from .lqg import _combinations
+
+    P, n = dC.shape[-3], dC.shape[-1]
+    return np.stack([sum((k[..., None, None] * dC[..., model.output_index(part), :] for part, k in combo.items()
+                          if part in model.outputs), np.zeros(shape + (P, n)))
+                     for combo in _combinations(model, sensors).values()], axis=-2)
+
+
+def _filter_gain_derivative(kalman, L, C_m, B, V, dA, dB, dC_m, errors) -> tuple:
+    """(dL, failed) of the Kalman gain: the derivative of the filter Riccati equation (module docstring).
+
+    ``B`` is the process-noise input of the filter's model (intensity ``kalman.W``), ``dA``, ``dB``,
+    ``dC_m`` the derivatives of that model (the Pade-augmented plant's on delayed roads).
+    """
+    Pf, Ae = kalman.P, kalman.A_est
     F = (dA - L[..., None, :, :] @ dC_m) @ Pf[..., None, :, :]
-    G = dB1 @ (design.kalman.W @ _T(B1))[..., None, :, :]
+    G = dB @ (kalman.W @ _T(B))[..., None, :, :]
     dPf, failed = _lyap(Ae[..., None, :, :], F + _T(F) + G + _T(G), errors)
-    Vinv = np.linalg.inv(loop.V_noise)[..., None, :, :]
+    Vinv = np.linalg.inv(V)[..., None, :, :]
     dL = (dPf @ _T(C_m)[..., None, :, :] + Pf[..., None, :, :] @ _T(dC_m)) @ Vinv
     return dL, failed
+
+
+# ------------------------------------------------------------------------- controllers on the Pade plant
+
+
+def _augment_derivatives(B1, dA, dB1, tracks: RoadTracks, order, dtau) -> tuple:
+    """(dA_a, dB_a) of :func:`~.delay.pade_augment`'s plant, shapes (*S, P, N, N) and (*S, P, N, q).
+
+    Its Pade blocks of column j are (A_1 / tau_j, B_1 / sqrt(tau_j), C_1 / sqrt(tau_j), D_1), so
+    dA_p = -A_p dtau / tau, dB_p = -B_p dtau / (2 tau), dC_p = -C_p dtau / (2 tau); the coupling
+    b_j C_p moves as db_j C_p + b_j dC_p, the feedthrough b_j D_p as db_j D_p.  ``dtau`` (*S, P, r)
+    is zero for fixed delays (``tracks=``).  Without delayed columns it is (dA, dB1 E0).
+    """
+    from .delay import pade
+
+    shape, P, n = dA.shape[:-3], dA.shape[-3], dA.shape[-1]
+    delayed = tracks.delayed_columns()
+    p = order if delayed else 0
+    N = n + p * len(delayed)
+    dAa = np.zeros(shape + (P, N, N))
+    dBa = np.zeros(shape + (P, N, tracks.q))
+    dAa[..., :n, :n] = dA
+    delay = np.broadcast_to(tracks.delay, shape + (tracks.r,))
+    for j, k in enumerate(tracks.track):
+        if j not in delayed:
+            dBa[..., :n, k] += dB1[..., :, j]
+    for i, j in enumerate(delayed):
+        k, s = tracks.track[j], slice(n + i * p, n + (i + 1) * p)
+        Ap, Bp, Cp, Dp = (M[..., None, :, :] for M in pade(delay[..., j], p))
+        rate = (dtau[..., j] / delay[..., j, None])[..., None, None]  # dtau / tau, (*S, P, 1, 1)
+        b, db = B1[..., None, :, j:j + 1], dB1[..., :, j:j + 1]
+        dAa[..., :n, s] = db @ Cp - b @ Cp * (rate / 2)
+        dAa[..., s, s] = -Ap * rate
+        dBa[..., :n, k] += (db @ Dp)[..., 0]
+        dBa[..., s, k] = (-Bp * (rate / 2))[..., 0]
+    return dAa, dBa
+
+
+def _pad_columns(M: np.ndarray, N: int) -> np.ndarray:
+    """[M, 0] with N columns in all (the augmented plant's outputs do not see the Pade states)."""
+    return np.concatenate([M, np.zeros(M.shape[:-1] + (N - M.shape[-1],))], axis=-1)
+
+
+def _pad_rows(M: np.ndarray, N: int) -> np.ndarray:
+    """[M; 0] with N rows in all (the control does not drive the Pade states)."""
+    return np.concatenate([M, np.zeros(M.shape[:-2] + (N - M.shape[-2], M.shape[-1]))], axis=-2)
+
+
+def _augmented_plant(model, names, values, route, cl, tracks: RoadTracks) -> tuple:
+    """The Pade-augmented synthesis plant's matrices and derivatives (every name's row).
+
+    Returns (plant, d, dw, own, D): plant = (A, B1, B2, C, D) of the model, widened; d = (dA, dB1, dB2,
+    dC, dD, dAa, dBa, dB2a, dCa) with the augmented ones of :func:`_augment_derivatives` and
+    dB2_a = [dB2; 0], dC_a = [dC, 0] (Q_a = blkdiag(Q, 0), N_a = [N; 0]).
+    """
+    S = cl.shape
+    dA, dB1, dB2, dC, dD, own, dw = _batch(model, names, values, S, every=True)
+    dw = np.broadcast_to(dw, S + dw.shape)
+    wide = lambda M: np.broadcast_to(M, S + M.shape[-2:])
+    plant = tuple(wide(M) for M in cl.plant)
+    dtau = _delay_derivatives(model, names, route, values, S, tracks.r)
+    dAa, dBa = _augment_derivatives(plant[1], dA, dB1, tracks, cl.controller.order, dtau)
+    N = dAa.shape[-1]
+    return plant, (dA, dB1, dB2, dC, dD, dAa, dBa, _pad_rows(dB2, N), _pad_columns(dC, N)), dw, own
+
+
+def _augmented_gain(gain, plant, d, dw, w, errors) -> tuple:
+    """(K_a, dK_a, failed): the LQR gain of the augmented plant and its derivative (eq. 15 differentiated)."""
+    A, B1, B2, C, D = plant
+    dA, dB1, dB2, dC, dD, dAa, dBa, dB2a, dCa = d
+    S = A.shape[:-2]
+    K = np.broadcast_to(gain.G, S + gain.G.shape[-2:])
+    N = K.shape[-1]
+    B2a = _pad_rows(B2, N)
+    wide = lambda M: np.broadcast_to(M, S + M.shape[-2:])
+    dK, failed = _gain_derivative(wide(gain.A) - B2a @ K, B2a, D, _pad_columns(C, N) - D @ K, w, wide(gain.R),
+                                  wide(gain.P), K, dAa, dB2a, dCa, dD, dw, errors)
+    return K, dK, failed
+
+
+def _preview_loop(model, names, W, errors, rtol, values, route) -> _Loop:
+    """The preview loop (:func:`~.delay._preview_exact`) and its total derivatives.
+
+    Its gain K_a = [K_x, K_xi] is the LQR of the Pade plant; the exact loop is
+    [[A - B2 K_x, -B2 K_xi], [0, A_p]] with the plant's road columns B1 (delayed) and the Pade filter's
+    input B_p (the undelayed front track, extra columns), outputs [C, 0] - D K_a.  So
+    dA_e = dA_a - dB2_a K_a - B2_a dK_a without the Pade coupling's dA_a[:n, n:], dB_e = blkdiag(dB1, dB_p),
+    dC_e = dC_a - dD K_a - D dK_a.
+    """
+    options = dict(errors=errors, rtol=rtol, order=route.get("order"), **_road(route))
+    cl = _loop_of(model, "preview", **options, **values) if errors == "raise" else \
+        _quiet(_loop_of, model, "preview", **options, **values)
+    r = len(model.disturbances)
+    tracks = RoadTracks(cl.tracks.track[:r], cl.tracks.delay[..., :r])
+    plant, d, dw, own = _augmented_plant(model, names, values, route, cl, tracks)
+    A, B1, B2, C, D = plant
+    dA, dB1, dB2, dC, dD, dAa, dBa, dB2a, dCa = d
+    K, dK, failed = _augmented_gain(cl.lqr, plant, d, dw, cl.output_weights, errors)
+    outcome = _merge_failed(cl.outcome, failed, "the gain's sensitivity equation could not be solved")
+    n, N = A.shape[-1], K.shape[-1]
+    Ke, B2a = K[..., None, :, :], _pad_rows(B2, N)[..., None, :, :]
+    dAe = dAa - dB2a @ Ke - B2a @ dK
+    dAe[..., :n, n:] -= dAa[..., :n, n:]  # the plant sees the true delayed road, not its Pade model
+    dBe = np.zeros(dAe.shape[:-1] + (cl.B1.shape[-1],))
+    dBe[..., :n, :r], dBe[..., n:, r:] = dB1, dBa[..., n:, :]
+    dCe = dCa - dD @ Ke - D[..., None, :, :] @ dK
+    return _Loop(cl.A, cl.B1, None, cl.C, cl.output_weights, dAe, dBe, dCe, dw, outcome, own, tracks=cl.tracks)
+
+
+def _lqg_delayed_loop(model, names, W, sensors, errors, rtol, values, route) -> _Loop:
+    """The LQG loop on delayed roads (:func:`~.lqg._lqg`) and its total derivatives, in z = (x, x_hat).
+
+    K_a and L are the LQR and Kalman gains of the Pade plant (A_a, B_a, B2_a, C_m,a = [C_m, 0]); the loop
+    A_z = [[A, -B2 K_a], [L C_m, A_a - L C_m,a - B2_a K_a]], inputs [B1; 0] (the delayed road) and
+    [0; L] (the sensor noise, undelayed), outputs [C, -D K_a].  Its derivative holds dK_a (the
+    augmented Riccati sensitivity) and dL (the augmented filter's).
+    """
+    options = dict(sensors=sensors, W=W, errors=errors, rtol=rtol, order=route.get("order"), **_road(route))
+    cl = _loop_of(model, "lqg", **options, **values) if errors == "raise" else \
+        _quiet(_loop_of, model, "lqg", **options, **values)
+    S, design = cl.shape, cl.controller
+    plant, d, dw, own = _augmented_plant(model, names, values, route, cl, cl.tracks)
+    A, B1, B2, C, D = plant
+    dA, dB1, dB2, dC, dD, dAa, dBa, dB2a, dCa = d
+    K, dK, failed = _augmented_gain(design.lqr, plant, d, dw, cl.output_weights, errors)
+    outcome = _merge_failed(cl.outcome, failed, "the regulator gain's sensitivity equation could not be solved")
+    kalman = design.kalman
+    wide = lambda M: np.broadcast_to(M, S + M.shape[-2:])
+    n, N = A.shape[-1], K.shape[-1]
+    L, C_m, V = wide(kalman.L), design.C_m, cl.V_noise
+    Cma, dC_m = _pad_columns(C_m, N), _sensor_derivatives(model, sensors, dC, S)
+    dCma = _pad_columns(dC_m, N)
+    dL, failed = _filter_gain_derivative(kalman, L, Cma, wide(kalman.G), V, dAa, dBa, dCma, errors)
+    outcome = _merge_failed(outcome, failed, "the filter gain's sensitivity equation could not be solved")
+    B2a = _pad_rows(B2, N)
+    Az = np.zeros(S + (n + N, n + N))
+    Az[..., :n, :n], Az[..., :n, n:] = A, -B2 @ K
+    Az[..., n:, :n], Az[..., n:, n:] = L @ C_m, wide(kalman.A) - L @ Cma - B2a @ K
+    r, v = B1.shape[-1], L.shape[-1]
+    B = np.zeros(S + (n + N, r + v))
+    B[..., :n, :r], B[..., n:, r:] = B1, L
+    Cz = np.concatenate([C, -D @ K], axis=-1)
+    Ke, Le = K[..., None, :, :], L[..., None, :, :]
+    dAz = np.zeros(dA.shape[:-3] + (dA.shape[-3], n + N, n + N))
+    dAz[..., :n, :n] = dA
+    dAz[..., :n, n:] = -dB2 @ Ke - B2[..., None, :, :] @ dK
+    dAz[..., n:, :n] = dL @ C_m[..., None, :, :] + Le @ dC_m
+    dAz[..., n:, n:] = (dAa - dL @ Cma[..., None, :, :] - Le @ dCma - dB2a @ Ke - B2a[..., None, :, :] @ dK)
+    dB = np.zeros(dAz.shape[:-1] + (r + v,))
+    dB[..., :n, :r], dB[..., n:, r:] = dB1, dL
+    dCz = np.concatenate([dC, -dD @ Ke - D[..., None, :, :] @ dK], axis=-1)
+    q = cl.tracks.q
+    tracks = RoadTracks(cl.tracks.track + tuple(range(q, q + v)),
+                        np.concatenate([cl.tracks.delay, np.zeros(S + (v,))], axis=-1))
+    return _Loop(Az, B, None, Cz, cl.output_weights, dAz, dB, dCz, dw, outcome, own, tracks=tracks, noise=V)
 
 
 def _loop(model, names, W, control, sensors, errors, rtol, values, fixed: bool, route=None) -> _Loop:
@@ -467,6 +632,10 @@ def _loop(model, names, W, control, sensors, errors, rtol, values, fixed: bool, 
         return _passive_loop(model, names, W, errors, values, route)
     if control in ("lqr", "shaped"):
         return _lqr_loop(model, names, W, errors, rtol, values, fixed, control, route)
+    if control == "preview":
+        return _preview_loop(model, names, W, errors, rtol, values, route)
+    if _delayed_route(route):
+        return _lqg_delayed_loop(model, names, W, sensors, errors, rtol, values, route)
     return _lqg_loop(model, names, W, sensors, errors, rtol, values, fixed)
 
 
@@ -622,14 +791,20 @@ def _delayed_measure(loop: _Loop, names: tuple, W, route: dict, model: Model, va
     """
     S = loop.A.shape[:-2]
     tracks = loop.tracks
-    ddelay = _delay_derivatives(model, names, route, values, S, tracks.r)[..., _own(loop), :]
+    r = len(model.disturbances)  # the road's columns; further ones (a filter's input, sensor noise) are undelayed
+    ddelay = _delay_derivatives(model, names, route, values, S, r)[..., _own(loop), :]
+    if tracks.r > r:
+        ddelay = np.concatenate([ddelay, np.zeros(ddelay.shape[:-1] + (tracks.r - r,))], axis=-1)
     A, B, C, dA, dB, dC = loop.A, loop.B, loop.C, loop.dA, loop.dB, loop.dC
     if weighted is not None:
         A, B, C, dA, dB = _weighted(loop, *weighted)
         dC = np.zeros(dA.shape[:-2] + C.shape[-2:])
     elif rows is not None:
         C, dC = C[..., rows, :], dC[..., rows, :]
-    Wm = _intensity(W, tracks.q, S)
+    v = 0 if loop.noise is None else loop.noise.shape[-1]
+    Wm = np.broadcast_to(_intensity(W, tracks.q - v, S), S + (tracks.q - v,) * 2)
+    if v:
+        Wm = np.block([[Wm, np.zeros(S + (tracks.q - v, v))], [np.zeros(S + (v, tracks.q - v)), loop.noise]])
     X, dX, outcome = _delayed_covariance_derivative(A, B, dA, dB, tracks, ddelay, Wm, loop.outcome, errors)
     CX = C @ X
     y = np.einsum("...ij,...ij->...i", CX, C)
@@ -687,15 +862,6 @@ def _start(model, wrt, control, design, sensors, errors, W, where: str, route: d
                         "e.g. road.iso_intensity('C', V)")
     if route.get("tracks") is not None and route.get("speed") is not None:
         raise TypeError(f"{where}: give tracks= or speed= (the delays from the model's road positions), not both")
-    if control == "preview":
-        raise ValueError(f"{where}: control='preview' has no exact gradient: its gain is the LQR of the Pade "
-                         "plant of the delay, whose sensitivity is not derived; gradients exist for "
-                         f"{', '.join(map(repr, CONTROLS[:4]))} (on delayed roads for "
-                         f"{', '.join(map(repr, _DELAYED))})")
-    if _delayed_route(route) and control not in _DELAYED:
-        raise ValueError(f"{where}: control={control!r} on delayed roads (speed= or tracks=) has no exact gradient: "
-                         "its filter is designed on the Pade model of the delay; gradients on delayed roads exist "
-                         f"for {', '.join(map(repr, _DELAYED))}")
     return model, names, control, errors
 
 
@@ -880,7 +1046,7 @@ _COMMON_PARAMETERS = """
 
 
 def J_gradient(model, wrt=None, *, W, control: str | None = None, design: str | None = None,
-               sensors: Mapping | None = None, speed=None, tracks: RoadTracks | None = None, weighting="Wk",
+               sensors: Mapping | None = None, speed=None, tracks: RoadTracks | None = None, order: int | None = None, weighting="Wk",
                output: str | None = None, errors: str = "raise", rtol: float = 1e-10, **values) -> Gradient:
     """J of eq. (12) under white road velocity and its gradient by ``wrt``, batched.
 
@@ -911,7 +1077,7 @@ def J_gradient(model, wrt=None, *, W, control: str | None = None, design: str | 
         ``value`` J of shape S, ``gradient`` of shape (*S, P).
     """
     where = "J_gradient"
-    route = dict(tracks=tracks, speed=speed, weighting=weighting, output=output)
+    route = dict(tracks=tracks, speed=speed, order=order, weighting=weighting, output=output)
     model, names, control, errors = _start(model, wrt, control, design, sensors, errors, W, where, route)
 
     def measure(W, sensors, errors, values):
@@ -931,7 +1097,7 @@ J_gradient.__doc__ = J_gradient.__doc__.replace("{common}", _COMMON_PARAMETERS.s
 
 
 def variance_gradient(model, wrt=None, *, W, outputs=None, control: str | None = None, design: str | None = None,
-                      sensors: Mapping | None = None, speed=None, tracks: RoadTracks | None = None, weighting="Wk",
+                      sensors: Mapping | None = None, speed=None, tracks: RoadTracks | None = None, order: int | None = None, weighting="Wk",
                       output: str | None = None, errors: str = "raise", rtol: float = 1e-10,
                       **values) -> Gradient:
     """Variances of outputs (``ClosedLoop.rms(W=...)**2``) and their gradients by ``wrt``, batched.
@@ -959,7 +1125,7 @@ def variance_gradient(model, wrt=None, *, W, outputs=None, control: str | None =
         ``gradient`` of shape (*S, P, p).
     """
     where = "variance_gradient"
-    route = dict(tracks=tracks, speed=speed, weighting=weighting, output=output)
+    route = dict(tracks=tracks, speed=speed, order=order, weighting=weighting, output=output)
     model, names, control, errors = _start(model, wrt, control, design, sensors, errors, W, where, route)
     rows = list(_outputs(model, outputs, where, _shaped_output(model, control, weighting, output)))
 
@@ -978,7 +1144,7 @@ def variance_gradient(model, wrt=None, *, W, outputs=None, control: str | None =
 
 def weighted_variance_gradient(model, wrt=None, *, W, output: str = "sprung_acceleration", weighting="Wk",
                                control: str | None = None, design: str | None = None,
-                               sensors: Mapping | None = None, speed=None, tracks: RoadTracks | None = None,
+                               sensors: Mapping | None = None, speed=None, tracks: RoadTracks | None = None, order: int | None = None,
                                errors: str = "raise", rtol: float = 1e-10, **values) -> Gradient:
     """ISO 2631-1 weighted variance a_w^2 (``weighted_rms(...)**2``) and its gradient by ``wrt``.
 
@@ -1007,7 +1173,7 @@ def weighted_variance_gradient(model, wrt=None, *, W, output: str = "sprung_acce
     from .iso2631 import _acceleration_row, get_weighting, weighting_filter
 
     where = "weighted_variance_gradient"
-    route = dict(tracks=tracks, speed=speed, weighting=weighting, output=output)
+    route = dict(tracks=tracks, speed=speed, order=order, weighting=weighting, output=output)
     model, names, control, errors = _start(model, wrt, control, design, sensors, errors, W, where, route)
     wt = get_weighting(weighting)
     row = _acceleration_row(model, output, wt)
