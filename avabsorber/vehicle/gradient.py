@@ -712,8 +712,12 @@ def _delayed_covariance_derivative(A, B, dA, dB, tracks: RoadTracks, ddelay, Wm,
 
     X = sum_ij W_{k_i k_j} F_ij with F_ij = e^(A D_ij) Y_ij (D_ij >= 0) or
     Y_ij e^(A^T |D_ij|), D_ij = tau_j - tau_i and A Y_ij + Y_ij A^T + b_i b_j^T = 0.
-    dY from the Lyapunov equation of the r copies of A (one per parameter):
-    (I (x) A) dY + dY (I (x) A)^T + dA_r Y + Y dA_r^T + db b^T + b db^T = 0;
+    Columns with the same delay (and the same delay derivative) in every member
+    share their D_ij, so they are summed first: group g has B_g = sum_{j in g} b_j e_{k_j}^T,
+    and Y_gh solves A Y_gh + Y_gh A^T + B_g W B_h^T = 0 (a loop's undelayed inputs, its
+    front road, a filter's input and the sensor noise, are one group).
+    dY from the Lyapunov equation of the G copies of A (one per parameter):
+    (I (x) A) dY + dY (I (x) A)^T + dA_G Y + Y dA_G^T + dB_s W B_s^T + B_s W dB_s^T = 0;
     d e^(M) along dM = dA |D| + A d|D| is the Frechet derivative, the
     upper-right block of expm([[M, dM], [0, M]]) (batched over members and
     parameters).  A failed or non-Hurwitz member is NaN (or raises, naming it).
@@ -735,28 +739,40 @@ def _delayed_covariance_derivative(A, B, dA, dB, tracks: RoadTracks, ddelay, Wm,
         safe = lambda M, fill: np.where(bad.reshape(shape + (1,) * (M.ndim - len(shape))), fill, M)
         A = safe(A, -np.eye(N))
         B, dA, dB = safe(B, 0.0), safe(dA, 0.0), safe(dB, 0.0)
-    big = _block_diagonal(A, r)
-    b = _T(B).reshape(shape + (r * N, 1))
-    db = _T(dB).reshape(shape + (P, r * N, 1))
-    Y, failed = _lyap(big, b @ _T(b), errors)
-    M = _block_diagonal(dA, r) @ Y[..., None, :, :] + db @ _T(b)[..., None, :, :]
-    dY, failed_d = _lyap(big[..., None, :, :], M + _T(M), errors)
-    Y = Y.reshape(shape + (r, N, r, N))
-    dY = dY.reshape(shape + (P, r, N, r, N))
     delay = np.broadcast_to(tracks.delay, shape + (r,))
     Wm = np.broadcast_to(Wm, shape + Wm.shape[-2:])
-    k = tracks.track
+    groups = []  # column indices of equal delay and delay derivative throughout
+    for j in range(r):
+        for g in groups:
+            if (delay[..., j] == delay[..., g[0]]).all() and (ddelay[..., j] == ddelay[..., g[0]]).all():
+                g.append(j)
+                break
+        else:
+            groups.append([j])
+    G, q = len(groups), Wm.shape[-1]
+    E = np.zeros((r, G * q))  # column j of B into block g(j), track k_j
+    for g, cols in enumerate(groups):
+        for j in cols:
+            E[j, g * q + tracks.track[j]] = 1.0
+    Bs = (B @ E).reshape(shape + (N, G, q))
+    Bs = np.moveaxis(Bs, -2, -3).reshape(shape + (G * N, q))  # [B_1; ...; B_G]
+    dBs = np.moveaxis((dB @ E).reshape(shape + (P, N, G, q)), -2, -3).reshape(shape + (P, G * N, q))
+    big = _block_diagonal(A, G)
+    WB = Wm @ _T(Bs)
+    Y, failed = _lyap(big, Bs @ WB, errors)
+    M = _block_diagonal(dA, G) @ Y[..., None, :, :] + dBs @ WB[..., None, :, :]
+    dY, failed_d = _lyap(big[..., None, :, :], M + _T(M), errors)
+    Y = Y.reshape(shape + (G, N, G, N))
+    dY = dY.reshape(shape + (P, G, N, G, N))
+    first = [cols[0] for cols in groups]
     X, dX = np.zeros(shape + (N, N)), np.zeros(shape + (P, N, N))
-    for i in range(r):
-        X += Wm[..., k[i], k[i], None, None] * Y[..., i, :, i, :]
-        dX += Wm[..., k[i], k[i], None, None, None] * dY[..., :, i, :, i, :]
-        for j in range(i + 1, r):
-            w = Wm[..., k[i], k[j]]
-            if not w.any():
-                continue
+    for i in range(G):
+        X += Y[..., i, :, i, :]
+        dX += dY[..., :, i, :, i, :]
+        for j in range(i + 1, G):
             Yij, dYij = Y[..., i, :, j, :], dY[..., :, i, :, j, :]
-            D = delay[..., j] - delay[..., i]
-            dD = ddelay[..., j] - ddelay[..., i]
+            D = delay[..., first[j]] - delay[..., first[i]]
+            dD = ddelay[..., first[j]] - ddelay[..., first[i]]
             if not (D != 0).any() and not (dD != 0).any():
                 F, dF = Yij, dYij
             else:
@@ -768,14 +784,13 @@ def _delayed_covariance_derivative(A, B, dA, dB, tracks: RoadTracks, ddelay, Wm,
                 block[..., :N, :N] = block[..., N:, N:] = Mx[..., None, :, :]
                 block[..., :N, N:] = dA * size[..., None, :, :] + A[..., None, :, :] * dsize
                 Eb = expm(block)
-                E, dE = Eb[..., 0, :N, :N], Eb[..., :N, N:]
-                Ee = E[..., None, :, :]
-                F = np.where(ahead[..., None, None], E @ Yij, Yij @ _T(E))
+                Ex, dE = Eb[..., 0, :N, :N], Eb[..., :N, N:]
+                Ee = Ex[..., None, :, :]
+                F = np.where(ahead[..., None, None], Ex @ Yij, Yij @ _T(Ex))
                 dF = np.where(ahead[..., None, None, None], dE @ Yij[..., None, :, :] + Ee @ dYij,
                               dYij @ _T(Ee) + Yij[..., None, :, :] @ _T(dE))
-            T, dT = w[..., None, None] * F, w[..., None, None, None] * dF
-            X += T + _T(T)
-            dX += dT + _T(dT)
+            X += F + _T(F)
+            dX += dF + _T(dF)
     for f, why in ((failed, "the delayed covariance's Lyapunov equation could not be solved"),
                    (failed_d, "its sensitivity equation could not be solved")):
         outcome = _merge_failed(outcome, f, why)
