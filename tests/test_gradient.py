@@ -487,21 +487,26 @@ def two_road(name):
 
 def measures(name, control, **route):
     """J, the variances and a_w^2 of av.design(...) (the public route), each a function of the values."""
-    loop = lambda v: av.design(name, control, **route, **v)  # noqa: E731
+    options = dict(route, W=1.0) if control == "lqg" else route  # the filter designed for the road's W
+    loop = lambda v: av.design(name, control, **options, **v)  # noqa: E731
     return (lambda v: loop(v).J(W=1.0),
             lambda v: np.stack(list(loop(v).rms(W=1.0).values()), axis=-1) ** 2,
             lambda v: loop(v).weighted_rms(W=1.0, output=ACCELERATION[name], weighting="Wk") ** 2)
 
 
 DELAYED = [("half_car", "passive", "speed"), ("half_car_absorbers", "lqr", "speed"),
-           ("half_car_absorbers", "shaped", "tracks")]
+           ("half_car_absorbers", "shaped", "tracks"), ("half_car_absorbers", "preview", "speed"),
+           ("half_car_absorbers", "lqg", "speed")]  # delayed LQG on fixed tracks: the lever-arm test below
+DELAYED_SENSORS = {"heave_acceleration": 1e-4, "stroke_front": 1e-8, "stroke_rear": 1e-8}
 
 
-def route_of(name, kind):
+def route_of(name, kind, control="passive"):
+    """The delayed road (speed= or fixed tracks=) with the synthesis options of the control (Pade order 2)."""
+    extra = {"preview": dict(order=2), "lqg": dict(order=2, sensors=DELAYED_SENSORS)}.get(control, {})
     if kind == "speed":
-        return {"speed": 20.0}
+        return {"speed": 20.0, **extra}
     values = two_road(name)[0]
-    return {"tracks": av.vehicle.tracks.wheelbase(20.0, values["a"] + values["b"], rear=(False, True))}
+    return {"tracks": av.vehicle.tracks.wheelbase(20.0, values["a"] + values["b"], rear=(False, True)), **extra}
 
 
 def test_shaped_gradients_match_central_differences_of_the_shaped_designs_J_rms_and_a_w_entry_by_entry():
@@ -577,10 +582,12 @@ def test_shaped_J_gradient_matches_central_differences_of_scipys_riccati_and_lya
 @pytest.mark.parametrize("name, control, kind", DELAYED)
 def test_delayed_gradients_match_central_differences_of_the_delayed_designs_measures(name, control, kind):
     """On the wheelbase delay (speed=: the delays move with a and b; tracks=: fixed delays), the whole gradient
-    of J, the variances and a_w^2 along a random log-direction against design(..., speed= or tracks=)."""
+    of J, the variances and a_w^2 along a random log-direction against design(..., speed= or tracks=).  The
+    preview and delayed LQG gains come from the Pade plant (its blocks move with tau), J is not stationary in
+    them, so this checks the gains' Riccati sensitivities too."""
     values, direction = two_road(name)
     names = names_of(name)
-    route = route_of(name, kind)
+    route = route_of(name, kind, control)
     fJ, fv, fa = measures(name, control, **route)
     one = {k: np.array([x]) for k, x in values.items()}
     J, dJ = gr.J_gradient(name, W=1.0, control=control, **route, **one)
@@ -646,3 +653,21 @@ def test_design_is_the_deprecated_name_of_control_and_gives_the_same_gradient():
     with pytest.warns(DeprecationWarning, match=r"J_gradient\(design=...\) is deprecated; use J_gradient\(control=...\)"):
         old = gr.J_gradient("absorber", ["k"], W=1.0, design="lqr", **values)
     np.testing.assert_array_equal(old.gradient, new.gradient)
+
+
+@pytest.mark.parametrize("control", ["preview", "lqg"])
+def test_pade_synthesised_gradients_by_a_lever_arm_see_the_delay_move(control):
+    """With speed= the delay (a + b) / V moves with a, inside the Pade synthesis and the exact covariance; with
+    the same delay given as fixed tracks= it does not: d J / d a of each against its own central difference,
+    and the two differ."""
+    name = "half_car_absorbers"
+    values = two_road(name)[0]
+    h = 1e-5 * values["a"]
+    dJ = {}
+    for kind in ("speed", "tracks"):
+        route = route_of(name, kind, control)
+        fJ = measures(name, control, **route)[0]
+        J, dJ[kind] = gr.J_gradient(name, ["a"], W=1.0, control=control, **route, **values)
+        fd = (fJ(values | {"a": values["a"] + h}) - fJ(values | {"a": values["a"] - h})) / (2 * h)
+        assert dJ[kind][0] == pytest.approx(fd, rel=1e-6, abs=1e-8 * J / values["a"]), kind
+    assert abs(dJ["speed"][0] - dJ["tracks"][0]) > 1e-3 * abs(dJ["speed"][0])

@@ -877,6 +877,10 @@ def _start(model, wrt, control, design, sensors, errors, W, where: str, route: d
                         "e.g. road.iso_intensity('C', V)")
     if route.get("tracks") is not None and route.get("speed") is not None:
         raise TypeError(f"{where}: give tracks= or speed= (the delays from the model's road positions), not both")
+    if route.get("order") is not None and not (control == "preview" or (control == "lqg" and _delayed_route(route))):
+        # the design on delayed roads refuses it itself; without them the gradient would ignore it silently
+        raise TypeError(f"{where}: order= is the Pade order of a synthesis that needs one ('preview', or 'lqg' on "
+                        f"delayed roads); control={control!r} uses the exact delay and no Pade states")
     return model, names, control, errors
 
 
