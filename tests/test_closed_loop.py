@@ -14,7 +14,7 @@ import scipy.signal as sig
 
 import avabsorber as av
 from avabsorber.vehicle import cars
-from avabsorber.vehicle.closed_loop import CONTROLS, MEASURES
+from avabsorber.vehicle.closed_loop import CONTROLS, GRADIENTS, MEASURES
 
 P = dict(ms=454.5, mn=45.45, md=22.725, k=27625.0, c=2801.0, kp=221000.0, kd=1272.3, cd=95.2,
          rho1=5e4, rho2=5e3, rho3=1e-5)
@@ -27,15 +27,21 @@ SENSORS_Q = {"sprung_acceleration": 1e-6, "suspension_stroke": 1e-10}
 SENSORS_H = {"heave_acceleration": 1e-6, "stroke_front": 1e-10, "stroke_rear": 1e-10}
 
 
-def _design(case: str, control: str):
+def _options(case: str, control: str) -> tuple:
+    """(model, values, options) of a case's design: its road, Pade order and sensors."""
+    sensors = {"sensors": SENSORS_Q if case == "quarter" else SENSORS_H} if control == "lqg" else {}
     if case == "quarter":
-        if control == "preview":
-            return None  # one road contact: nothing to preview
-        extra = dict(sensors=SENSORS_Q, W=W) if control == "lqg" else {}
-        return av.design("absorber", control, **extra, **P)
-    extra = dict(sensors=SENSORS_H, W=W) if control == "lqg" else {}
+        return "absorber", P, sensors
     order = 4 if control in ("preview", "lqg") else None
-    return av.design("half_car_absorbers", control, speed=SPEED, order=order, **extra, **HALF)
+    return "half_car_absorbers", HALF, dict(speed=SPEED, order=order, **sensors)
+
+
+def _design(case: str, control: str, **change):
+    if case == "quarter" and control == "preview":
+        return None  # one road contact: nothing to preview
+    model, values, options = _options(case, control)
+    extra = {"W": W} if control == "lqg" else {}  # the filter is designed for the road's W
+    return av.design(model, control, **options, **extra, **(values | change))
 
 
 CASES = [(case, control) for case in ("quarter", "half") for control in CONTROLS
@@ -218,6 +224,42 @@ def test_profile_simulation_of_every_design_matches_lsim_with_the_road_shifted_h
     np.testing.assert_allclose(run.outputs[name], y, rtol=1e-7, atol=1e-9 * np.abs(y).max())
 
 
+@pytest.mark.parametrize("key", CASES, ids=lambda k: "-".join(k))
+def test_gradients_of_every_design_match_central_differences_of_its_measures(key):
+    """J_gradient, variance_gradient (one output) and weighted_variance_gradient by a stiffness, a damping and
+    a weight (on the half car a lever arm too: it moves the wheelbase delay) along a random log-direction,
+    against central differences of J, rms and weighted_rms of design(...) at the same road, order and sensors.
+    The delayed preview and LQG gains come from a Pade plant (order 2 here, to keep it cheap): J is not
+    stationary in them, so this checks their Riccati sensitivities too."""
+    case, control = key
+    model, values, options = _options(case, control)
+    if options.get("order"):
+        options["order"] = 2
+    wrt = ["k", "cd", "rho1"] if case == "quarter" else ["a", "kf", "cdr", "rho1"]
+    acc, out = ("sprung_acceleration", "tyre_deflection") if case == "quarter" else ("heave_acceleration",
+                                                                                       "stroke_front")
+    common = dict(W=W, control=control, **options, **values)
+    exact = [av.J_gradient(model, wrt, **common), av.variance_gradient(model, wrt, outputs=out, **common),
+             av.weighted_variance_gradient(model, wrt, output=acc, **common)]
+    u = np.random.default_rng(7).standard_normal(len(wrt))
+    h = 1e-5
+    extra = {"W": W} if control == "lqg" else {}
+
+    def measures(t):
+        loop = av.design(model, control, **options, **extra,
+                         **(values | {n: values[n] * np.exp(t * u[k]) for k, n in enumerate(wrt)}))
+        Y = np.diag(av.output_covariance(loop, W))
+        return np.array([loop.output_weights @ Y, Y[loop.output_index(out)],
+                         av.weighted_rms(loop, W, acc, "Wk") ** 2])
+
+    up, down = measures(h), measures(-h)
+    scale = np.array([values[n] for n in wrt]) * u
+    for (value, gradient), f_up, f_down, what in zip(exact, up, down, ("J", out, "a_w^2")):
+        value, gradient = np.ravel(value)[0], np.reshape(gradient, (len(wrt), -1))[:, 0]
+        assert value == pytest.approx((f_up + f_down) / 2, rel=1e-8), what  # the same loop, to O(h^2)
+        assert gradient @ scale == pytest.approx((f_up - f_down) / (2 * h), rel=1e-6, abs=1e-9 * value), what
+
+
 # which test above checks each measure on every design
 CHECKED = {
     "state_covariance": test_rms_and_J_of_every_design_match_an_independent_covariance,
@@ -234,6 +276,7 @@ CHECKED = {
     "to_control": test_frequency_response_of_every_design_has_the_exact_delay,
     "to_scipy": test_export_names_every_state_input_and_output,
 }
+GRADIENTS_CHECKED = dict.fromkeys(GRADIENTS, test_gradients_of_every_design_match_central_differences_of_its_measures)
 
 
 def test_every_control_and_every_measure_is_in_the_table():
@@ -242,6 +285,13 @@ def test_every_control_and_every_measure_is_in_the_table():
     assert set(CHECKED) == set(MEASURES)
     for name in MEASURES:  # each is a public function of the package taking the loop first
         assert callable(getattr(av, name)), name
+    # every gradient is checked on every design by its test above, which calls it
+    import inspect
+
+    assert set(GRADIENTS_CHECKED) == set(GRADIENTS)
+    for name in GRADIENTS:
+        assert callable(getattr(av, name)), name
+        assert f"av.{name}(" in inspect.getsource(GRADIENTS_CHECKED[name]), name
 
 
 def test_design_time_weights_give_the_generated_cost_when_they_repeat_the_models():

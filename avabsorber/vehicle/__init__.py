@@ -35,7 +35,7 @@ applications (:mod:`avabsorber.apps`) build on it, never the other way round.
 
 from . import cars, closed_loop, delay, interop, iso2631, limits, profiles, road, tracks, transient, tuning
 from .decoupled import decoupled_half_car
-from .closed_loop import CONTROLS, MEASURES, ClosedLoop, Controller, J, J_of_gain, output_covariance, rms, state_covariance
+from .closed_loop import CONTROLS, GRADIENTS, MEASURES, ClosedLoop, Controller, J, J_of_gain, output_covariance, rms, state_covariance
 from .delay import wheelbase_design
 from .design import design, lqr_design, passive_design
 from .plant import Plant, plant
@@ -63,7 +63,7 @@ from .sweep import SweepResult, sweep
 from .tuning import absorber_mass, c_opt, damping_from_ratio, damping_ratio, den_hartog
 
 __all__ = [
-    "CONTROLS", "MEASURES", "ClosedLoop", "Controller", "J", "J_of_gain", "Plant", "design", "plant", "rms", "state_covariance",
+    "CONTROLS", "GRADIENTS", "MEASURES", "ClosedLoop", "Controller", "J", "J_of_gain", "Plant", "design", "plant", "rms", "state_covariance",
     "model_tracks", "road_tracks", "closed_loop", "tracks",
     "ClosedLoop", "CoarseStepWarning", "IntensityMatrix", "Model", "Simulation", "SweepResult",
     "absorber_mass", "actuator_power", "c_opt", "catalogue", "damping_from_ratio", "damping_ratio",

@@ -49,7 +49,7 @@ from .model import Model
 from .road import IntensityMatrix, _given_intensity, _intensity
 from .tracks import RoadTracks, _trivial, independent_tracks
 
-__all__ = ["CONTROLS", "MEASURES", "Controller", "ClosedLoop", "state_covariance", "output_covariance", "rms", "J", "J_of_gain"]
+__all__ = ["CONTROLS", "GRADIENTS", "MEASURES", "Controller", "ClosedLoop", "state_covariance", "output_covariance", "rms", "J", "J_of_gain"]
 
 CONTROLS = ("passive", "lqr", "lqg", "shaped", "preview")
 
@@ -58,6 +58,9 @@ CONTROLS = ("passive", "lqr", "lqg", "shaped", "preview")
 MEASURES = ("state_covariance", "output_covariance", "rms", "J", "weighted_rms", "tyre_load", "travel_exceedance",
             "static_equilibrium", "frequency_response", "simulate_road", "simulate_profile", "to_control",
             "to_scipy")
+# The exact gradients of the measures (avabsorber.vehicle.gradient), each a public function of
+# (model, wrt, control=..., W=..., ...) for every control on every road: the tests hold one check per entry.
+GRADIENTS = ("J_gradient", "variance_gradient", "weighted_variance_gradient")
 
 
 class DeprecatedNameWarning(DeprecationWarning):
