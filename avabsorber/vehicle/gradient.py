@@ -71,6 +71,20 @@ equation, A_e dP_f + dP_f A_e^T + (dA - L dC_m) P_f + P_f (dA - L dC_m)^T
 + dB1 W B1^T + B1 W dB1^T = 0 with A_e = A - L C_m, and
 dL = (dP_f C_m^T + P_f dC_m^T) V^-1.
 
+Preview and LQG on delayed roads (:func:`~.delay._preview`, :func:`~.lqg._lqg`).  Their gains are
+designed on the Pade plant of the delay (:func:`~.delay.pade_augment`): A_a = [[A, b_j C_p], [0, A_p]],
+B_a from the q tracks, B2_a = [B2; 0], C_a = [C, 0] (Q_a = blkdiag(Q, 0), N_a = [N; 0]), C_m,a =
+[C_m, 0]; the Pade blocks of column j are (A_1 / tau_j, B_1 / sqrt(tau_j), C_1 / sqrt(tau_j), D_1), so
+dA_p = -A_p dtau/tau, dB_p = -B_p dtau/(2 tau), dC_p = -C_p dtau/(2 tau) (dtau from the lever arms
+with ``speed=``, zero with ``tracks=``).  The gain's derivative is that of eq. (15) for the augmented
+problem (above, with A_a, B2_a, C_a), the filter's that of its Riccati equation with A_a, B_a, C_m,a.
+The loops are evaluated with the exact delay, in which the gains are not optimal, so J is not
+stationary in them: the total derivatives (dK_a, dL included) go forward through the delayed
+covariance.  The preview loop is [[A - B2 K_x, -B2 K_xi], [0, A_p]] with the road columns B1 and the
+filter's input B_p (the undelayed front track, extra columns); the delayed LQG loop, in z = (x, x_hat),
+[[A, -B2 K_a], [L C_m, A_a - L C_m,a - B2_a K_a]] with [B1; 0] (delayed) and the sensor noise [0; L]
+(undelayed, intensity V).
+
 Names in ``wrt`` are parameters or weights of the model (default: all of
 ``model.parameters`` then ``model.weights``); a weight moves J (through w) and,
 for LQR and LQG, the gain K.  Results are (value, gradient) pairs
@@ -99,10 +113,6 @@ from .tracks import RoadTracks, _trivial
 __all__ = ["DESIGNS", "Gradient", "J_gradient", "h2_cost_gradient", "variance_gradient", "weighted_variance_gradient"]
 
 DESIGNS = CONTROLS  # the name before control= (every design's vocabulary)
-# What the exact gradients cover: every control on roads without delay; on delayed roads the loops whose
-# gains ignore the delay (passive, lqr, shaped).  The preview gain comes from the Pade plant of the delay
-# and an LQG filter on delayed roads from its Pade model: their sensitivities are not derived.
-_DELAYED = ("passive", "lqr", "shaped")
 
 
 class Gradient(NamedTuple):
@@ -1037,11 +1047,11 @@ def h2_cost_gradient(A, B1, C, weights, dA, dB1, dC, W, *, errors: str = "raise"
 
 
 _COMMON_PARAMETERS = """
-    control : {"passive", "lqr", "lqg", "shaped"}
+    control : {"passive", "lqr", "lqg", "shaped", "preview"}
         The design (:func:`~.design.design`'s vocabulary): u = 0, the LQR, the
-        LQG of ``sensors`` (its filter designed for this W), or the
-        frequency-shaped LQR (``weighting``, ``output``).  ``"preview"`` has
-        no gradient (refused).
+        LQG of ``sensors`` (its filter designed for this W), the
+        frequency-shaped LQR (``weighting``, ``output``) or the preview LQR
+        (on delayed roads, with ``order``).
     design : str, optional
         Deprecated name of ``control`` (warns).
     sensors : mapping, optional
@@ -1053,7 +1063,10 @@ _COMMON_PARAMETERS = """
         whose derivatives include d tau / d a, d tau / d b.
     tracks : RoadTracks, optional
         The road tracks with given delays (fixed numbers: they do not move).
-        On delayed roads: passive, lqr and shaped.
+    order : int, optional
+        The Pade order of the delay inside the synthesis of ``"preview"`` and
+        of ``"lqg"`` on delayed roads (as :func:`~.design.design` takes it);
+        the measures and their gradients use the exact delay.
     errors : {"raise", "nan"}
         A member that fails (not stable, no LQR solution) raises naming its
         index, or is NaN in both results with one warning.
@@ -1065,8 +1078,9 @@ _COMMON_PARAMETERS = """
 
 
 def J_gradient(model, wrt=None, *, W, control: str | None = None, design: str | None = None,
-               sensors: Mapping | None = None, speed=None, tracks: RoadTracks | None = None, order: int | None = None, weighting="Wk",
-               output: str | None = None, errors: str = "raise", rtol: float = 1e-10, **values) -> Gradient:
+               sensors: Mapping | None = None, speed=None, tracks: RoadTracks | None = None,
+               order: int | None = None, weighting="Wk", output: str | None = None, errors: str = "raise",
+               rtol: float = 1e-10, **values) -> Gradient:
     """J of eq. (12) under white road velocity and its gradient by ``wrt``, batched.
 
     J = tr(diag(w) C S C^T) with S of eq. (1) (:meth:`ClosedLoop.J` of
@@ -1074,8 +1088,9 @@ def J_gradient(model, wrt=None, *, W, control: str | None = None, design: str | 
     docstring: one adjoint Lyapunov solve for a passive design, none for LQR
     and shaped (the gain is stationary, its P is the adjoint), one for LQG
     (both gains stationary).  On delayed roads J is not stationary in a gain
-    that ignores the delay: the total derivative (dK included), forward
-    through the delayed covariance (module docstring).
+    that ignores the delay, nor in one designed on the Pade model of it
+    (preview, LQG): the total derivative (dK, dL included), forward through
+    the delayed covariance (module docstring).
 
     Parameters
     ----------
@@ -1116,9 +1131,9 @@ J_gradient.__doc__ = J_gradient.__doc__.replace("{common}", _COMMON_PARAMETERS.s
 
 
 def variance_gradient(model, wrt=None, *, W, outputs=None, control: str | None = None, design: str | None = None,
-                      sensors: Mapping | None = None, speed=None, tracks: RoadTracks | None = None, order: int | None = None, weighting="Wk",
-                      output: str | None = None, errors: str = "raise", rtol: float = 1e-10,
-                      **values) -> Gradient:
+                      sensors: Mapping | None = None, speed=None, tracks: RoadTracks | None = None,
+                      order: int | None = None, weighting="Wk", output: str | None = None,
+                      errors: str = "raise", rtol: float = 1e-10, **values) -> Gradient:
     """Variances of outputs (``ClosedLoop.rms(W=...)**2``) and their gradients by ``wrt``, batched.
 
     v_i = c_i S c_i^T with S of eq. (1) and dv_i = 2 dc_i S c_i^T + tr(L_i M)
@@ -1163,7 +1178,8 @@ def variance_gradient(model, wrt=None, *, W, outputs=None, control: str | None =
 
 def weighted_variance_gradient(model, wrt=None, *, W, output: str = "sprung_acceleration", weighting="Wk",
                                control: str | None = None, design: str | None = None,
-                               sensors: Mapping | None = None, speed=None, tracks: RoadTracks | None = None, order: int | None = None,
+                               sensors: Mapping | None = None, speed=None, tracks: RoadTracks | None = None,
+                               order: int | None = None,
                                errors: str = "raise", rtol: float = 1e-10, **values) -> Gradient:
     """ISO 2631-1 weighted variance a_w^2 (``weighted_rms(...)**2``) and its gradient by ``wrt``.
 
