@@ -671,3 +671,20 @@ def test_pade_synthesised_gradients_by_a_lever_arm_see_the_delay_move(control):
         fd = (fJ(values | {"a": values["a"] + h}) - fJ(values | {"a": values["a"] - h})) / (2 * h)
         assert dJ[kind][0] == pytest.approx(fd, rel=1e-6, abs=1e-8 * J / values["a"]), kind
     assert abs(dJ["speed"][0] - dJ["tracks"][0]) > 1e-3 * abs(dJ["speed"][0])
+
+
+def test_lqg_gradients_with_a_body_point_sensor_follow_its_lever_arm():
+    """The sensor 's.front' measures z'' - a theta'': its row moves with A's rows and with a itself; the
+    variance gradient by a and ms against central differences of the LQG design's rms."""
+    name = "half_car_absorbers"
+    values = two_road(name)[0]
+    sensors = {"s.front": 1e-4, "stroke_front": 1e-8, "stroke_rear": 1e-8}
+    wrt = ["a", "ms"]
+    v, dv = gr.variance_gradient(name, wrt, W=1.0, outputs="heave_acceleration", control="lqg", sensors=sensors,
+                                 **values)
+    f = lambda vals: av.design(name, "lqg", sensors=sensors, W=1.0, **vals).rms(W=1.0)["heave_acceleration"] ** 2  # noqa: E731
+    assert v[0] == pytest.approx(f(values), rel=1e-10)
+    for k, n in enumerate(wrt):
+        h = 1e-5 * values[n]
+        fd = (f(values | {n: values[n] + h}) - f(values | {n: values[n] - h})) / (2 * h)
+        assert dv[k, 0] == pytest.approx(fd, rel=1e-6), n

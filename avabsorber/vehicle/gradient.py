@@ -418,7 +418,7 @@ def _lqg_loop(model, names, W, sensors, errors, rtol, values, fixed: bool) -> _L
     S, n = loop.shape, model.n
     dA, dB1, dB2, dC, dD, own, dw = _batch(model, names, values, S, every=not fixed)
     dw = np.broadcast_to(dw, S + dw.shape)
-    dC_m = _sensor_derivatives(model, sensors, dC, S)
+    dC_m = _sensor_derivatives(model, sensors, dA, dC, tuple(names[i] for i in own), values, S)
     wide = lambda M: np.broadcast_to(M, S + M.shape[-2:])
     K, B2, L, C_m, V = design.K, wide(design.lqr.B), design.L, design.C_m, loop.V_noise
     params, _ = model.split_values(values)
@@ -453,14 +453,38 @@ def _lqg_loop(model, names, W, sensors, errors, rtol, values, fixed: bool) -> _L
     return _Loop(loop.A, B, Nz, loop.C, loop.output_weights, dAz, dBz, dCz, dw, outcome, own)
 
 
-def _sensor_derivatives(model: Model, sensors, dC: np.ndarray, shape: tuple) -> np.ndarray:
-    """dC_m of the sensors, shape (*S, P, p_m, n): a sensor's row is a combination of outputs (their rows
-    move with the parameters) and states (fixed rows)."""
+def _sensor_derivatives(model: Model, sensors, dA: np.ndarray, dC: np.ndarray, rows: tuple, values: dict,
+                        shape: tuple) -> np.ndarray:
+    """dC_m of the sensors, shape (*S, P', p_m, n), by the names ``rows`` (the rows of dA, dC).
+
+    A sensor's row is a combination of outputs (their rows move with the parameters), states (fixed
+    rows) and body points: the point's row sum_c k_c A[v_c] (:func:`~.lqg.sensor_matrices`,
+    k_c = sign or sign x lever arm) moves as sum_c (k_c dA[v_c] + dk_c A[v_c]), dk_c = sign by its arm.
+    """
     from .lqg import _combinations
 
     P, n = dC.shape[-3], dC.shape[-1]
-    return np.stack([sum((k[..., None, None] * dC[..., model.output_index(part), :] for part, k in combo.items()
-                          if part in model.outputs), np.zeros(shape + (P, n)))
+    params, _ = model.split_values(values)
+    A = None
+
+    def row(part):
+        nonlocal A
+        if part in model.outputs:
+            return dC[..., model.output_index(part), :]
+        if part in model.states:
+            return np.zeros(shape + (P, n))
+        if A is None:
+            A = np.broadcast_to(model.state_space(**params)[0], shape + (n, n))
+        d = np.zeros(shape + (P, n))
+        for coordinate, sign, arm in model.body_points[part]:
+            v = model.state_definitions.index(coordinate + "'")  # the coordinate's velocity state
+            k = sign * (np.asarray(params[arm], dtype=float) if arm else 1.0)
+            d = d + np.asarray(k)[..., None, None] * dA[..., v, :]
+            dk = np.array([sign if name == arm else 0.0 for name in rows])
+            d = d + dk[:, None] * A[..., None, v, :]
+        return d
+
+    return np.stack([sum((k[..., None, None] * row(part) for part, k in combo.items()), np.zeros(shape + (P, n)))
                      for combo in _combinations(model, sensors).values()], axis=-2)
 
 
@@ -607,7 +631,7 @@ def _lqg_delayed_loop(model, names, W, sensors, errors, rtol, values, route) -> 
     wide = lambda M: np.broadcast_to(M, S + M.shape[-2:])
     n, N = A.shape[-1], K.shape[-1]
     L, C_m, V = wide(kalman.L), design.C_m, cl.V_noise
-    Cma, dC_m = _pad_columns(C_m, N), _sensor_derivatives(model, sensors, dC, S)
+    Cma, dC_m = _pad_columns(C_m, N), _sensor_derivatives(model, sensors, dA, dC, names, values, S)
     dCma = _pad_columns(dC_m, N)
     dL, failed = _filter_gain_derivative(kalman, L, Cma, wide(kalman.G), V, dAa, dBa, dCma, errors)
     outcome = _merge_failed(outcome, failed, "the filter gain's sensitivity equation could not be solved")
