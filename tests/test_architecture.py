@@ -227,16 +227,9 @@ def _describe_circles(layer: str) -> str:
     return "; ".join(lines)
 
 
-# The vehicle layer's circle of today (being restructured): when it is gone the xfail turns into a
-# failure, and this mark goes.
-VEHICLE_CIRCLE = ("the vehicle layer's 7 modules delay, design, frequency, interop, iso2631, limits and "
-                  "simulate import each other, held apart by function-local imports: e.g. delay imports "
-                  "interop, which imports delay; design imports interop, iso2631 and limits, which import design")
-
-
 @pytest.mark.parametrize("layer", [
     "numerics",
-    pytest.param("vehicle", marks=pytest.mark.xfail(strict=True, reason=VEHICLE_CIRCLE)),
+    "vehicle",
     "apps",
     "derive",
 ])
@@ -252,3 +245,11 @@ def test_the_circle_check_finds_a_circle_through_function_local_imports():
     # function-local imports count, resolved like module-level ones
     source = "import numpy\n\n\ndef f():\n    from .b import g\n    from .. import top\n    return g\n"
     assert _imports_in(source, "p.q") == [(1, "numpy"), (5, "p.q.b.g"), (6, "p.top")]
+
+
+def test_the_members_warnings_are_held_back_in_one_place():
+    """Suppressing the members' BatchMemberWarning so that the caller warns once is written once
+    (``numerics.outcome._quiet_members``); every other module uses it."""
+    idiom = 'simplefilter("ignore", BatchMemberWarning)'
+    holders = [str(p.relative_to(ROOT)) for p in SOURCES if idiom in p.read_text(encoding="utf-8")]
+    assert holders == ["avabsorber/numerics/outcome.py"], holders

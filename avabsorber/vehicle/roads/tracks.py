@@ -16,8 +16,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..numerics._checks import _array, _at
-from .model import load_model
+from ...numerics._checks import _array, _at, _positive
+from ..models.model import load_model
 from .road import IntensityMatrix
 
 __all__ = ["RoadTracks", "road_tracks", "wheelbase", "model_tracks", "left_right_intensity", "independent_tracks"]
@@ -65,6 +65,14 @@ class RoadTracks:
                              f"got {delay.min():g}{_at(bad)}")
         object.__setattr__(self, "track", track)
         object.__setattr__(self, "delay", np.array(delay))
+
+    @classmethod
+    def _checked(cls, track: tuple, delay: np.ndarray) -> "RoadTracks":
+        """Tracks already validated (the same tie, its delays broadcast to a batch): no checks again."""
+        out = object.__new__(cls)
+        object.__setattr__(out, "track", track)
+        object.__setattr__(out, "delay", delay)
+        return out
 
     @property
     def r(self) -> int:
@@ -203,13 +211,6 @@ def model_tracks(model, V, track=None, **values) -> RoadTracks:
     return RoadTracks(track, delay)
 
 
-def _positive(name: str, value) -> np.ndarray:
-    a = _array(name, value, 0)
-    if (a <= 0).any():
-        raise ValueError(f"{name} must be finite and positive; got {a.min():g}")
-    return a
-
-
 def left_right_intensity(W, correlation=0.0) -> IntensityMatrix:
     """Intensity of a left and a right track: W [[1, rho], [rho, 1]].
 
@@ -253,9 +254,19 @@ def _tracks(tracks, r: int) -> RoadTracks:
 
 def independent_tracks(r: int) -> RoadTracks:
     """r columns, each its own track, none delayed: the tie of a model whose road inputs are independent."""
-    return RoadTracks(tuple(range(r)), np.zeros(r))
+    return RoadTracks._checked(tuple(range(r)), np.zeros(r))
 
 
 def _trivial(tracks: RoadTracks) -> bool:
     """True when no column is delayed and every column is its own track (the tie is the identity)."""
     return tracks.track == tuple(range(tracks.r)) and not (tracks.delay > 0).any()
+
+
+def _track_names(model, tracks: RoadTracks) -> tuple:
+    """Each track named by the disturbance of its least delayed column (its front contact)."""
+    delay = tracks.delay.reshape(-1, tracks.r).max(axis=0)
+    names = []
+    for k in range(tracks.q):
+        cols = [j for j, t in enumerate(tracks.track) if t == k]
+        names.append(model.disturbances[min(cols, key=lambda j: delay[j])])
+    return tuple(names)

@@ -10,7 +10,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..numerics._checks import _array, _at, _broadcast, _output_matrix, _input_matrix, _square
+from ...numerics._checks import _array, _at, _broadcast, _output_matrix, _input_matrix, _square
+from ..loop.closed_loop import ClosedLoop
+from ..roads.tracks import RoadTracks, _tracks
 
 __all__ = ["frequency_response", "road_displacement_response"]
 
@@ -131,11 +133,22 @@ def frequency_response(A, B=None, C=None, D=None, *, omega=None, inputs: str = "
 
 def _loop_response(loop, omega, inputs: str) -> np.ndarray:
     """(*S, F, p, q [+ v]) of a closed loop: to its tracks, exact in the delays, and to its sensor noises."""
-    from .delay import tie_response
-
     if inputs not in ("road", "noise", "all"):
         raise ValueError(f'inputs must be "road", "noise" or "all"; got {inputs!r}')
     parts = []
+    failed = np.asarray(loop.outcome.failed)
+    if failed.any():  # an errors="nan" loop: its failed members (NaN matrices) answer NaN
+        if loop.errors == "raise":
+            loop._errors("raise", "frequency_response")
+        from dataclasses import replace
+
+        stand_in = lambda M, fill: np.where(failed[..., None, None], fill, M)
+        n = loop.A.shape[-1]
+        ok = replace(loop, A=stand_in(loop.A, -np.eye(n)), B1=stand_in(loop.B1, 0.0), C=stand_in(loop.C, 0.0),
+                     G=stand_in(loop.G, 0.0), outcome=None,
+                     B_noise=None if loop.B_noise is None else stand_in(loop.B_noise, 0.0))
+        H = _loop_response(ok, omega, inputs)
+        return np.where(failed[..., None, None, None], np.nan, H)
     if inputs != "noise":
         H = frequency_response(loop.A, loop.B1, loop.C, omega=omega)
         parts.append(H if not loop.delayed and loop.tracks.track == tuple(range(loop.tracks.r))
@@ -154,12 +167,7 @@ def _loop_response(loop, omega, inputs: str) -> np.ndarray:
 
 def _closed_loop(value):
     """``value`` if it is a ClosedLoop (imported only then: design imports this module's users)."""
-    if type(value).__module__.startswith("avabsorber.vehicle"):
-        from .closed_loop import ClosedLoop
-
-        if isinstance(value, ClosedLoop):
-            return value
-    return None
+    return value if isinstance(value, ClosedLoop) else None
 
 
 def road_displacement_response(H_velocity, omega) -> np.ndarray:
@@ -193,3 +201,69 @@ def road_displacement_response(H_velocity, omega) -> np.ndarray:
     if not np.isfinite(H).all():
         raise ValueError("H_velocity must be finite; it has NaN or inf")
     return 1j * w[:, None, None] * H
+
+
+# --------------------------------------------------------------------------- exact in the delay
+
+
+def _tie_matrix(w: np.ndarray, tracks: RoadTracks) -> np.ndarray:
+    """E(jw) of shape (*S, F, r, q): E[j, k] = e^(-j w tau_j) where column j is on track k."""
+    phase = np.exp(-1j * tracks.delay[..., None, :] * w[:, None])  # (*S, F, r)
+    return phase[..., None] * tracks.combination()
+
+
+def tie_response(H, omega, tracks: RoadTracks) -> np.ndarray:
+    """The response to each track from the response to each column: H_q(jw) = H(jw) E(jw).
+
+    E[j, k] = e^(-j w tau_j) where column j is on track k, 0 elsewhere (the
+    exact delay).
+
+    Parameters
+    ----------
+    H : array_like of complex, shape (*S, F, p, r)
+        Responses to the r disturbance columns (:func:`frequency_response` of
+        A, B1, C).
+    omega : array_like, shape (F,)
+        Its angular frequencies [rad/s].
+    tracks : RoadTracks
+        r columns.
+
+    Returns
+    -------
+    ndarray of complex, shape (*S', F, p, q)
+    """
+    w = _frequencies(omega)
+    if H is None:
+        raise TypeError("H must be a real or complex array of shape (*S, F, p, r); got None")
+    H = np.asarray(H)
+    if H.dtype.kind not in "iufc":
+        raise TypeError(f"H must be a real or complex array; got dtype {H.dtype}")
+    if H.ndim < 3 or H.shape[-3] != w.size:
+        raise ValueError(f"H must have shape (*S, F, p, r) with F = {w.size} frequencies (len(omega)); "
+                         f"got {H.shape}")
+    if not np.isfinite(H).all():
+        raise ValueError("H must be finite; it has NaN or inf")
+    tracks = _tracks(tracks, H.shape[-1])
+    E = _tie_matrix(w, tracks)
+    try:
+        return H @ E
+    except ValueError:
+        raise ValueError(f"batch shapes do not broadcast: H {H.shape[:-3]}, tracks' delay {tracks.shape}") from None
+
+
+def delayed_frequency_response(closed_loop, omega, tracks: RoadTracks | None = None) -> np.ndarray:
+    """Response of a closed loop's outputs to each road track, with the exact delay, (*S', F, p, q).
+
+    H_q(jw) = C (jw I - A)^-1 B1 E(jw) (see :func:`tie_response`).  A
+    :class:`~avabsorber.vehicle.closed_loop.ClosedLoop` brings its tracks;
+    ``tracks`` re-ties the road columns of a loop that has none delayed.
+    """
+    if not isinstance(closed_loop, ClosedLoop):
+        raise TypeError(f"closed_loop must be a ClosedLoop (from design); got {type(closed_loop).__name__}")
+    if tracks is not None:
+        if closed_loop.delayed:
+            raise TypeError("the closed loop has its own delayed tracks; do not pass tracks")
+        tracks = _tracks(tracks, closed_loop.B1.shape[-1])
+    else:
+        tracks = closed_loop.tracks
+    return tie_response(frequency_response(closed_loop.A, closed_loop.B1, closed_loop.C, omega=omega), omega, tracks)

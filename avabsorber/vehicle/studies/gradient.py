@@ -93,22 +93,21 @@ for LQR and LQG, the gain K.  Results are (value, gradient) pairs
 
 from __future__ import annotations
 
-import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
 
-from ..numerics._checks import _array, _at, _broadcast, _output_matrix
-from ..numerics.lyapunov import solve_lyapunov
-from ..numerics.outcome import BatchMemberWarning, BatchOutcome, _check_errors, _warn
-from .closed_loop import CONTROLS, _deprecated
-from .design import design as _loop_of
-from .h2 import _covariance, _weights, _widen
-from .model import Model, load_model
-from .road import IntensityMatrix, _intensity
-from .tracks import RoadTracks, _trivial
+from ...numerics._checks import _array, _at, _broadcast, _output_matrix
+from ...numerics.lyapunov import solve_lyapunov
+from ...numerics.outcome import BatchOutcome, _check_errors, _quiet_members, _warn
+from ..designs.design import design as _loop_of
+from ..loop.h2 import _covariance, _weights, _widen
+from ..models.model import Model, load_model
+from ..roads.road import IntensityMatrix, _intensity
+from ..loop.closed_loop import CONTROLS, _deprecated
+from ..roads.tracks import RoadTracks, _trivial
 
 __all__ = ["DESIGNS", "Gradient", "J_gradient", "h2_cost_gradient", "variance_gradient", "weighted_variance_gradient"]
 
@@ -187,7 +186,7 @@ def _shaped_output(model: Model, control: str, weighting, output) -> str | None:
     """The name of a shaped loop's weighted output (its last row), or None for other controls."""
     if control != "shaped":
         return None
-    from .iso2631 import _default_acceleration, get_weighting
+    from ..measures.iso2631 import _default_acceleration, get_weighting
 
     return f"{output or _default_acceleration(model)}_{get_weighting(weighting).name}"
 
@@ -217,8 +216,7 @@ def _pair(dM: np.ndarray, X: np.ndarray) -> np.ndarray:
 
 
 def _quiet(solve, *args, **kwargs):
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", BatchMemberWarning)
+    with _quiet_members():
         return solve(*args, **kwargs)
 
 
@@ -351,7 +349,7 @@ def _shaped_derivatives(cl, dA, dB1, dB2, dC, dD, dw, D) -> tuple:
     dC_z = [[dC, 0], [Dw dc, 0]], dD_z = [dD; Dw dd]; and the weights w_z (the
     raw acceleration's weight moved to the weighted row) move as w does.
     """
-    from .iso2631 import _acceleration_row, weighting_filter
+    from ..measures.iso2631 import _acceleration_row, weighting_filter
 
     wt = cl.controller.weighting
     row = _acceleration_row(cl.model, cl.controller.output, wt)
@@ -461,7 +459,7 @@ def _sensor_derivatives(model: Model, sensors, dA: np.ndarray, dC: np.ndarray, r
     rows) and body points: the point's row sum_c k_c A[v_c] (:func:`~.lqg.sensor_matrices`,
     k_c = sign or sign x lever arm) moves as sum_c (k_c dA[v_c] + dk_c A[v_c]), dk_c = sign by its arm.
     """
-    from .lqg import _combinations
+    from ..designs.lqg import _combinations
 
     P, n = dC.shape[-3], dC.shape[-1]
     params, _ = model.split_values(values)
@@ -514,7 +512,7 @@ def _augment_derivatives(B1, dA, dB1, tracks: RoadTracks, order, dtau) -> tuple:
     b_j C_p moves as db_j C_p + b_j dC_p, the feedthrough b_j D_p as db_j D_p.  ``dtau`` (*S, P, r)
     is zero for fixed delays (``tracks=``).  Without delayed columns it is (dA, dB1 E0).
     """
-    from .delay import pade
+    from ..designs.pade import pade
 
     shape, P, n = dA.shape[:-3], dA.shape[-3], dA.shape[-1]
     delayed = tracks.delayed_columns()
@@ -1229,7 +1227,7 @@ def weighted_variance_gradient(model, wrt=None, *, W, output: str = "sprung_acce
     Gradient
         ``value`` a_w^2 of shape S, ``gradient`` of shape (*S, P).
     """
-    from .iso2631 import _acceleration_row, get_weighting, weighting_filter
+    from ..measures.iso2631 import _acceleration_row, get_weighting, weighting_filter
 
     where = "weighted_variance_gradient"
     route = dict(tracks=tracks, speed=speed, order=order, weighting=weighting, output=output)
