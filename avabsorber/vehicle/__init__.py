@@ -87,7 +87,7 @@ del _old, _new, _module
 
 from . import delay, deprecated, iso2631, lqg
 from .designs.decoupled import decoupled_half_car
-from .loop.closed_loop import CONTROLS, MEASURES, ClosedLoop, Controller, J, J_of_gain, output_covariance, rms, state_covariance
+from .loop.closed_loop import CONTROLS, GRADIENTS, MEASURES, ClosedLoop, Controller, J, J_of_gain, output_covariance, rms, state_covariance
 from .deprecated import frequency_shaped_lqr, lqg_design, wheelbase_design
 from .designs.design import design, lqr_design, passive_design
 from .models.plant import Plant, plant
@@ -115,7 +115,7 @@ from .studies.sweep import SweepResult, sweep
 from .designs.tuning import absorber_mass, c_opt, damping_from_ratio, damping_ratio, den_hartog
 
 __all__ = [
-    "CONTROLS", "MEASURES", "ClosedLoop", "Controller", "J", "J_of_gain", "Plant", "design", "plant", "rms", "state_covariance",
+    "CONTROLS", "GRADIENTS", "MEASURES", "ClosedLoop", "Controller", "J", "J_of_gain", "Plant", "design", "plant", "rms", "state_covariance",
     "model_tracks", "road_tracks", "closed_loop", "tracks",
     "ClosedLoop", "CoarseStepWarning", "IntensityMatrix", "Model", "Simulation", "SweepResult",
     "absorber_mass", "actuator_power", "c_opt", "catalogue", "damping_from_ratio", "damping_ratio",
