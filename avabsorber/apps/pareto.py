@@ -161,15 +161,9 @@ def pareto_front(model="absorber", vary=("kd", "cd", "c"), outputs=OUTPUTS, weig
 
 def _control_of(control, design) -> str:
     """``control``, or its deprecated name ``design`` (with a warning); "passive" by default."""
-    if design is not None:
-        from ..vehicle.loop.closed_loop import _deprecated
+    from ..vehicle.loop.closed_loop import _control_or_old
 
-        if control is not None:
-            raise TypeError(f"pareto_front: give control= only (design= is its deprecated name); got control="
-                            f"{control!r} and design={design!r}")
-        _deprecated("pareto_front(design=...)", "pareto_front(control=...)", stacklevel=4)
-        return design
-    return "passive" if control is None else control
+    return _control_or_old("pareto_front", control, "design", design)
 
 
 def _variances(model, outputs, design, W, values) -> np.ndarray:

@@ -72,6 +72,17 @@ def _deprecated(old: str, new: str, stacklevel: int = 3) -> None:
     warnings.warn(DeprecatedNameWarning(f"{old} is deprecated; use {new}"), stacklevel=stacklevel)
 
 
+def _control_or_old(where: str, control, old: str, old_value, default: str = "passive"):
+    """``control``, or the value of its deprecated name ``old`` (with a warning); ``default`` without either."""
+    if old_value is not None:
+        if control is not None:
+            raise TypeError(f"{where}: give control= only ({old}= is its deprecated name); got control={control!r} "
+                            f"and {old}={old_value!r}")
+        _deprecated(f"{where}({old}=...)", f"{where}(control=...)", stacklevel=5)
+        return old_value
+    return default if control is None else control
+
+
 @dataclass(frozen=True, eq=False)
 class Controller:
     """How a closed loop's controller was made.

@@ -522,15 +522,9 @@ def _starts(problem: _Problem, starts, given: dict, seed) -> np.ndarray:
 
 def _control_of(control, design) -> str:
     """``control``, or its deprecated name ``design`` (with a warning); "passive" by default."""
-    if design is not None:
-        from ..loop.closed_loop import _deprecated
+    from ..loop.closed_loop import _control_or_old
 
-        if control is not None:
-            raise TypeError(f"optimise: give control= only (design= is its deprecated name); got control={control!r} "
-                            f"and design={design!r}")
-        _deprecated("optimise(design=...)", "optimise(control=...)", stacklevel=4)
-        return design
-    return "passive" if control is None else control
+    return _control_or_old("optimise", control, "design", design)
 
 
 def optimise(model, vary: Sequence, bounds: Mapping | None = None, objective="J", *, noise=None,
