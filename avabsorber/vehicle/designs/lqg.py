@@ -57,7 +57,7 @@ from .state_feedback import _assemble
 __all__ = ["NotDetectableError", "sensor_matrices"]
 
 
-def sensor_matrices(model: Model, sensors, **params) -> tuple:
+def sensor_matrices(model: Model, sensors, *, forces: tuple | None = None, **params) -> tuple:
     """(C_m, D_m) of the sensors, shapes (*S, p, n) and (*S, p, m).
 
     A sensor is a named output of the model (its row of C and D), a named
@@ -67,6 +67,12 @@ def sensor_matrices(model: Model, sensors, **params) -> tuple:
     mapping, a new name with ``(combination, intensity)``: the sum of
     coefficient x row over a mapping {output, state or point: coefficient}
     (coefficients may be arrays that broadcast with the batch).
+
+    With ``forces=(B_f, D_f)``, the state-rate columns and output feedthrough
+    of further force inputs (the nonlinear elements' forces), a third matrix
+    D_f,m (*S, p, J) is returned: how those forces reach each sensor (an
+    output's row of D_f, nothing for a state, a point's acceleration from the
+    rows of B_f of the body's velocity states).
     """
     model = load_model(model)
     combos = _combinations(model, sensors)
@@ -78,32 +84,33 @@ def sensor_matrices(model: Model, sensors, **params) -> tuple:
         nonlocal plant
         if name in model.outputs:
             i = model.output_index(name)
-            return C[..., i, :], D[..., i, :]
+            return C[..., i, :], D[..., i, :], Df[..., i, :]
         if name in model.states:
-            return np.broadcast_to(np.eye(model.n)[model.states.index(name)], shape + (model.n,)), np.zeros(
-                shape + (model.m,))
+            return (np.broadcast_to(np.eye(model.n)[model.states.index(name)], shape + (model.n,)),
+                    np.zeros(shape + (model.m,)), np.zeros(Df.shape[:-2] + Df.shape[-1:]))
         if plant is None:
             A, _, B2 = model.state_space(**params)
             plant = A, B2
         A, B2 = plant
-        c, d = 0.0, 0.0
+        c, d, f = 0.0, 0.0, 0.0
         for coordinate, sign, arm in model.body_points[name]:
             v = model.state_definitions.index(coordinate + "'")  # the coordinate's velocity state
-            k = sign * (np.asarray(params[arm], dtype=float) if arm else 1.0)
-            c, d = c + np.asarray(k)[..., None] * A[..., v, :], d + np.asarray(k)[..., None] * B2[..., v, :]
-        return c, d
+            k = np.asarray(sign * (np.asarray(params[arm], dtype=float) if arm else 1.0))[..., None]
+            c, d, f = c + k * A[..., v, :], d + k * B2[..., v, :], f + k * Bf[..., v, :]
+        return c, d, f
 
-    rows_C, rows_D = [], []
+    Bf, Df = (np.zeros((model.n, 0)), np.zeros((len(model.outputs), 0))) if forces is None else forces
+    rows = ([], [], [])
     for combination in combos.values():
-        c, d = 0.0, 0.0
+        parts = (0.0, 0.0, 0.0)
         for name, k in combination.items():
-            rc, rd = row(name)
-            c, d = c + k[..., None] * rc, d + k[..., None] * rd
-        rows_C.append(c)
-        rows_D.append(d)
-    wide = np.broadcast_shapes(*(np.shape(r)[:-1] for r in rows_C + rows_D))
-    return (np.stack([np.broadcast_to(r, wide + np.shape(r)[-1:]) for r in rows_C], axis=-2),
-            np.stack([np.broadcast_to(r, wide + np.shape(r)[-1:]) for r in rows_D], axis=-2))
+            parts = tuple(acc + k[..., None] * r for acc, r in zip(parts, row(name)))
+        for acc, part in zip(rows, parts):
+            acc.append(part)
+    wide = np.broadcast_shapes(*(np.shape(r)[:-1] for group in rows for r in group))
+    stacked = tuple(np.stack([np.broadcast_to(r, wide + np.shape(r)[-1:]) for r in group], axis=-2)
+                    for group in rows)
+    return stacked if forces is not None else stacked[:2]
 
 
 def _sensor_names(model: Model, sensors) -> tuple:
@@ -247,7 +254,8 @@ def _lqg(p: Plant, sensors, W, tracks: RoadTracks, order, errors: str, rtol: flo
     for part in (gain.outcome, kalman.outcome):
         if part is not None:
             outcome = outcome.merge(_widen(part, shape))
-    controller = Controller("lqg", lqr=gain, kalman=kalman, sensors=names, C_m=Cm, D_m=wide(D_m),
+    controller = Controller("lqg", lqr=gain, kalman=kalman, sensors=names, sensor_spec=dict(sensors), C_m=Cm,
+                            D_m=wide(D_m),
                             order=order if delayed else None)
     return _assemble(p, Az, Bd, Cz, Gz, controller, outcome, errors, tracks, speed, state_names=states,
                      B_noise=Bv, V_noise=wide(kalman.V), noise_names=tuple(f"noise_{s}" for s in names))

@@ -79,7 +79,7 @@ def _assemble(p: Plant, A, B1, C, G, controller: Controller, outcome: BatchOutco
     if np.shape(outcome.failed) != shape:
         outcome = _widen(outcome, shape)
     return ClosedLoop(p.model, A, B1, C, G, w, controller.lqr, outcome, errors, tracks=tracks,
-                      controller=controller, speed=speed, plant=p.matrices, **names)
+                      controller=controller, speed=speed, plant=p.matrices, params=dict(p.params), **names)
 
 
 def _road_tracks(model, tracks, speed, values: Mapping):

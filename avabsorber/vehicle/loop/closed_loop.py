@@ -96,7 +96,8 @@ class Controller:
     kalman : KalmanResult or None
         The LQG filter.
     sensors : tuple of str
-        The LQG sensors, in the order of the rows of ``C_m``.
+        The LQG sensors, in the order of the rows of ``C_m``, and
+        ``sensor_spec`` the mapping they were given as (with any combinations).
     C_m, D_m : ndarray or None
         The sensors' rows, y_m = C_m x + D_m u + v.
     order : int or None
@@ -111,6 +112,7 @@ class Controller:
     lqr: object = None
     kalman: object = None
     sensors: tuple = ()
+    sensor_spec: dict = field(default_factory=dict, repr=False)
     C_m: np.ndarray | None = field(default=None, repr=False)
     D_m: np.ndarray | None = field(default=None, repr=False)
     order: int | None = None
@@ -190,6 +192,9 @@ class ClosedLoop:
     plant : tuple or None
         (A, B1, B2, C, D) of the model at the design's parameters (static
         equilibrium, sensors, other gains).
+    params : dict or None
+        The model's parameters the design was made at, as given (the
+        nonlinear simulation evaluates the model's nonlinear elements there).
     """
 
     model: Model
@@ -211,6 +216,7 @@ class ClosedLoop:
     controller: Controller | None = None
     speed: np.ndarray | None = None
     plant: tuple | None = field(default=None, repr=False)
+    params: dict | None = field(default=None, repr=False)
 
     def __post_init__(self) -> None:
         _check_errors(self.errors)
