@@ -11,7 +11,11 @@
   series with an acceleration, whose weighted value replaces it in the cost
   (:mod:`.shaped`);
 - ``"preview"``: the LQR of the plant with Pade states of the wheelbase
-  delay, which feeds the front road forward to the rear (:mod:`.preview`, :mod:`.pade`).
+  delay, which feeds the front road forward to the rear (:mod:`.preview`, :mod:`.pade`);
+- ``"skyhook"``, ``"groundhook"``, ``"hybrid"``, ``"clipped_optimal"``:
+  semi-active laws on an actuator in parallel with a damper, each as its
+  ideal two-sided linear law (the clipping to the damper's set is the
+  nonlinear simulation's; :mod:`.semi_active`).
 
 Each runs on a one-road model or on several road contacts tied by the
 wheelbase delay (``speed=``, from the model's road positions, or
@@ -40,6 +44,7 @@ from ..models.plant import plant
 from ..roads.tracks import RoadTracks
 from .lqg import _lqg
 from .preview import _preview
+from .semi_active import LAWS, _law_arguments, _semi_active
 from .shaped import _shaped
 from .state_feedback import _control, _road_tracks, _state_feedback
 
@@ -55,7 +60,7 @@ def design(model, control: str = "passive", *, tracks: RoadTracks | None = None,
     Parameters
     ----------
     model : str, path or Model
-    control : {"passive", "lqr", "lqg", "shaped", "preview"}
+    control : {"passive", "lqr", "lqg", "shaped", "preview", "skyhook", "groundhook", "hybrid", "clipped_optimal"}
     tracks : RoadTracks, optional
         The tie of the model's road contacts to road tracks with their delays
         (:func:`~avabsorber.vehicle.tracks.wheelbase`); by default each
@@ -84,7 +89,11 @@ def design(model, control: str = "passive", *, tracks: RoadTracks | None = None,
     **values
         Every parameter of the model and its cost weights (rho1, ...; all or
         none: a passive design for r.m.s. needs none).  They broadcast
-        (numpy rules) to the batch shape S.
+        (numpy rules) to the batch shape S.  The semi-active controls take
+        their law's keywords here too (:mod:`.semi_active`): ``actuator``,
+        ``damper``, ``target``, ``c_sky`` and ``c_ground`` [N s/m] (skyhook,
+        groundhook, hybrid), ``alpha`` (hybrid, in [0, 1]); e.g.
+        ``design("absorber", "skyhook", c_sky=2e3, **values)``.
 
     Returns
     -------
@@ -94,6 +103,8 @@ def design(model, control: str = "passive", *, tracks: RoadTracks | None = None,
     errors = _check_errors(errors)
     rtol = _real_option("rtol", rtol)
     model = load_model(model)
+    values = dict(values)
+    law = _law_arguments(control, values)
     if control != "passive" and model.m == 0:
         raise ValueError(f"{model.name}: the model has no actuator (CONTROLS is empty); control={control!r} "
                          "needs one (use control='passive')")
@@ -122,6 +133,8 @@ def design(model, control: str = "passive", *, tracks: RoadTracks | None = None,
             raise TypeError("design: control='lqg' needs sensors= {name: noise intensity} and W= (the road "
                             "intensity the filter is designed for)")
         loop = _lqg(p, sensors, W, tracks, order, errors, rtol, speed)
+    elif control in LAWS:
+        loop = _semi_active(p, control, law, tracks, errors, rtol, speed)
     elif control == "shaped":
         loop = _shaped(p, output, "Wk" if weighting is None else weighting, tracks, errors, rtol, speed)
     else:

@@ -52,7 +52,7 @@ from ..roads.tracks import RoadTracks, _trivial, independent_tracks
 
 __all__ = ["CONTROLS", "GRADIENTS", "MEASURES", "Controller", "ClosedLoop", "state_covariance", "output_covariance", "rms", "J", "J_of_gain"]
 
-CONTROLS = ("passive", "lqr", "lqg", "shaped", "preview")
+CONTROLS = ("passive", "lqr", "lqg", "shaped", "preview", "skyhook", "groundhook", "hybrid", "clipped_optimal")
 
 # Every measure a closed loop answers, each one public function of (loop, ...) that works on every
 # loop of every control: the tests hold one check per entry and fail when one is added without it.
@@ -89,7 +89,7 @@ class Controller:
 
     Attributes
     ----------
-    control : {"passive", "lqr", "lqg", "shaped", "preview"}
+    control : one of CONTROLS
     lqr : LQRResult or None
         The state-feedback design (of the plant, of the plant with the
         weighting filter, or of the Pade-augmented plant).
@@ -105,6 +105,13 @@ class Controller:
     weighting : Weighting or None
         The ISO 2631-1 weighting of a frequency-shaped design, and ``output``
         the acceleration it weights.
+    semi_active : tuple of SemiActiveDamper
+        The actuators of a semi-active law, each with its parallel damper,
+        ends and target (:mod:`~avabsorber.vehicle.designs.semi_active`): the
+        nonlinear simulation clips their force to the damper's set.
+    law : dict or None
+        The gains of a skyhook, groundhook or hybrid law (c_sky, c_ground,
+        alpha), as arrays.
     """
 
     control: str
@@ -116,6 +123,8 @@ class Controller:
     order: int | None = None
     weighting: object = None
     output: str | None = None
+    semi_active: tuple = ()
+    law: dict | None = None
 
     @property
     def K(self) -> np.ndarray | None:
