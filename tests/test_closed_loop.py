@@ -25,11 +25,15 @@ W = 1e-4
 
 SENSORS_Q = {"sprung_acceleration": 1e-6, "suspension_stroke": 1e-10}
 SENSORS_H = {"heave_acceleration": 1e-6, "stroke_front": 1e-10, "stroke_rear": 1e-10}
+# the semi-active laws' gains [N s/m] (on every actuator of the model, each beside its parallel damper)
+LAWS = {"skyhook": dict(c_sky=300.0), "groundhook": dict(c_ground=300.0),
+        "hybrid": dict(c_sky=300.0, c_ground=200.0, alpha=0.6), "clipped_optimal": {}}
 
 
 def _options(case: str, control: str) -> tuple:
     """(model, values, options) of a case's design: its road, Pade order and sensors."""
     sensors = {"sensors": SENSORS_Q if case == "quarter" else SENSORS_H} if control == "lqg" else {}
+    sensors.update(LAWS.get(control, {}))
     if case == "quarter":
         return "absorber", P, sensors
     order = 4 if control in ("preview", "lqg") else None
@@ -321,7 +325,7 @@ def test_a_passive_design_needs_no_weights_for_rms_and_says_so_for_J():
 
 def test_bad_design_requests_are_refused_by_name():
     with pytest.raises(ValueError, match="control must be one of"):
-        av.design("absorber", "skyhook", **P)
+        av.design("absorber", "sky_hook", **P)
     with pytest.raises(TypeError, match="needs order="):
         av.design("half_car_absorbers", "preview", speed=SPEED, **HALF)
     with pytest.raises(TypeError, match="order= is the Pade order"):

@@ -104,6 +104,7 @@ from ..loop.h2 import _covariance, _weights, _widen
 from ..models.model import Model, load_model
 from ..roads.road import IntensityMatrix, _intensity
 from ..loop.closed_loop import CONTROLS, _deprecated
+from ..designs.semi_active import _law_arguments
 from ..roads.tracks import RoadTracks
 
 __all__ = ["DESIGNS", "Gradient", "J_gradient", "h2_cost_gradient", "variance_gradient", "weighted_variance_gradient"]
@@ -258,11 +259,12 @@ def _finish(where: str, value, gradient, outcome: BatchOutcome, errors: str) -> 
     return Gradient(value, gradient)
 
 
-def _start(model, wrt, control, design, sensors, errors, W, where: str, route: dict) -> tuple:
+def _start(model, wrt, control, design, sensors, errors, W, where: str, route: dict, values: dict) -> tuple:
     errors = _check_errors(errors)
     model = load_model(model)
     names = _wrt(model, wrt, where)
     control = _control(control, design, sensors, where)
+    route["law"] = _law_arguments(control, values)  # a semi-active law's keywords leave the model's values
     if W is None:
         raise TypeError(f"{where}: W (road-velocity intensity, m^2/s) is required: the measures scale with W; "
                         "e.g. road.iso_intensity('C', V)")
@@ -428,11 +430,13 @@ def h2_cost_gradient(A, B1, C, weights, dA, dB1, dC, W, *, errors: str = "raise"
 
 
 _COMMON_PARAMETERS = """
-    control : {"passive", "lqr", "lqg", "shaped", "preview"}
+    control : one of CONTROLS
         The design (:func:`~.design.design`'s vocabulary): u = 0, the LQR, the
         LQG of ``sensors`` (its filter designed for this W), the
-        frequency-shaped LQR (``weighting``, ``output``) or the preview LQR
-        (on delayed roads, with ``order``).
+        frequency-shaped LQR (``weighting``, ``output``), the preview LQR
+        (on delayed roads, with ``order``) or a semi-active law (its
+        keywords ``c_sky``, ``actuator``, ... among the values, as
+        :func:`~.design.design` takes them).
     design : str, optional
         Deprecated name of ``control`` (warns).
     sensors : mapping, optional
@@ -493,7 +497,7 @@ def J_gradient(model, wrt=None, *, W, control: str | None = None, design: str | 
     """
     where = "J_gradient"
     route = dict(tracks=tracks, speed=speed, order=order, weighting=weighting, output=output)
-    model, names, control, errors = _start(model, wrt, control, design, sensors, errors, W, where, route)
+    model, names, control, errors = _start(model, wrt, control, design, sensors, errors, W, where, route, values)
 
     def measure(W, sensors, errors, values):
         loop = _loop(model, names, W, control, sensors, errors, rtol, values, fixed=True, route=route)
@@ -541,7 +545,7 @@ def variance_gradient(model, wrt=None, *, W, outputs=None, control: str | None =
     """
     where = "variance_gradient"
     route = dict(tracks=tracks, speed=speed, order=order, weighting=weighting, output=output)
-    model, names, control, errors = _start(model, wrt, control, design, sensors, errors, W, where, route)
+    model, names, control, errors = _start(model, wrt, control, design, sensors, errors, W, where, route, values)
     rows = list(_outputs(model, outputs, where, _shaped_output(model, control, weighting, output)))
 
     def measure(W, sensors, errors, values):
@@ -590,7 +594,7 @@ def weighted_variance_gradient(model, wrt=None, *, W, output: str = "sprung_acce
 
     where = "weighted_variance_gradient"
     route = dict(tracks=tracks, speed=speed, order=order, weighting=weighting, output=output)
-    model, names, control, errors = _start(model, wrt, control, design, sensors, errors, W, where, route)
+    model, names, control, errors = _start(model, wrt, control, design, sensors, errors, W, where, route, values)
     wt = get_weighting(weighting)
     row = _acceleration_row(model, output, wt)
     Aw, Bw, Cw, _ = weighting_filter(wt)

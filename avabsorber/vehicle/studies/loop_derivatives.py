@@ -163,6 +163,28 @@ def _passive_loop(model, names, W, errors, values, route) -> _Loop:
                  np.broadcast_to(dw, cl.shape + dw.shape), cl.outcome, own, tracks=cl.tracks)
 
 
+def _law_loop(model, names, W, control, errors, values, route) -> _Loop:
+    """A skyhook, groundhook or hybrid loop: A - B2 G, C - D G with the law's gain G(p) and its derivative.
+
+    The law's gain is not optimal for any cost, so nothing is stationary: the total derivatives
+    dA - dB2 G - B2 dG and dC - dD G - D dG (dG of :func:`~.semi_active._law_gain_derivative`).
+    """
+    from ..designs.semi_active import _law_gain_derivative
+
+    law = route.get("law", {})
+    cl = _loop_of(model, control, errors=errors, **_road(route), **law, **values)
+    S = cl.shape
+    dA, dB1, dB2, dC, dD, own, dw = _batch(model, names, values, S)
+    params, _ = model.split_values(values)
+    wanted = tuple(names[i] for i in own)
+    dG = _law_gain_derivative(model, control, law, cl.controller.semi_active, params, wanted, S)
+    A, B1, B2 = model.state_space(**params)
+    D = model.output_matrices(**params)[1]
+    B2e, De, Ge = (np.broadcast_to(M, S + M.shape[-2:])[..., None, :, :] for M in (B2, D, cl.G))
+    return _Loop(cl.A, cl.B1, _intensity_of(W, cl, S), cl.C, cl.output_weights, dA - dB2 @ Ge - B2e @ dG, dB1,
+                 dC - dD @ Ge - De @ dG, np.broadcast_to(dw, S + dw.shape), cl.outcome, own, tracks=cl.tracks)
+
+
 def _shaped_derivatives(cl, dA, dB1, dB2, dC, dD, dw, D) -> tuple:
     """The derivatives of the plant with the weighting filter in series (the filter does not move).
 
@@ -196,7 +218,7 @@ def _shaped_derivatives(cl, dA, dB1, dB2, dC, dD, dw, D) -> tuple:
 def _lqr_loop(model, names, W, errors, rtol, values, fixed: bool, control: str = "lqr", route=None) -> _Loop:
     """An LQR or frequency-shaped loop (the LQR of the plant, or of the plant with the weighting filter)."""
     route = route or {}
-    options = dict(errors=errors, rtol=rtol, **_road(route))
+    options = dict(errors=errors, rtol=rtol, **_road(route), **route.get("law", {}))
     if control == "shaped":
         options.update(weighting=route.get("weighting", "Wk"), output=route.get("output"))
     cl = _loop_of(model, control, **options, **values) if errors == "raise" else \
@@ -485,7 +507,9 @@ def _loop(model, names, W, control, sensors, errors, rtol, values, fixed: bool, 
     fixed = fixed and not _delayed_route(route)  # a delayed loop's J is not stationary in a delay-blind gain
     if control == "passive":
         return _passive_loop(model, names, W, errors, values, route)
-    if control in ("lqr", "shaped"):
+    if control in ("skyhook", "groundhook", "hybrid"):
+        return _law_loop(model, names, W, control, errors, values, route)
+    if control in ("lqr", "shaped", "clipped_optimal"):
         return _lqr_loop(model, names, W, errors, rtol, values, fixed, control, route)
     if control == "preview":
         return _preview_loop(model, names, W, errors, rtol, values, route)
