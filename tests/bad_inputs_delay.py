@@ -116,7 +116,7 @@ CASES = [
     pytest.param(lambda: dl.preview_lqr_design(model(), tracks(), 3, **values()), ValueError,
                  "no actuator", id="preview-passive-model"),
     pytest.param(lambda: dl.wheelbase_design(model(), 15.0, order=3, control="hinf", **values()), ValueError,
-                 "control must be one of 'passive', 'lqr', 'lqg', 'shaped', 'preview'; got 'hinf'", id="wheelbase-design-control"),
+                 "control must be one of 'passive', 'lqr', 'lqg', 'shaped', 'preview', 'skyhook', 'groundhook', 'hybrid', 'clipped_optimal'; got 'hinf'", id="wheelbase-design-control"),
     pytest.param(lambda: dl.wheelbase_design(model(), 15.0, order=3, L=2.6, **values()), TypeError,
                  "give both L and rear", id="wheelbase-design-L-only"),
     pytest.param(lambda: dl.model_tracks("conventional", 15.0), ValueError,

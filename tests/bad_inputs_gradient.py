@@ -50,7 +50,7 @@ CASES = [
     pytest.param(lambda: J({"k": 1}), TypeError, r"wrt must be a sequence .*; got dict", id="gradient-wrt-dict"),
     pytest.param(lambda: J(["k", 2]), TypeError, r"got the item 2 of type int", id="gradient-wrt-item-type"),
     pytest.param(lambda: J(control="hinf"), ValueError,
-                 r"J_gradient: control must be one of 'passive', 'lqr', 'lqg', 'shaped', 'preview'; got 'hinf'",
+                 r"J_gradient: control must be one of 'passive', 'lqr', 'lqg', 'shaped', 'preview', 'skyhook', 'groundhook', 'hybrid', 'clipped_optimal'; got 'hinf'",
                  id="gradient-control-unknown"),
     pytest.param(lambda: J(control="lqr", design="lqr"), TypeError,
                  r"J_gradient: give control= only \(design= is its deprecated name\); got control='lqr' and design=",
