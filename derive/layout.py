@@ -103,6 +103,12 @@ __all__ = [
     "RelativeVelocity",
     "ActuatorForce",
     "AngularAcceleration",
+    "Stop",
+    "Contact",
+    "AsymmetricDamper",
+    "ActuatorLimit",
+    "SemiActive",
+    "STOP_SIDES",
     "OUTPUT_ROLES",
     "Layout",
     "owner",
@@ -455,6 +461,128 @@ class AngularAcceleration:
     role: str = ""
 
 
+@dataclass(frozen=True)
+class Stop:
+    """A bump or rebound stop between nodes ``a`` and ``b``: a force pair ``+phi`` on ``a``, ``-phi`` on ``b``.
+
+    The gap is measured from the static equilibrium (the design ride height);
+    ``e`` is the deflection ``za - zb`` from its static value.  A bump stop
+    touches when ``e < -gap``, penetration ``p = -gap - e`` and
+    ``phi = +(k p + k3 p^3)``; a rebound stop when ``e > gap``, ``p = e - gap``
+    and ``phi = -(k p + k3 p^3)``.  Its switching surface is ``p = 0``.
+
+    Parameters
+    ----------
+    name : str
+        Element name (a nonlinear element: one column of ``Bf``).
+    a, b : str
+        Nodes (bodies, points ``"body.point"``, roads, massless nodes with a position).
+    gap : str
+        Symbol of the gap [m], positive.
+    stiffness : str
+        Symbol of the contact stiffness k [N/m], positive.
+    side : {"bump", "rebound"}
+        Which way it stops the deflection.
+    progression : str
+        Symbol of the cubic stiffness k3 [N/m^3], nonnegative, or ``""`` (none).
+    """
+
+    name: str
+    a: str
+    b: str
+    gap: str
+    stiffness: str
+    side: str = "bump"
+    progression: str = ""
+
+
+@dataclass(frozen=True)
+class Contact:
+    """The named :class:`Spring` pushes only (a tyre: it lifts off).
+
+    With ``e_static`` its static deflection (negative: compressed) and ``e`` the
+    deviation, the spring carries ``-k (e_static + e)`` while
+    ``e_static + e < 0`` and nothing otherwise, so the correction to the
+    linear spring is ``phi = k max(e_static + e, 0)`` on its end ``a``.
+    Switching surface ``e_static + e = 0``.
+    """
+
+    spring: str
+
+
+@dataclass(frozen=True)
+class AsymmetricDamper:
+    """The named :class:`Damper` with rebound damping ``c_r`` (``v > 0``) and compression ``c_c`` (``v < 0``).
+
+    The linear model keeps the damper's ``damping`` c, the equivalent linear
+    damper (for a sinusoid, describing function: ``c = (c_c + c_r)/2``); the
+    correction is ``phi = -(c_r - c) v`` for ``v > 0`` and ``-(c_c - c) v`` for
+    ``v < 0``, ``v = za' - zb'``.  Switching surface ``v = 0``.
+
+    Parameters
+    ----------
+    damper : str
+        The damper element.
+    compression, rebound : str
+        Symbols of c_c and c_r [N*s/m], nonnegative.
+    """
+
+    damper: str
+    compression: str
+    rebound: str
+
+
+@dataclass(frozen=True)
+class ActuatorLimit:
+    """Limits of the named actuator, applied to its control input by the runtime simulation (not in phi).
+
+    Parameters
+    ----------
+    actuator : str
+        The actuator element.
+    force : str
+        Symbol of the force limit F_max [N]: ``|F| <= F_max``.
+    time_constant : str
+        Symbol of the lag tau [s] of ``F' = (u_cmd - F)/tau``, or ``""`` (none).
+    rate : str
+        Symbol of the rate limit r [N/s]: ``|F'| <= r``, or ``""`` (none).
+    """
+
+    actuator: str
+    force: str
+    time_constant: str = ""
+    rate: str = ""
+
+
+@dataclass(frozen=True)
+class SemiActive:
+    """The named actuator and the damper in parallel with it (same two nodes) as one semi-active damper.
+
+    Total force on the common end ``a`` of the actuator
+    ``F = -c_nom v + u`` (c_nom the damper's ``damping``, ``v`` the actuator's
+    ``za' - zb'``), constrained to ``F = -c v`` with ``c`` in
+    ``[c_min, c_max]`` (dissipative only), i.e. ``u`` between
+    ``(c_nom - c_max) v`` and ``(c_nom - c_min) v``; ``u = 0`` is the passive
+    damper.
+
+    Parameters
+    ----------
+    actuator, damper : str
+        The actuator and the damper element.
+    c_min, c_max : str
+        Symbols of the damping range [N*s/m], nonnegative.
+    """
+
+    actuator: str
+    damper: str
+    c_min: str
+    c_max: str
+
+
+# The sides a Stop can take.
+STOP_SIDES = ("bump", "rebound")
+
+
 # What an output is for, so that defaults (r.m.s. tables, a_w, tyre load, comparisons, plots) come from
 # roles, not names.  Every output element takes ``role=`` one of these; "" infers it (Layout.output_roles).
 # The vocabulary is the runtime's, which reads the roles back from the generated OUTPUT_ROLES.
@@ -472,6 +600,11 @@ PARAMETER_KINDS = {
     "inertia": ("kg*m^2", "positive"),
     "length": ("m", "positive"),
     "frequency": ("rad/s", "positive"),
+    # kinds of the nonlinear elements' parameters only (NONLINEAR_PARAMETERS)
+    "progression": ("N/m^3", "nonnegative"),
+    "force": ("N", "positive"),
+    "time": ("s", "positive"),
+    "rate": ("N/s", "positive"),
 }
 OUTPUT_UNITS = {
     Acceleration: "m/s^2",
@@ -504,6 +637,14 @@ class Layout:
         difference of two roads, as the warp of a full car's fourth corner).
     nodes : tuple of Node
         Massless nodes; their states follow the bodies', in this order.
+    limits : tuple
+        Nonlinear elements and limits: :class:`Stop`, :class:`Contact`,
+        :class:`AsymmetricDamper`, :class:`ActuatorLimit`, :class:`SemiActive`.
+        Their symbols are not parameters of the linear model
+        (:meth:`nonlinear_parameters`).
+    defaults : dict
+        Numeric default value of every symbol of ``limits`` (``{"gap_bump": 0.08}``),
+        written into the generated module as its documented defaults.
     """
 
     name: str
@@ -516,11 +657,17 @@ class Layout:
     reference: str = ""
     road_cutoff: str = ""
     nodes: tuple = ()
+    limits: tuple = ()
+    defaults: dict = dataclasses.field(default_factory=dict)
 
     def __post_init__(self) -> None:
         for attr in ("name", "description", "reference", "road_cutoff"):
             object.__setattr__(self, attr, _plain(getattr(self, attr)))
-        for attr in ("bodies", "roads", "elements", "outputs", "cost", "nodes"):
+        if not isinstance(self.defaults, dict):
+            raise LayoutError(f"layout {self.name!r}: defaults must be a dict of symbol: number, "
+                              f"got {type(self.defaults).__name__}")
+        object.__setattr__(self, "defaults", {_plain(k): _plain_weight(v) for k, v in dict(self.defaults).items()})
+        for attr in ("bodies", "roads", "elements", "outputs", "cost", "nodes", "limits"):
             value = getattr(self, attr)
             if not isinstance(value, (tuple, list)):
                 raise LayoutError(
@@ -668,6 +815,36 @@ class Layout:
                 out[o.name] = "none"
         return out
 
+    def nonlinear_elements(self) -> tuple:
+        """``((name, kind, a, b, part), ...)``: the force pairs of ``limits`` in phi order.
+
+        ``kind`` is ``"stop"``, ``"contact"`` (named as its spring) or
+        ``"damper"`` (an asymmetric damper, named as its damper);
+        :class:`ActuatorLimit` and :class:`SemiActive` act on the controls, not in phi.
+        """
+        out = []
+        for part in self.limits:
+            if isinstance(part, Stop):
+                out.append((part.name, "stop", part.a, part.b, part))
+            elif isinstance(part, (Contact, AsymmetricDamper)):
+                e = self.element(part.spring if isinstance(part, Contact) else part.damper)
+                out.append((e.name, "contact" if isinstance(part, Contact) else "damper", e.a, e.b, part))
+        return tuple(out)
+
+    def nonlinear_parameter_kinds(self) -> dict:
+        """Symbol of ``limits`` -> its kind (:data:`PARAMETER_KINDS`), in order of first use."""
+        kinds: dict = {}
+        for part in self.limits:
+            for attr, kind in _LIMIT_SYMBOLS[type(part)]:
+                sym = getattr(part, attr)
+                if sym:
+                    kinds.setdefault(sym, kind)
+        return kinds
+
+    def nonlinear_parameters(self) -> tuple:
+        """The symbols of ``limits`` (NONLINEAR_PARAMETERS), in order of first use."""
+        return tuple(self.nonlinear_parameter_kinds())
+
     def weights(self) -> tuple:
         """Weight symbols of the cost, in order of first use."""
         out: list = []
@@ -709,6 +886,17 @@ _ROADS = (Road,)
 _NODES = (Node,)
 _ELEMENTS = (Spring, Damper, Inerter, Actuator)
 _OUTPUTS = (Acceleration, Deflection, RelativeVelocity, ActuatorForce, AngularAcceleration)
+_LIMITS = (Stop, Contact, AsymmetricDamper, ActuatorLimit, SemiActive)
+# The symbol fields of each kind of limit and their kinds (PARAMETER_KINDS); "" in a field = none.
+_LIMIT_SYMBOLS = {
+    Stop: (("gap", "length"), ("stiffness", "stiffness"), ("progression", "progression")),
+    Contact: (),
+    AsymmetricDamper: (("compression", "damping"), ("rebound", "damping")),
+    ActuatorLimit: (("force", "force"), ("time_constant", "time"), ("rate", "rate")),
+    SemiActive: (("c_min", "damping"), ("c_max", "damping")),
+}
+# Fields that may be "" (the part has no such term).
+_OPTIONAL = {"progression", "time_constant", "rate"}
 _PLAIN = {
     "bodies": _body,
     "roads": lambda v: _part(v, _ROADS),
@@ -716,6 +904,7 @@ _PLAIN = {
     "outputs": lambda v: _part(v, _OUTPUTS),
     "cost": _cost_term,
     "nodes": lambda v: _part(v, _NODES),
+    "limits": lambda v: _part(v, _LIMITS),
 }
 
 
@@ -758,6 +947,8 @@ def _validate(layout: Layout) -> None:
     _check_outputs(layout, names, nodes)
     _check_cost(layout, names)
     _check_cutoff(layout, names)
+    _check_limits(layout, names, nodes)
+    _check_defaults(layout)
 
 
 def _check_header(layout: Layout) -> None:
@@ -1168,3 +1359,103 @@ def _in_weight_range(w: object) -> bool:
     except OverflowError:  # an int beyond the float range
         return False
     return math.isfinite(value) and WEIGHT_RANGE[0] <= value <= WEIGHT_RANGE[1]
+
+
+def _check_limits(layout: Layout, names: _Names, nodes: dict) -> None:
+    """Each part of ``limits``: its names, the elements it refers to and its symbols."""
+    elements = {e.name: e for e in layout.elements}
+    seen: dict = {}  # (kind of part, element) -> the part, so that no element is limited twice
+    for part in layout.limits:
+        if not isinstance(part, _LIMITS):
+            raise LayoutError(f"layout {layout.name!r}: limits must be Stop, Contact, AsymmetricDamper, "
+                              f"ActuatorLimit or SemiActive, got {part!r:.80}")
+        label = _limit_label(part)
+        if isinstance(part, Stop):
+            _check_stop(layout, part, names, nodes)
+        elif isinstance(part, Contact):
+            _check_refers(label, "spring", part.spring, elements, Spring)
+        elif isinstance(part, AsymmetricDamper):
+            _check_refers(label, "damper", part.damper, elements, Damper)
+        elif isinstance(part, ActuatorLimit):
+            _check_refers(label, "actuator", part.actuator, elements, Actuator)
+        else:
+            _check_semi_active(label, part, elements)
+        key = (type(part), getattr(part, "spring", "") or getattr(part, "damper", "")
+               or getattr(part, "actuator", "") or part.name)
+        if key in seen:
+            raise LayoutError(f"{label}: {key[1]!r} already has a {type(part).__name__}; give one per element")
+        seen[key] = part
+        for attr, kind in _LIMIT_SYMBOLS[type(part)]:
+            sym = getattr(part, attr)
+            if attr in _OPTIONAL and sym == "":
+                continue
+            _check_name(f"{attr} of", sym, label)
+            names.share(sym, "nonlinear " + kind, f"{attr} of {label}:")
+
+
+def _limit_label(part: object) -> str:
+    """How messages name a part of ``limits``: ``stop 'bump'``, ``contact of spring 'kp'``, ..."""
+    if isinstance(part, Stop):
+        return f"stop {part.name!r}"
+    target = {Contact: "spring", AsymmetricDamper: "damper", ActuatorLimit: "actuator",
+              SemiActive: "actuator"}[type(part)]
+    kind = {Contact: "contact", AsymmetricDamper: "asymmetric damper", ActuatorLimit: "actuator limit",
+            SemiActive: "semi-active damper"}[type(part)]
+    return f"{kind} of {target} {getattr(part, target)!r}"
+
+
+def _check_refers(label: str, kind: str, name: object, elements: dict, cls: type) -> None:
+    e = elements.get(name) if isinstance(name, str) else None
+    if not isinstance(e, cls):
+        found = f"a {type(e).__name__.lower()}" if e is not None else "no element"
+        known = sorted(n for n, x in elements.items() if isinstance(x, cls))
+        raise LayoutError(f"{label}: {name!r} must name a {kind} of the layout ({', '.join(known) or 'none'}), "
+                          f"but it is {found}")
+
+
+def _check_stop(layout: Layout, stop: Stop, names: _Names, nodes: dict) -> None:
+    _check_name("stop", stop.name)
+    names.claim(stop.name, "stop", "element")
+    _check_ends("stop", stop, nodes)
+    if stop.side not in STOP_SIDES:
+        raise LayoutError(f"stop {stop.name!r}: side must be 'bump' or 'rebound', got {stop.side!r:.40}")
+    roles = layout.node_roles()
+    for end in (stop.a, stop.b):
+        role = roles.get(owner(end))
+        if role is not None and not (role.position or role.level == "spring"):
+            raise LayoutError(
+                f"stop {stop.name!r}: massless node {end!r} has no position (no spring attaches to it), "
+                "so its deflection is no function of the states; put the stop across its elements' other ends")
+
+
+def _check_semi_active(label: str, part: SemiActive, elements: dict) -> None:
+    _check_refers(label, "actuator", part.actuator, elements, Actuator)
+    _check_refers(label, "damper", part.damper, elements, Damper)
+    u, c = elements[part.actuator], elements[part.damper]
+    if {u.a, u.b} != {c.a, c.b}:
+        raise LayoutError(f"{label}: damper {c.name!r} ({c.a} - {c.b}) is not in parallel with it "
+                          f"({u.a} - {u.b}); a semi-active damper is an actuator and a damper between "
+                          "the same two nodes")
+
+
+def _check_defaults(layout: Layout) -> None:
+    """A finite default in its kind's range for every symbol of ``limits``, and for nothing else."""
+    kinds = layout.nonlinear_parameter_kinds()
+    for sym, value in layout.defaults.items():
+        if sym not in kinds:
+            raise LayoutError(f"layout {layout.name!r}: defaults has {sym!r:.40}, which is no symbol of its "
+                              f"limits ({', '.join(kinds) or 'none'})")
+        unit, rule = PARAMETER_KINDS[kinds[sym]]
+        number = float(value) if type(value) in (int, float) else math.nan
+        ok = math.isfinite(number) and (number > 0 if rule == "positive" else number >= 0) and number <= HUGE
+        if not ok:
+            raise LayoutError(f"default {sym!r}: it must be a finite {rule} number ({kinds[sym]}, {unit}) "
+                              f"of at most {HUGE:g}, got {value!r:.40}")
+    missing = [s for s in kinds if s not in layout.defaults]
+    if missing:
+        raise LayoutError(f"layout {layout.name!r}: defaults gives no value for {', '.join(map(repr, missing))}; "
+                          "every symbol of its limits needs a documented default")
+    for part in layout.limits:
+        if isinstance(part, SemiActive) and layout.defaults[part.c_min] > layout.defaults[part.c_max]:
+            raise LayoutError(f"{_limit_label(part)}: default {part.c_min} = {layout.defaults[part.c_min]!r} "
+                              f"exceeds default {part.c_max} = {layout.defaults[part.c_max]!r}")
