@@ -75,6 +75,7 @@ from avabsorber.vehicle import contract, generated_support
 
 from .equations import SymbolicModel, derive_model
 from .layout import PARAMETER_KINDS, SAFE_TEXT, Layout, LayoutError
+from .nonlinear import NonlinearModel, derive_nonlinear
 from .printer import BatchPrinter
 
 __all__ = [
@@ -94,7 +95,7 @@ TEMPLATE_DIR = Path(__file__).parent / "templates"
 _DERIVE_DIR = Path(__file__).parent
 # The derive modules whose code shapes a generated file (lagrange.py, paper.py,
 # cli.py and regenerate.py only check, document or drive, so they are not inputs).
-_SHAPING_MODULES = ("layout.py", "equations.py", "kinematics.py", "printer.py", "codegen.py")
+_SHAPING_MODULES = ("layout.py", "equations.py", "kinematics.py", "nonlinear.py", "printer.py", "codegen.py")
 TOOLS = {"sympy": sp.__version__, "jinja2": jinja2.__version__}
 # The packages whose entry points take a model's values as **values beside their own
 # arguments (``contract.runtime_keywords``): the vehicle layer and the applications.
@@ -392,6 +393,64 @@ def _parameter_info(layout: Layout, params: list) -> list:
     return info
 
 
+def _nonlinear_parameter_info(layout: Layout, nl: NonlinearModel) -> list:
+    """Name, kind, unit, rule, what and default of each parameter of the layout's limits."""
+    what: dict = {}
+    for part in layout.limits:
+        label = type(part).__name__
+        target = getattr(part, "name", "") or getattr(part, "spring", "") or getattr(part, "damper", "") \
+            or getattr(part, "actuator", "")
+        if label == "SemiActive":
+            target = f"{part.actuator} with damper {part.damper}"
+        for attr in ("gap", "stiffness", "progression", "compression", "rebound", "force", "time_constant",
+                     "rate", "c_min", "c_max"):
+            sym = getattr(part, attr, "")
+            if sym:
+                what.setdefault(sym, f"{attr.replace('_', ' ')} of {label} {target}")
+    info = []
+    for name, kind in zip(nl.parameters, nl.parameter_kinds):
+        unit, rule = PARAMETER_KINDS[kind]
+        info.append({"name": name, "kind": kind, "unit": unit, "rule": rule, "what": what[name],
+                     "default": float(nl.defaults[name])})
+    return info
+
+
+def _laws(nl: NonlinearModel, printer: BatchPrinter) -> dict:
+    """The element laws (phi, dphi/de, dphi/dv, event of each element) after one CSE, printed."""
+    J = len(nl.laws)
+    exprs = [law[k] for k in range(4) for law in nl.laws]
+    replacements, reduced = sp.cse(exprs, symbols=sp.numbered_symbols("_w"), order="canonical", list=True)
+    printed = [printer.doprint(e) for e in reduced]
+    return {"temporaries": [(printer.doprint(v), printer.doprint(e)) for v, e in replacements],
+            "phi": printed[:J], "de": printed[J:2 * J], "dv": printed[2 * J:3 * J], "events": printed[3 * J:]}
+
+
+def _nonlinear_context(model: SymbolicModel, printer: BatchPrinter) -> dict:
+    layout = model.layout
+    nl = derive_nonlinear(layout, model)
+    info = _nonlinear_parameter_info(layout, nl)
+    J = len(nl.names)
+    return {
+        "J": J,
+        "nonlinear_names": list(nl.names),
+        "nonlinear_kinds": list(nl.kinds),
+        "nonlinear_ends": [tuple(e) for e in nl.ends],
+        "nl_names": list(nl.parameters),
+        "nl_kinds": list(nl.parameter_kinds),
+        "nl_units": [p["unit"] for p in info],
+        "nl_parameters": info,
+        "actuator_limits": list(nl.actuator_limits),
+        "semi_active": list(nl.semi_active),
+        "semi_active_damping": list(nl.semi_active_damping),
+        "nonlinear_matrices_body": _function_body(
+            nl.augmented, [("Bf", nl.Bf), ("Df", nl.Df), ("Ce", nl.Ce), ("Cv", nl.Cv), ("Dv", nl.Dv)], printer,
+            "nonlinear_matrices", "_PARAMETERS"),
+        "law_unpack": [(str(s), array, j) for array, symbols in (("_e", nl.e), ("_v", nl.v), ("_e_static", nl.e_static))
+                       for j, s in enumerate(symbols)],
+        "laws": _laws(nl, printer),
+    }
+
+
 def _context(model: SymbolicModel, inputs: str) -> dict:
     layout = model.layout
     printer = BatchPrinter()
@@ -469,6 +528,7 @@ def _context(model: SymbolicModel, inputs: str) -> dict:
             model, [("C", model.C), ("D", model.D), ("w", model.weight_vector)] if model.numeric_cost
             else [("Q", model.Q), ("N", model.N), ("R", model.R)], printer, "cost_derivatives",
             "_PARAMETERS + _WEIGHTS", model.parameters + model.weights, model.numeric_cost),
+        **_nonlinear_context(model, printer),
     }
 
 
@@ -538,14 +598,15 @@ def _runtime_keywords() -> dict:
 def _check_reserved(layout: Layout) -> None:
     """Refuse a parameter or weight that the templates use as a name in the functions,
     or that a runtime entry point takes beside the model's values (``W``, ``errors``, ...)."""
-    clash = [s for s in layout.parameters() + layout.weights() if s in reserved_names()]
+    symbols = layout.parameters() + layout.weights() + layout.nonlinear_parameters()
+    clash = [s for s in symbols if s in reserved_names()]
     if clash:
         raise LayoutError(
             f"layout {layout.name!r}: {', '.join(map(repr, clash))} "
             "is a name the generated code uses; rename it"
         )
     keywords = _runtime_keywords()
-    clash = [s for s in layout.parameters() + layout.weights() if s in keywords]
+    clash = [s for s in symbols if s in keywords]
     if clash:
         raise LayoutError(
             f"layout {layout.name!r}: {', '.join(f'{s!r} (an argument of {keywords[s]})' for s in clash)} "
@@ -607,8 +668,8 @@ def reserved_names() -> frozenset:
 
 def _probe_layouts() -> tuple:
     from .layout import (
-        Acceleration, Actuator, ActuatorForce, Body, Damper, Deflection, Inerter, RelativeVelocity,
-        Road, Spring,
+        Acceleration, Actuator, ActuatorForce, ActuatorLimit, AsymmetricDamper, Body, Contact, Damper,
+        Deflection, Inerter, RelativeVelocity, Road, SemiActive, Spring, Stop,
     )
 
     def probe(with_inerter: bool) -> Layout:
@@ -630,6 +691,13 @@ def _probe_layouts() -> tuple:
                 ActuatorForce("probe_force", "probe_u"),
             ),
             cost=(("probe_acc", 1), ("probe_stroke", "probe_qw1"), ("probe_force", "probe_qw2")),
+            limits=(Stop("probe_stop", "probe_c", "probe_a", "probe_qg", "probe_qks", progression="probe_qk3"),
+                    Stop("probe_rebound", "probe_c", "probe_a", "probe_qg", "probe_qks", side="rebound"),
+                    Contact("probe_k1"), AsymmetricDamper("probe_c1", "probe_qcc", "probe_qcr"),
+                    ActuatorLimit("probe_u", "probe_qf", "probe_qt", "probe_qr"),
+                    SemiActive("probe_u", "probe_c1", "probe_qcmin", "probe_qcmax")),
+            defaults={"probe_qg": 1.0, "probe_qks": 1.0, "probe_qk3": 1.0, "probe_qcc": 1.0, "probe_qcr": 1.0,
+                      "probe_qf": 1.0, "probe_qt": 1.0, "probe_qr": 1.0, "probe_qcmin": 1.0, "probe_qcmax": 1.0},
         )
 
     return probe(False), probe(True)

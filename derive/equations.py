@@ -294,6 +294,7 @@ class SymbolicModel:
     numeric_cost: bool = False  # Q, N, R formed numerically as C' W C (see derive_model)
     weight_vector: sp.Matrix = None  # the diagonal of W
     node_states: tuple = ()  # per massless node: (name, NodeRole, its state names)
+    D1: sp.Matrix = None  # outputs' columns in the road velocities d (zero but for road_velocity_outputs)
 
     def placeholders(self) -> tuple:
         """``((symbol, i, j), ...)`` of the entries of G the matrices refer to."""
@@ -400,8 +401,13 @@ class _Hanging:
             self.Th[j, :] = _clean(inverse[k, :] * rhs_H)
 
 
-def derive_model(layout: Layout) -> SymbolicModel:
-    """Derive state space, outputs and cost of ``layout`` (eqs. 1-14; module docstring)."""
+def derive_model(layout: Layout, road_velocity_outputs: frozenset = frozenset()) -> SymbolicModel:
+    """Derive state space, outputs and cost of ``layout`` (eqs. 1-14; module docstring).
+
+    An output that depends on the white road velocity d is refused, except
+    those named in ``road_velocity_outputs``, whose columns in d are ``D1``
+    (the rates of the nonlinear elements, :mod:`.nonlinear`).
+    """
     eoms, s, g = _equations(layout)
     z = _Heights(layout, s)
     nq, nr, m = z.nq, z.nr, len(layout.actuators)
@@ -487,7 +493,7 @@ def derive_model(layout: Layout) -> SymbolicModel:
     for o in layout.outputs:
         row, definition = _output_row(layout, o, z, hanging, G_all, Qw, Vw, Hw, Hdw, Uw, E, shaped)
         row = _clean(row)
-        if any(row[0, n + i] != 0 for i in range(nr)):
+        if o.name not in road_velocity_outputs and any(row[0, n + i] != 0 for i in range(nr)):
             _refuse_feedthrough(layout, o)
         rows.append(row)
         units.append(OUTPUT_UNITS[type(o)])
@@ -495,6 +501,7 @@ def derive_model(layout: Layout) -> SymbolicModel:
     Y = sp.Matrix.vstack(*rows)
     C = _clean(Y[:, :n])
     D = _clean(Y[:, n + nr:])
+    D1 = _clean(Y[:, n:n + nr])
 
     out_names = [o.name for o in layout.outputs]
     W = sp.zeros(len(rows), len(rows))
@@ -546,6 +553,7 @@ def derive_model(layout: Layout) -> SymbolicModel:
         numeric_cost=numeric_cost,
         weight_vector=sp.Matrix([W[i, i] for i in range(W.rows)]),
         node_states=tuple((nd.name, roles[nd.name], owned[nd.name]) for nd in layout.nodes),
+        D1=D1,
     )
 
 

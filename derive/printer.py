@@ -5,6 +5,13 @@ integer powers as integers (``1/ms**2``, not ``ms**(-2.0)``), rationals as
 exact integer quotients (``(1/3)``) and square roots as ``_numpy.sqrt``, so
 the generated code is exact where it can be and reads like the paper.
 
+Piecewise functions (the nonlinear elements' laws) print as nested
+``_numpy.where(condition, value, otherwise)`` and ``Max``/``Min`` as nested
+``_numpy.maximum``/``_numpy.minimum``: elementwise, broadcasting like the
+rest of the code (numpy's ``select`` and ``amax`` over a tuple, SymPy's
+defaults, need equal shapes and a ``default=`` keyword).  A Piecewise must
+end in a ``True`` branch (defined everywhere: no NaN default).
+
 The generated modules import numpy as ``_numpy`` (a private name: a layout
 parameter named ``numpy`` cannot shadow it), so every module reference the
 printer writes is rewritten from ``numpy.`` to :data:`MODULE`.
@@ -51,6 +58,27 @@ class BatchPrinter(NumPyPrinter):
         if exp == -sp.S.Half:
             return f"1/{self._module_format('numpy.sqrt')}({self._print(base)})"
         return super()._print_Pow(expr, rational=rational)
+
+    def _print_Piecewise(self, expr: sp.Piecewise) -> str:
+        *branches, (last, otherwise) = expr.args
+        if otherwise != sp.true:
+            raise ValueError(f"a Piecewise must end in a True branch (defined everywhere), got {expr}")
+        text = self._print(last)
+        for value, condition in reversed(branches):
+            text = f"{self._module_format('numpy.where')}({self._print(condition)}, {self._print(value)}, {text})"
+        return text
+
+    def _print_Max(self, expr: sp.Max) -> str:
+        return self._nested("numpy.maximum", expr.args)
+
+    def _print_Min(self, expr: sp.Min) -> str:
+        return self._nested("numpy.minimum", expr.args)
+
+    def _nested(self, function: str, args: tuple) -> str:
+        text = self._print(args[-1])
+        for a in reversed(args[:-1]):
+            text = f"{self._module_format(function)}({self._print(a)}, {text})"
+        return text
 
     def _print_Rational(self, expr: sp.Rational) -> str:
         return f"({int(expr.p)}/{int(expr.q)})"

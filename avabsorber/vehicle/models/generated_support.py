@@ -51,9 +51,11 @@ __all__ = [
     "solved",
     "derivative_solve",
     "ill_conditioned",
+    "vectors",
+    "columns",
 ]
 
-SUPPORT_API = 1
+SUPPORT_API = 2
 # Magnitudes whose squares and reciprocals of squares are finite floats.
 TINY, HUGE = 1e-150, 1e150
 # M is symmetric positive definite for valid parameters; below this reciprocal
@@ -264,3 +266,46 @@ def ill_conditioned(rules: Mapping, function: str, names: tuple, arrays: list, s
         f"to solve{at}: reciprocal condition number {float(rcond[where]):.3g} < {RCOND:g} with "
         f"{values}; expected inertances less than about 1e8 times the masses"
     )
+
+
+def vectors(function: str, shape: tuple, specs: tuple, values: tuple) -> tuple:
+    """State-like arguments (states, controls, element deflections ...) checked; ``(arrays, shape)``.
+
+    ``specs`` holds ``(name, size, what, unit)`` per argument: each value must be
+    real and finite with last axis ``size`` (``(*S, size)``); ``shape`` is the
+    parameters' batch shape, and the shape returned is that of all of them
+    broadcast together (without the last axes).
+    """
+    arrays = []
+    for (name, size, what, unit), value in zip(specs, values):
+        array = real({name: ("", what, unit)}, name, value)
+        if array.ndim == 0 or array.shape[-1] != size:
+            raise ValueError(f"{function}: {name} must have shape (..., {size}) ({what}, {unit}); "
+                             f"got shape {array.shape}")
+        if not np.isfinite(array).all():
+            where = tuple(int(i) for i in np.argwhere(~np.isfinite(array))[0])
+            raise ValueError(f"{function}: {name} must be finite ({what}, {unit}); got "
+                             f"{float(array[where])!r} at index {where}")
+        arrays.append(array)
+    try:
+        full = np.broadcast_shapes(shape, *(a.shape[:-1] for a in arrays))
+    except ValueError:
+        shapes = ", ".join(f"{s[0]} {a.shape}" for s, a in zip(specs, arrays))
+        raise ValueError(f"{function}: the arguments do not broadcast with the parameters' batch shape "
+                         f"{shape}: {shapes}") from None
+    return arrays, full
+
+
+def columns(function: str, label: str, shape: tuple, items: tuple) -> np.ndarray:
+    """The elementwise results ``items`` (one per element) stacked on a last axis, shape (*shape, J).
+
+    A non-finite entry (an overflow of the element law) is refused naming ``label``.
+    """
+    out = np.empty(shape + (len(items),))
+    for j, item in enumerate(items):
+        out[..., j] = item
+    if not np.isfinite(out).all():
+        where = tuple(int(i) for i in np.argwhere(~np.isfinite(out))[0])
+        raise ValueError(f"{function}: {label} is not finite at index {where} (element {where[-1]}): "
+                         "the deflections, rates or element parameters are out of range")
+    return out
