@@ -746,6 +746,8 @@ def test_hostile_text_changes_no_statement_and_no_name(plain, tmp_path):
     assert _names(f.text) == _names(plain.text)
     allowed = set(Layout(**parts).parameters()) | {"rho"} | {n for n in _names(plain.text) if n.startswith("_")}
     top = {t for kind, *rest in _skeleton(plain.text) if kind == "assign" for t in rest[0]}
+    # the module's own functions (aliased under private names for the nonlinear functions)
+    top |= {rest[0] for kind, *rest in _skeleton(plain.text) if kind == "def"}
     # wrt: the keyword-only argument of the *_derivatives functions (a reserved name).
     builtins = _names(plain.text) - allowed - top - {"wrt"}
     assert builtins <= {"tuple", "int", "float", "isinstance", "type", "zip", "sorted", "abs", "bool", "complex",

@@ -6,13 +6,26 @@ mass on its tyre spring over its own road node, and the suspension spring
 and damper between the body point and the wheel; an absorber corner adds the
 paper's absorber (Reina and Delle Rose 2016, Figure 1) at the body point.
 Parameter values: :mod:`avabsorber.vehicle.cars`.
+
+Each corner has the limits of a real suspension with documented defaults
+(``CORNER_DEFAULTS``, shared by all corners): bump and rebound stops between the body
+point and the wheel, and the unilateral tyre; each absorber corner its stroke stops,
+its actuator's force limit and lag, and the semi-active damper of its actuator and
+damper (``ABSORBER_DEFAULTS``).
 """
 
 from avabsorber.derive.layout import (
-    Acceleration, Actuator, ActuatorForce, Body, Damper, Deflection, RelativeVelocity, Road, Spring,
+    Acceleration, Actuator, ActuatorForce, Body, Contact, Damper, Deflection, RelativeVelocity, Road, Spring, Stop,
 )
 
-__all__ = ["corner", "absorber", "comfort_outputs", "join"]
+from ._quarter_car import actuator_limits
+
+__all__ = ["corner", "absorber", "comfort_outputs", "join", "CORNER_DEFAULTS"]
+
+# Stops from the static ride height as on the quarter car (8 cm bump, 10 cm rebound); stops about
+# 10 times the car's suspension springs (kf = 19960, kr = 17500 N/m), the bump stop progressive (its
+# cubic term equals the linear one at sqrt(2e5/2e8) = 3.2 cm of penetration).
+CORNER_DEFAULTS = {"gap_bump": 0.08, "gap_rebound": 0.10, "k_bump": 2.0e5, "k3_bump": 2.0e8, "k_rebound": 2.0e5}
 
 # Weights of the suspension strokes (rho1), tyre deflections (rho2), actuator forces (rho3).
 
@@ -33,6 +46,12 @@ def corner(tag: str, point: str, axle: str, position: str) -> dict:
             Deflection("tyre_" + tag, "n" + tag, tag, f"tyre deflection {tag}"),
         ),
         "cost": (("stroke_" + tag, "rho1"), ("tyre_" + tag, "rho2")),
+        "limits": (
+            Stop("bump_" + tag, point, "n" + tag, gap="gap_bump", stiffness="k_bump", progression="k3_bump"),
+            Stop("rebound_" + tag, point, "n" + tag, gap="gap_rebound", stiffness="k_rebound", side="rebound"),
+            Contact("kt" + tag),
+        ),
+        "defaults": CORNER_DEFAULTS,
     }
 
 
@@ -52,7 +71,19 @@ def absorber(tag: str, point: str, axle: str) -> dict:
             RelativeVelocity("actuator_velocity_" + tag, "d" + tag, point, f"actuator velocity {tag}"),
         ),
         "cost": (("actuator_force_" + tag, "rho3"),),
+        "limits": _absorber_limits(tag, point)[0],
+        "defaults": _absorber_limits(tag, point)[1],
     }
+
+
+def _absorber_limits(tag: str, point: str) -> tuple:
+    """The absorber corner's limits: the absorbers of :mod:`avabsorber.vehicle.cars` (md 23 and 13 kg,
+    kd 905 and 794 N/m, cd 37 and 26 N*s/m front and rear): stroke stops +-0.08 m about 10 kd stiff
+    (1e4 N/m), the semi-active damper from 3 N*s/m (about 0.1 cd) to 200 N*s/m (the smaller of the
+    critical dampings 2 sqrt(kd md), 291 and 204 N*s/m); force limit and lag as on the quarter car."""
+    # one symbol pair for the damping range of every corner
+    return actuator_limits("u" + tag, "d" + tag, point, "cd" + tag, stop_stiffness=1.0e4, c_min=3.0, c_max=200.0,
+                           range_names=("cd_min", "cd_max"))
 
 
 def comfort_outputs(roll: bool) -> tuple:
@@ -69,6 +100,8 @@ def comfort_outputs(roll: bool) -> tuple:
 
 
 def join(*parts: dict) -> dict:
-    """The parts' tuples concatenated, key by key."""
-    keys = ("bodies", "roads", "elements", "outputs", "cost")
-    return {k: sum((p.get(k, ()) for p in parts), ()) for k in keys}
+    """The parts' tuples concatenated, key by key, and their defaults merged."""
+    keys = ("bodies", "roads", "elements", "outputs", "cost", "limits")
+    out = {k: sum((p.get(k, ()) for p in parts), ()) for k in keys}
+    out["defaults"] = {k: v for p in parts for k, v in p.get("defaults", {}).items()}
+    return out

@@ -9,7 +9,7 @@ from avabsorber.derive.layout import (
     Actuator, ActuatorForce, Body, Damper, Deflection, Layout, RelativeVelocity, Spring,
 )
 
-from ._quarter_car import BODIES, COST_ACTIVE, ELEMENTS, OUTPUTS, ROADS
+from ._quarter_car import ABSORBER_LIMITS, BODIES, COST_ACTIVE, DEFAULTS, ELEMENTS, LIMITS, OUTPUTS, ROADS
 
 LAYOUT = Layout(
     name="absorber",
@@ -28,4 +28,6 @@ LAYOUT = Layout(
         RelativeVelocity("actuator_velocity", "d", "s", "actuator velocity zd' - zs' (power u*(x6 - x2))"),
     ),
     cost=COST_ACTIVE,
+    limits=LIMITS + ABSORBER_LIMITS[0],
+    defaults=DEFAULTS | ABSORBER_LIMITS[1],
 )

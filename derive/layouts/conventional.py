@@ -2,7 +2,7 @@
 
 from avabsorber.derive.layout import Layout
 
-from ._quarter_car import BODIES, COST, ELEMENTS, OUTPUTS, ROADS
+from ._quarter_car import BODIES, COST, DEFAULTS, ELEMENTS, LIMITS, OUTPUTS, ROADS
 
 LAYOUT = Layout(
     name="conventional",
@@ -13,4 +13,6 @@ LAYOUT = Layout(
     elements=ELEMENTS,
     outputs=OUTPUTS,
     cost=COST,
+    limits=LIMITS,
+    defaults=DEFAULTS,
 )

@@ -8,7 +8,7 @@ conventional quarter car.
 
 from avabsorber.derive.layout import Inerter, Layout
 
-from ._quarter_car import BODIES, COST, ELEMENTS, OUTPUTS, ROADS
+from ._quarter_car import BODIES, COST, DEFAULTS, ELEMENTS, LIMITS, OUTPUTS, ROADS
 
 LAYOUT = Layout(
     name="inerter_suspension",
@@ -19,4 +19,6 @@ LAYOUT = Layout(
     elements=ELEMENTS[:2] + (Inerter("b", "s", "n", inertance="b"),) + ELEMENTS[2:],
     outputs=OUTPUTS,
     cost=COST,
+    limits=LIMITS,
+    defaults=DEFAULTS,
 )

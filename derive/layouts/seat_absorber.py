@@ -27,4 +27,6 @@ LAYOUT = Layout(
         Deflection("seat_stroke", "h", "s", "seat travel: zh - zs"),
     ),
     cost=COST_ACTIVE,
+    limits=absorber.LAYOUT.limits,
+    defaults=absorber.LAYOUT.defaults,
 )

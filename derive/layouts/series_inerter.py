@@ -17,7 +17,7 @@ branch is nearly a pure inerter).
 
 from avabsorber.derive.layout import Damper, Inerter, Layout, Node
 
-from ._quarter_car import BODIES, COST, ELEMENTS, OUTPUTS, ROADS
+from ._quarter_car import BODIES, COST, DEFAULTS, ELEMENTS, LIMITS, OUTPUTS, ROADS
 
 LAYOUT = Layout(
     name="series_inerter",
@@ -34,4 +34,6 @@ LAYOUT = Layout(
     ),
     outputs=OUTPUTS,
     cost=COST,
+    limits=LIMITS,
+    defaults=DEFAULTS,
 )

@@ -10,7 +10,12 @@ from avabsorber.derive.layout import (
     Actuator, ActuatorForce, Body, Damper, Deflection, Layout, RelativeVelocity, Spring,
 )
 
-from ._quarter_car import BODIES, COST_ACTIVE, ELEMENTS, OUTPUTS, ROADS
+from ._quarter_car import BODIES, COST_ACTIVE, DEFAULTS, ELEMENTS, LIMITS, OUTPUTS, ROADS, actuator_limits
+
+# The wheel absorber tuned to the wheel hop (as the comparison of avabsorber.apps.compare tunes it:
+# mw = md, kw about 1.1e5 N/m, cw about 400 N*s/m): stroke stops about 10 kw stiff; the semi-active
+# damper from 0.1 cw to about the critical damping 2 sqrt(kw mw) = 3.2e3 N*s/m.
+ACTUATOR_LIMITS = actuator_limits("u", "w", "n", "cw", stop_stiffness=1.0e6, c_min=40.0, c_max=3000.0)
 
 LAYOUT = Layout(
     name="wheel_absorber",
@@ -29,4 +34,6 @@ LAYOUT = Layout(
         RelativeVelocity("actuator_velocity", "w", "n", "actuator velocity zw' - zn'"),
     ),
     cost=COST_ACTIVE,
+    limits=LIMITS + ACTUATOR_LIMITS[0],
+    defaults=DEFAULTS | ACTUATOR_LIMITS[1],
 )
