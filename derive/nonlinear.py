@@ -115,7 +115,7 @@ def derive_nonlinear(layout: Layout, model: SymbolicModel) -> NonlinearModel:
     augmented_layout = Layout(
         name=layout.name, bodies=layout.bodies, roads=layout.roads,
         elements=layout.elements + tuple(forces), outputs=layout.outputs + tuple(deflections) + tuple(rates),
-        cost=layout.cost, road_cutoff=layout.road_cutoff, nodes=layout.nodes)
+        road_cutoff=layout.road_cutoff, nodes=layout.nodes)  # no cost: its Q, N, R are not needed
     try:
         augmented = derive_model(augmented_layout, road_velocity_outputs=frozenset(o.name for o in rates))
     except LayoutError as exc:

@@ -76,7 +76,7 @@ from ...numerics._balance import _equilibrate
 from ...numerics._checks import _array, _at, _real_option
 
 __all__ = [
-    "G", "StaticEquilibrium", "static_equilibrium", "tyre_outputs", "TyreLoad", "tyre_load",
+    "G", "StaticEquilibrium", "static_equilibrium", "static_deflections", "tyre_outputs", "TyreLoad", "tyre_load",
     "lift_off_probability", "exceedance_probability", "travel_exceedance",
 ]
 
@@ -235,6 +235,30 @@ def static_equilibrium(system, g: float = G, **params) -> StaticEquilibrium:
     return StaticEquilibrium(
         state=state, states=tuple(model.states), displacement=displacement,
         deflections={model.outputs[j]: y[..., k] for k, j in enumerate(lengths)}, g=g)
+
+
+def static_deflections(model, g: float = G, **params) -> np.ndarray:
+    """Static deflection under gravity of each nonlinear element of ``model``, shape (*S, J) [m].
+
+    ``e_static = Ce x_s``: the elements' deflection rows (``nonlinear_matrices``) at the static state
+    x_s of :func:`static_equilibrium` (negative: compressed; a tyre carries its static load
+    ``-kp e_static``).  The argument ``e_static`` of the model's ``element_forces`` and ``rhs``.
+
+    Parameters
+    ----------
+    model : str, path or Model
+        The model, with its parameters ``**params`` (weights and nonlinear parameters are ignored).
+    g : float
+        Gravity [m/s^2], finite and positive.
+    """
+    from ..models.model import load_model
+
+    model = load_model(model)
+    ignored = set(model.weights) | set(model.nonlinear.parameters)
+    params = {k: v for k, v in params.items() if k not in ignored}
+    state = static_equilibrium(model, g, **params).state
+    Ce = model.nonlinear_matrices(**params)[2]
+    return np.einsum("...ji,...i->...j", Ce, np.broadcast_to(state, Ce.shape[:-2] + (model.n,)))
 
 
 def tyre_outputs(system, **params) -> tuple:

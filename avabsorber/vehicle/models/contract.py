@@ -85,6 +85,7 @@ from .generated_support import SUPPORT_API
 __all__ = [
     "HEADER_LINES",
     "REQUIRED",
+    "NONLINEAR",
     "ROLES",
     "infer_output_roles",
     "literal",
@@ -120,6 +121,14 @@ REQUIRED = (
     "INPUTS_SHA256", "state_space", "outputs", "cost",
 )
 
+# The nonlinear model (stops, tyres that lift off, asymmetric dampers, actuator limits, semi-active
+# dampers; empty tuples where a layout has none).  A module generated before it existed has none of
+# these names and its model no nonlinear elements; a module has all of them or none.
+NONLINEAR = (
+    "NONLINEAR", "NONLINEAR_KINDS", "NONLINEAR_ENDS", "NONLINEAR_PARAMETERS", "NONLINEAR_PARAMETER_KINDS",
+    "NONLINEAR_PARAMETER_UNITS", "NONLINEAR_DEFAULTS", "ACTUATOR_LIMITS", "SEMI_ACTIVE", "SEMI_ACTIVE_DAMPING",
+    "nonlinear_matrices", "element_forces", "element_events", "rhs", "rhs_jacobian",
+)
 
 # What each output is for (``OUTPUT_ROLES``, one per output): comfort (a ride acceleration), road_holding
 # (a tyre deflection), travel (a suspension or absorber stroke), control_effort (an actuator force), none.
@@ -344,13 +353,16 @@ def check_text(text: str, where: str) -> Header:
 
 
 def check_module(module: ModuleType, where: str, header: Header | None = None) -> None:
-    """Check that ``module`` has every attribute of :data:`REQUIRED`.
+    """Check that ``module`` has every attribute of :data:`REQUIRED`, and all of :data:`NONLINEAR` or none.
 
     With ``header``, its ``INPUTS_SHA256`` must also be the recorded one.
     """
     missing = [a for a in REQUIRED if not hasattr(module, a)]
     if missing:
         raise ContractError(f"{where}: not a generated model: it lacks {', '.join(missing)}")
+    missing = [a for a in NONLINEAR if not hasattr(module, a)]
+    if missing and len(missing) < len(NONLINEAR):
+        raise ContractError(f"{where}: its nonlinear model is incomplete: it lacks {', '.join(missing)}")
     if header is not None and module.INPUTS_SHA256 != header.inputs:
         raise ContractError(f"{where}: INPUTS_SHA256 differs from the header's inputs hash")
 

@@ -21,6 +21,7 @@ from typing import Mapping
 import numpy as np
 
 from . import contract
+from .nonlinear import NonlinearElements, nonlinear_elements, nonlinear_values
 
 __all__ = ["Model", "load_model", "catalogue"]
 
@@ -70,6 +71,9 @@ class Model:
         # {"body.point": ((coordinate, sign, lever arm or ""), ...)}: heights of named points, z - x theta + y phi
         self.body_points: dict = {name: tuple(terms) for name, terms in getattr(module, "BODY_POINTS", ())}
         self.road_cutoff: str = getattr(module, "ROAD_CUTOFF", "")
+        # Stops, tyres that lift off, asymmetric dampers, actuator limits, semi-active dampers (empty
+        # for a module generated before the nonlinear model existed).
+        self.nonlinear: NonlinearElements = nonlinear_elements(module)
 
     def __reduce__(self):
         """Pickled as how to load it again (its catalogue name or file), so loops travel to workers.
@@ -173,6 +177,40 @@ class Model:
         """
         return self._derivatives(
             "cost_derivatives", wrt, self._pick(self.parameters + self.weights, values, "parameter or weight"))
+
+    def _nonlinear(self, function: str):
+        if not hasattr(self.module, function):
+            raise AttributeError(f"{self.name}: generated before {function}() existed; regenerate it")
+        return getattr(self.module, function)
+
+    def _nonlinear_values(self, values: Mapping) -> dict:
+        """Parameters (weights ignored) and nonlinear parameters, missing nonlinear ones from the defaults."""
+        params = {k: v for k, v in values.items() if k not in self.weights and k not in self.nonlinear.parameters}
+        return self._split(params) | nonlinear_values(self.nonlinear, values)
+
+    def nonlinear_matrices(self, **params) -> tuple:
+        """``(Bf, Df, Ce, Cv, Dv)`` of x' = A x + B1 d + B2 u + Bf phi, y = C x + D u + Df phi,
+        e = Ce x, v = Cv x + Dv d (phi, e, v in the order of ``nonlinear.names``); see the generated module."""
+        return self._nonlinear("nonlinear_matrices")(**self._split(params))
+
+    def element_forces(self, e, v, e_static, **values) -> tuple:
+        """``(phi, dphi_de, dphi_dv)``, each (*S, J), of the elements at deflections ``e``, rates ``v``
+        and static deflections ``e_static`` (each (..., J)); ``values`` are the parameters and the
+        nonlinear parameters (``nonlinear.parameters``; missing ones take ``nonlinear.defaults``)."""
+        return self._nonlinear("element_forces")(e, v, e_static, **self._nonlinear_values(values))
+
+    def element_events(self, e, v, e_static, **values) -> np.ndarray:
+        """The elements' switching functions (*S, J): zero on each switching surface (as :meth:`element_forces`)."""
+        return self._nonlinear("element_events")(e, v, e_static, **self._nonlinear_values(values))
+
+    def rhs(self, x, u, d, e_static, **values) -> np.ndarray:
+        """x' (*S, n) of the nonlinear model at states ``x``, controls ``u``, road velocities ``d`` and
+        static element deflections ``e_static`` (values as :meth:`element_forces`)."""
+        return self._nonlinear("rhs")(x, u, d, e_static, **self._nonlinear_values(values))
+
+    def rhs_jacobian(self, x, u, d, e_static, **values) -> tuple:
+        """``(df/dx, df/du, df/dd)`` of :meth:`rhs`, shapes (*S, n, n), (*S, n, m), (*S, n, r)."""
+        return self._nonlinear("rhs_jacobian")(x, u, d, e_static, **self._nonlinear_values(values))
 
     def output_index(self, name: str) -> int:
         """Row of output ``name`` in ``C`` and ``D``."""
