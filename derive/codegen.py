@@ -416,13 +416,13 @@ def _nonlinear_parameter_info(layout: Layout, nl: NonlinearModel) -> list:
 
 
 def _laws(nl: NonlinearModel, printer: BatchPrinter) -> dict:
-    """The element laws (phi, dphi/de, dphi/dv, event of each element) after one CSE, printed."""
+    """The element laws: phi, dphi/de, dphi/dv of each element after one CSE, the events after another."""
     J = len(nl.laws)
-    exprs = [law[k] for k in range(4) for law in nl.laws]
-    replacements, reduced = sp.cse(exprs, symbols=sp.numbered_symbols("_w"), order="canonical", list=True)
-    printed = [printer.doprint(e) for e in reduced]
-    return {"temporaries": [(printer.doprint(v), printer.doprint(e)) for v, e in replacements],
-            "phi": printed[:J], "de": printed[J:2 * J], "dv": printed[2 * J:3 * J], "events": printed[3 * J:]}
+    forces = _printed_cse([(k, law[k]) for k in range(3) for law in nl.laws], printer, "_w")
+    events = _printed_cse([(3, law[3]) for law in nl.laws], printer, "_w")
+    printed = [e for _, e in forces[1]]
+    return {"temporaries": forces[0], "phi": printed[:J], "de": printed[J:2 * J], "dv": printed[2 * J:],
+            "event_temporaries": events[0], "events": [e for _, e in events[1]]}
 
 
 def _nonlinear_context(model: SymbolicModel, printer: BatchPrinter) -> dict:
