@@ -401,3 +401,142 @@ CASES += [
                  id="lagrange-matrices-missing-K"),
     pytest.param(lambda: _ssl("MFK"), ValueError, r"got shapes None", id="lagrange-matrices-not-a-tuple"),
 ]
+
+
+def _limited(limits=None, defaults=None, extra=(), drop=()):
+    """The shipped absorber layout with its limits (and defaults) changed."""
+    import dataclasses
+
+    from avabsorber.derive.layout import Layout
+    from avabsorber.derive.layouts import absorber
+
+    base = absorber.LAYOUT
+    fields = {f.name: getattr(base, f.name) for f in dataclasses.fields(Layout)}
+    limits = base.limits if limits is None else limits
+    defaults = base.defaults if defaults is None else defaults
+    fields["limits"] = limits + tuple(extra) if isinstance(limits, tuple) else limits
+    fields["defaults"] = {k: v for k, v in defaults.items() if k not in drop} if isinstance(defaults, dict) else defaults
+    return Layout(**fields)
+
+
+def _render_limited(**change):
+    from avabsorber.derive.codegen import render_model
+
+    return render_model(_limited(**change), b"limited")
+
+
+def _parts():
+    from avabsorber.derive import layout
+
+    return layout
+
+
+def _with(**values):
+    from avabsorber.derive.layouts import absorber
+
+    return absorber.LAYOUT.defaults | values
+
+
+def _static():
+    import numpy as np
+
+    from avabsorber.vehicle.measures.limits import static_deflections
+
+    return np.asarray(static_deflections("absorber", **_PAPER))
+
+
+def _rhs(x=None, u=None, d=None, e_static=None):
+    import numpy as np
+
+    model = _gen()
+    return model.rhs(np.zeros(6) if x is None else x, np.zeros(1) if u is None else u,
+                     np.zeros(1) if d is None else d, _static() if e_static is None else e_static,
+                     **_PAPER, **model.NONLINEAR_DEFAULTS)
+
+
+CASES += [
+    pytest.param(lambda: _limited(extra=(_parts().Stop("s2", "s", "wheel", "gap_bump", "k_bump"),)), ValueError,
+                 r"stop 's2': unknown node 'wheel' at end 'b'", id="layout-stop-unknown-node"),
+    pytest.param(lambda: _limited(extra=(_parts().Stop("s2", "s", "n", "gap_bump", "k_bump", side="up"),)),
+                 ValueError, r"stop 's2': side must be 'bump' or 'rebound', got 'up'", id="layout-stop-side"),
+    pytest.param(lambda: _limited(extra=(_parts().Stop("k", "s", "n", "gap_bump", "k_bump"),)), ValueError,
+                 r"stop 'k': duplicate name, already used by spring 'k'", id="layout-stop-named-as-an-element"),
+    pytest.param(lambda: _limited(extra=(_parts().Stop("s2", "s", "n", "k", "k_bump"),)), ValueError,
+                 r"gap of stop 's2'.*'k': duplicate name, already used by stiffness of spring 'k'",
+                 id="layout-stop-gap-is-a-parameter"),
+    pytest.param(lambda: _limited(extra=(_parts().Stop("s2", "s", "n", "k_bump", "gap_bump"),)), ValueError,
+                 r"gap of stop 's2'.*'k_bump': duplicate name", id="layout-stop-symbol-of-another-kind"),
+    pytest.param(lambda: _limited(extra=(_parts().Contact("c"),)), ValueError,
+                 r"contact of spring 'c': 'c' must name a spring of the layout \(k, kd, kp\), but it is a damper",
+                 id="layout-contact-of-a-damper"),
+    pytest.param(lambda: _limited(extra=(_parts().Contact("kp"),)), ValueError,
+                 r"contact of spring 'kp': 'kp' already has a Contact", id="layout-contact-twice"),
+    pytest.param(lambda: _limited(extra=(_parts().AsymmetricDamper("kd", "cc", "cr"),), defaults=_with(cc=1.0, cr=2.0)),
+                 ValueError, r"asymmetric damper of damper 'kd': 'kd' must name a damper of the layout \(c, cd\)",
+                 id="layout-asymmetric-damper-of-a-spring"),
+    pytest.param(lambda: _limited(extra=(_parts().ActuatorLimit("v", "u_max"),)), ValueError,
+                 r"actuator limit of actuator 'v': 'v' must name a actuator of the layout \(u\), but it is no element",
+                 id="layout-actuator-limit-unknown"),
+    pytest.param(lambda: _limited(extra=(_parts().SemiActive("u", "c", "cd_min", "cd_max"),)), ValueError,
+                 r"semi-active damper of actuator 'u': damper 'c' \(s - n\) is not in parallel with it \(d - s\)",
+                 id="layout-semi-active-not-in-parallel"),
+    pytest.param(lambda: _limited(extra=("stop",)), ValueError, r"limits must be Stop, Contact.*got 'stop'",
+                 id="layout-limits-not-a-part"),
+    pytest.param(lambda: _limited(limits=3), ValueError, r"limits must be a tuple, got int", id="layout-limits-not-a-tuple"),
+    pytest.param(lambda: _limited(drop=("gap_bump",)), ValueError, r"defaults gives no value for 'gap_bump'",
+                 id="layout-default-missing"),
+    pytest.param(lambda: _limited(defaults=_with(gap_bump=-0.08)), ValueError,
+                 r"default 'gap_bump': it must be a finite positive number \(length, m\).*got -0.08",
+                 id="layout-default-negative"),
+    pytest.param(lambda: _limited(defaults=_with(k3_bump=float("nan"))), ValueError,
+                 r"default 'k3_bump': it must be a finite nonnegative number", id="layout-default-nan"),
+    pytest.param(lambda: _limited(defaults=_with(u_max=True)), ValueError, r"default 'u_max'.*got True",
+                 id="layout-default-bool"),
+    pytest.param(lambda: _limited(defaults=_with(ms=454.5)), ValueError,
+                 r"defaults has 'ms', which is no symbol of its limits", id="layout-default-unknown-symbol"),
+    pytest.param(lambda: _limited(defaults=_with(cd_min=500.0)), ValueError,
+                 r"semi-active damper of actuator 'u': default cd_min = 500.0 exceeds default cd_max = 340.0",
+                 id="layout-default-c-min-above-c-max"),
+    pytest.param(lambda: _limited(defaults=[("gap_bump", 0.08)]), ValueError,
+                 r"defaults must be a dict of symbol: number, got list", id="layout-defaults-not-a-dict"),
+    pytest.param(lambda: _render_limited(extra=(_parts().Stop("s2", "s", "n", "gap_bump", "k_bump", progression="W"),),
+                                         defaults=_with(W=1.0)), ValueError, r"'W' \(an argument of", id="derive-nonlinear-symbol-is-a-runtime-keyword"),
+    pytest.param(lambda: _rhs(x=[0.0] * 5), ValueError, r"rhs: x must have shape \(\.\.\., 6\) \(states", id="generated-rhs-x-shape"),
+    pytest.param(lambda: _rhs(e_static=[0.0, 0.0]), ValueError, r"rhs: e_static must have shape \(\.\.\., 5\)",
+                 id="generated-rhs-e-static-shape"),
+    pytest.param(lambda: _rhs(u=[float("nan")]), ValueError, r"rhs: u must be finite \(controls, N\); got nan",
+                 id="generated-rhs-u-nan"),
+    pytest.param(lambda: _rhs(d=[None]), TypeError, r"d must be a real number or an array of them",
+                 id="generated-rhs-d-none"),
+    pytest.param(lambda: _rhs(x=__import__("numpy").zeros((3, 6)), e_static=__import__("numpy").zeros((2, 5))),
+                 ValueError, r"rhs: the arguments do not broadcast", id="generated-rhs-shapes-do-not-broadcast"),
+    pytest.param(lambda: _gen().element_forces([0.0] * 5, [0.0] * 5, [0.0] * 5, **_PAPER,
+                                               **(_gen().NONLINEAR_DEFAULTS | {"k_bump": -1.0})),
+                 ValueError, r"k_bump must be finite and positive \(stiffness, N/m\); got -1.0",
+                 id="generated-element-forces-negative-stiffness"),
+    pytest.param(lambda: __import__("avabsorber").load_model("absorber").element_forces(
+        [0.0] * 5, [0.0] * 5, [0.0] * 5, **_PAPER, gap=0.1), TypeError, r"unknown parameter 'gap'",
+                 id="model-element-forces-unknown-value"),
+]
+
+
+def _across_wheels():
+    """A stop between the two wheels of the half car (no road states): refused, naming the stop."""
+    import dataclasses
+
+    from avabsorber.derive.equations import derive_model
+    from avabsorber.derive.layout import Layout, Stop
+    from avabsorber.derive.nonlinear import derive_nonlinear
+    from derive_cache import layout
+
+    base = layout("half_car")
+    fields = {f.name: getattr(base, f.name) for f in dataclasses.fields(Layout)}
+    fields["limits"] = base.limits + (Stop("across", "nfront", "nrear", "gap_bump", "k_bump"),)
+    changed = Layout(**fields)
+    return derive_nonlinear(changed, derive_model(changed))
+
+
+CASES += [
+    pytest.param(_across_wheels, ValueError, r"nonlinear element 'across': nodes 'nfront' and 'nrear' hang from "
+                 r"different road nodes", id="derive-nonlinear-stop-across-two-roads"),
+]

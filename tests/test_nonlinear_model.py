@@ -82,34 +82,24 @@ def test_rhs_is_the_linear_model_plus_the_element_forces_with_contacts_engaged(a
     np.testing.assert_allclose(model.rhs(x, u, d, es, **p), expected, rtol=1e-13, atol=1e-12)
 
 
-def _args(*args):
-    return args
-
-
 def test_rhs_jacobian_matches_central_differences_away_from_the_switching_surfaces(asymmetric):
     model, _, _ = asymmetric
     p = base_values("absorber")
     es = static_deflections(model, **p)
     Bf, _, Ce, Cv, Dv = model.nonlinear_matrices(**p)
-    rng = np.random.default_rng(5)
-    h = 1e-6
-    checked = 0
-    for _ in range(40):
-        x, u, d = _state(model, rng, 0.12)
-        if np.abs(model.element_events(x @ Ce.T, x @ Cv.T + d @ Dv.T, es, **p)).min() < 1e-3:
-            continue  # too close to a switching surface for the differences
-        checked += 1
-        dx, du, dd = model.rhs_jacobian(x, u, d, es, **p)
-        for J, which, size in ((dx, 0, model.n), (du, 1, model.m), (dd, 2, len(model.disturbances))):
-            for i in range(size):
-                step = np.zeros(size)
-                step[i] = h * max(1.0, abs(_args(x, u, d)[which][i]))
-                args = [x, u, d]
-                plus, minus = list(args), list(args)
-                plus[which], minus[which] = args[which] + step, args[which] - step
-                fd = (model.rhs(*plus, es, **p) - model.rhs(*minus, es, **p)) / (2 * step[i])
-                np.testing.assert_allclose(J[:, i], fd, rtol=1e-6, atol=1e-6 * np.abs(J).max())
-    assert checked >= 10
+    x, u, d = _state(model, np.random.default_rng(5), 0.12, (40,))
+    far = np.abs(model.element_events(x @ Ce.T, x @ Cv.T + d @ Dv.T, es, **p)).min(axis=-1) > 1e-3
+    x, u, d = x[far], u[far], d[far]  # too close to a switching surface for the differences
+    assert len(x) >= 10
+    jacobians = model.rhs_jacobian(x, u, d, es, **p)
+    for which, J in enumerate(jacobians):
+        args = [x[:, None, :], u[:, None, :], d[:, None, :]]
+        size = args[which].shape[-1]
+        steps = 1e-6 * np.maximum(1.0, np.abs(args[which])) * np.eye(size)  # (K, size, size): one step per column
+        plus, minus = list(args), list(args)
+        plus[which], minus[which] = args[which] + steps, args[which] - steps
+        fd = (model.rhs(*plus, es, **p) - model.rhs(*minus, es, **p)) / (2 * np.diagonal(steps, axis1=-2, axis2=-1))[..., None]
+        np.testing.assert_allclose(J, np.swapaxes(fd, -1, -2), rtol=1e-6, atol=1e-6 * np.abs(J).max())
 
 
 def test_element_laws_are_the_closed_forms(asymmetric):
