@@ -9,6 +9,8 @@ Stacks of small matrices of shape ``(*S, n, n)`` advance together:
 - :mod:`.kalman`: Kalman filters (the dual Riccati equation, batched), detectability;
 - :mod:`.intensity`: the one rule for a noise intensity W (a scalar per
   member, or ``intensity_matrix(M)``; an ambiguous square is refused);
+- :mod:`.ode`: batched adaptive Dormand-Prince integration with a step per member, output on a
+  common grid, events located on the dense output (``integrate``, ``OdeResult``);
 - :mod:`.outcome`: per-member outcomes (``errors="raise"`` or ``"nan"``).
 
 Depends on numpy and scipy only; the vehicle layer (:mod:`avabsorber.vehicle`)
@@ -19,13 +21,14 @@ from .discretize import discrete_covariance, discretize, foh_discretize
 from .intensity import IntensityMatrix, intensity_matrix
 from .kalman import KalmanResult, NotDetectableError, lqe, undetectable_modes
 from .lyapunov import NotStableError, lyapunov_residual, solve_discrete_lyapunov, solve_lyapunov, state_covariance
+from .ode import OdeResult, integrate
 from .outcome import BatchMemberWarning, BatchOutcome
 from .riccati import (LQRResult, NotStabilisableError, RiccatiError, care_error_estimate, care_residual, lqr,
                       solve_care)
 
 __all__ = [
     "IntensityMatrix", "intensity_matrix", "KalmanResult", "NotDetectableError", "foh_discretize", "lqe", "undetectable_modes",
-    "BatchMemberWarning", "BatchOutcome", "LQRResult", "NotStabilisableError", "NotStableError", "RiccatiError",
+    "OdeResult", "integrate", "BatchMemberWarning", "BatchOutcome", "LQRResult", "NotStabilisableError", "NotStableError", "RiccatiError",
     "care_error_estimate", "care_residual", "discrete_covariance", "discretize", "lqr", "lyapunov_residual",
     "solve_care", "solve_discrete_lyapunov", "solve_lyapunov", "state_covariance",
 ]

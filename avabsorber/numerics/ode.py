@@ -183,6 +183,20 @@ class _Problem:
         return np.asarray(self._call(self.q, t, x, members, seg), dtype=np.float64)
 
 
+def _combine(coefficients: np.ndarray, K: np.ndarray) -> np.ndarray:
+    """sum_s coefficients[s] K[s], element by element in a fixed order.
+
+    Not a BLAS product: a matrix-vector kernel rounds the rows at the end of a block differently from
+    the rest, so a member's result would depend on its place in the batch; this way every member is
+    computed exactly as it would be alone.
+    """
+    out = None
+    for c, k in zip(coefficients, K):
+        if c:
+            out = c * k if out is None else out + c * k
+    return out
+
+
 def _dp_step(prob: _Problem, tc, x, k1, hs, t_end, members, seg, K, quad: bool):
     """One Dormand-Prince step of sizes ``hs`` from (tc, x) with first stage k1, into the stage array K.
 
@@ -195,14 +209,14 @@ def _dp_step(prob: _Problem, tc, x, k1, hs, t_end, members, seg, K, quad: bool):
     if quad:
         qsum = _B[0] * prob.integrand(tc, x, members, seg)
     for s in range(1, 6):
-        y = x + hcol * np.tensordot(_A[s], K[:s], axes=1)
+        y = x + hcol * _combine(_A[s], K)
         ts = t_end if s == 5 else tc + _C[s] * hs
         K[s] = prob.rhs(ts, y, members, seg)
         if quad and _B[s]:
             qsum += _B[s] * prob.integrand(ts, y, members, seg)
-    x_new = x + hcol * np.tensordot(_B, K[:6], axes=1)
+    x_new = x + hcol * _combine(_B, K)
     K[6] = prob.rhs(t_end, x_new, members, seg)
-    err = hcol * np.tensordot(_E, K, axes=1)
+    err = hcol * _combine(_E, K)
     return x_new, err, (hcol * qsum if quad else None)
 
 
@@ -219,12 +233,14 @@ def _locate(prob: _Problem, tc, x, hs, K, sign, f0, f1, pm, pe, members, seg, ev
     sign*g >= 0 at 0 (``f0``, taken as such) and < 0 at 1 (``f1``: the end of the step, where the dense
     output is the step's solution).  Returns theta of the crossed end of each bracket.
     """
-    KP = np.einsum("spn,sk->pkn", K[:, pm], _P)
+    Kp = K[:, pm]
+    KP = np.stack([_combine(_P[:, j], Kp) for j in range(4)], axis=1)
     xp, hp, tp = x[pm], hs[pm], tc[pm]
     mp, sp = members[pm], seg[pm]
     P = pm.size
     lo, hi = np.zeros(P), np.ones(P)
     flo, fhi = np.maximum(f0, 0.0), f1.copy()
+    hi[f0 <= 0.0] = 0.0  # on the surface (or past it) at the start: the crossing is the start
     side = np.zeros(P, dtype=np.int8)  # which end moved last: -1 lo, +1 hi (Illinois halves the other)
     todo = np.flatnonzero((hi - lo) * hp > event_tol)
     it = 0
