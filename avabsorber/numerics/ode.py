@@ -158,8 +158,19 @@ def _checked(name: str, value: object, M: int, width: int | None, what: str) -> 
 
 def _norm(err: np.ndarray, x: np.ndarray, x_new: np.ndarray, atol: np.ndarray, rtol: float) -> np.ndarray:
     """Hairer's error norm: rms over the states of err / (atol + rtol max(|x|, |x_new|)); inf if not finite."""
-    scale = atol + rtol * np.maximum(np.abs(x), np.abs(x_new))
-    e = np.sqrt(np.mean(np.square(err / scale), axis=1))
+    scale = np.maximum(np.abs(x), np.abs(x_new))
+    scale *= rtol
+    scale += atol
+    r = err / scale
+    r *= r
+    n = r.shape[1]
+    if n <= 16:  # numpy's reduction over a short last axis costs more than adding the columns
+        total = r[:, 0].copy()
+        for j in range(1, n):
+            total += r[:, j]
+    else:
+        total = r.sum(axis=1)
+    e = np.sqrt(total / n)
     e[~np.isfinite(e)] = np.inf
     return e
 
@@ -190,11 +201,9 @@ def _combine(coefficients: np.ndarray, K: np.ndarray) -> np.ndarray:
     the rest, so a member's result would depend on its place in the batch; this way every member is
     computed exactly as it would be alone.
     """
-    out = None
-    for c, k in zip(coefficients, K):
-        if c:
-            out = c * k if out is None else out + c * k
-    return out
+    s = coefficients.size
+    # a reduction over the leading axis adds the stages in order for every element
+    return np.multiply(coefficients[:, None, None], K[:s]).sum(axis=0)
 
 
 def _dp_step(prob: _Problem, tc, x, k1, hs, t_end, members, seg, K, quad: bool):
@@ -393,57 +402,60 @@ def integrate(f: Callable, t, x0, *, events: Callable | None = None, quadrature:
         h = np.full(M, first_step)
     h = np.minimum(h, max_step)
 
-    # the active set: compact arrays of the members still running
+    # the active set: compact arrays of the members still running (masks and np.copyto inside, not
+    # fancy-index copies: they cost more than the arithmetic on 6-state members)
     act = members.copy()
     nxt = np.ones(M, dtype=np.intp)  # index of the next grid point of each member
     facold = np.full(M, 1e-4)
     last_rej = np.zeros(M, dtype=bool)
     qacc = np.zeros((M, nq))
+    nstep = np.zeros(M, dtype=np.int64)
+    nrej = np.zeros(M, dtype=np.int64)
     if E:
         g_a = g0.copy()
-        s_prev = np.sign(g0).astype(np.int8)
+        s_prev = np.sign(g0)  # the last nonzero sign of each event function (0: none yet)
     live = np.ones(M, dtype=bool)
     K = np.empty((7, M, n))
+    tiny_step = 16 * np.finfo(float).eps * np.maximum(np.abs(tg[:-1]), np.abs(tg[1:]))
 
-    while act.size:
+    while True:
         Ma = act.size
         seg = nxt - 1
         tgt = tg[nxt]
         rem = tgt - tc
         forced = h >= rem
-        hs = np.where(forced, rem, h)
+        hs = np.minimum(h, rem)
         t_end = np.where(forced, tgt, tc + hs)
         x_new, err, dq = _dp_step(prob, tc, x, k1, hs, t_end, act, seg, K, nq > 0)
         en = _norm(err, x, x_new, atol_a, rtol)
         ok = (en <= 1.0) & live
 
         # controller (Hairer's DOPRI5), every member at once
-        with np.errstate(divide="ignore"):
-            fac11 = np.where(en > 0, en, 1e-300) ** _EXPO
-        fac = np.clip(fac11 / facold ** _BETA / _SAFETY, 1 / _FAC_MAX, 1 / _FAC_MIN)
+        fac11 = np.maximum(en, 1e-300) ** _EXPO
+        fac = np.minimum(np.maximum(fac11 / facold ** _BETA / _SAFETY, 1 / _FAC_MAX), 1 / _FAC_MIN)
         h_acc = hs / fac
-        h_acc = np.where(last_rej, np.minimum(h_acc, hs), h_acc)
+        np.minimum(h_acc, hs, out=h_acc, where=last_rej)
         # a step cut short by a grid point does not shrink the steps after it
-        h_acc = np.where(forced & (hs < h), np.maximum(h_acc, h), h_acc)
-        h_rej = hs / np.minimum(1 / _FAC_MIN, fac11 / _SAFETY)
-        h_new = np.minimum(np.where(ok, h_acc, h_rej), max_step)
-        facold = np.where(ok, np.maximum(en, 1e-4), facold)
+        np.maximum(h_acc, h, out=h_acc, where=forced & (hs < h))
+        h_new = np.where(ok, h_acc, hs / np.minimum(1 / _FAC_MIN, fac11 / _SAFETY))
+        np.minimum(h_new, max_step, out=h_new)
+        np.copyto(facold, np.maximum(en, 1e-4), where=ok)
         last_rej = ~ok
-        steps[act[ok]] += 1
-        rejected[act[~ok & live]] += 1
+        nstep += ok
+        nrej += ~ok & live
 
-        # events: sign changes over the accepted steps
-        acc = np.flatnonzero(ok)
-        cut = np.zeros(Ma, dtype=bool)
-        if E and acc.size:
-            g_b = prob.events(t_end[acc], x_new[acc], act[acc], seg[acc])
-            cross = (g_b * s_prev[acc]) < 0
-            hit = np.flatnonzero(cross.any(axis=1))
-            if hit.size:
-                pa, pe = np.nonzero(cross[hit])
-                pm = acc[hit[pa]]  # compact index of each crossing pair's member
-                sign = s_prev[pm, pe].astype(float)
-                theta = _locate(prob, tc, x, hs, K, sign, sign * g_a[pm, pe], sign * g_b[hit[pa], pe], pm, pe,
+        cut = None
+        if E:
+            # events: sign changes over the accepted steps (evaluated on every member: no copies)
+            g_b = prob.events(t_end, x_new, act, seg)
+            cross = g_b * s_prev < 0
+            cross &= ok[:, None]
+            pairs = np.flatnonzero(cross)
+            if pairs.size:
+                cut = np.zeros(Ma, dtype=bool)
+                pm, pe = np.divmod(pairs, E)  # compact index of each crossing pair's member, its event
+                sign = s_prev[pm, pe]
+                theta = _locate(prob, tc, x, hs, K, sign, sign * g_a[pm, pe], sign * g_b[pm, pe], pm, pe,
                                 act, seg, event_tol)
                 # the first crossing of each member
                 order = np.lexsort((theta, pm))
@@ -451,55 +463,66 @@ def integrate(f: Callable, t, x0, *, events: Callable | None = None, quadrature:
                 first = np.r_[True, pm[1:] != pm[:-1]]
                 em, ee, eth = pm[first], pe[first], theta[first]
                 cut[em] = True
-                ev_t = tc[em] + eth * hs[em]
-                ev_t = np.where(eth >= 1.0, t_end[em], ev_t)
+                ev_t = np.where(eth >= 1.0, t_end[em], tc[em] + eth * hs[em])
                 hcut = ev_t - tc[em]
                 moved = hcut > event_tol
+                ev_t = np.where(moved, ev_t, tc[em])
                 # a fresh step from the start to the event: every stage on the old side of the surface
-                xe = x[em].copy()
-                ke = k1[em].copy()
+                xe, ke = x[em], k1[em]
                 if moved.any():
                     mv = em[moved]
                     Ke = np.empty((7, mv.size, n))
                     xm, _, dqm = _dp_step(prob, tc[mv], x[mv], k1[mv], hcut[moved], ev_t[moved], act[mv],
-                                         seg[mv], Ke, nq > 0)
+                                          seg[mv], Ke, nq > 0)
                     xe[moved], ke[moved] = xm, Ke[6]
                     if nq:
                         qacc[mv] += dqm
-                ev_t = np.where(moved, ev_t, tc[em])
                 direction = -s_prev[em, ee]
                 log.append((act[em], ee, ev_t, direction.astype(np.int8), xe.copy()))
                 # the member restarts at the event (or, cut at its start, retries from there)
                 x[em], k1[em], tc[em] = xe, ke, ev_t
                 ge = prob.events(ev_t, xe, act[em], seg[em])
-                s_new = np.sign(ge).astype(np.int8)
-                s_prev[em] = np.where(s_new != 0, s_new, s_prev[em])
+                s_prev[em] = np.where(ge != 0, np.sign(ge), s_prev[em])
                 s_prev[em, ee] = direction
                 g_a[em] = ge
-                h_new[em] = np.minimum(h_new[em], np.maximum(hcut, h[em]))
-                steps[act[em[~moved]]] -= 1  # a cut of zero length is no step
-            plain = acc[~cut[acc]]
-            gb_plain = g_b[~cut[acc]]
-            g_a[plain] = gb_plain
-            s_b = np.sign(gb_plain).astype(np.int8)
-            s_prev[plain] = np.where(s_b != 0, s_b, s_prev[plain])
+                h_new[em] = np.minimum(h_new[em], h[em])
+                nstep[em[~moved]] -= 1  # a cut of zero length is no step
+                plain = ok & ~cut
+            else:
+                plain = ok
+            stay = np.flatnonzero(~plain)
+            g_b[stay] = g_a[stay]
+            g_a = g_b
+            # the cut members' signs were set at their events (the crossed one forced to its new side)
+            s_prev = np.where(plain[:, None] & (g_a != 0), np.sign(g_a), s_prev)
 
-        # advance the members whose step stands as taken
-        adv = ok & ~cut
-        x[adv], k1[adv], tc[adv] = x_new[adv], K[6, adv], t_end[adv]
+        # advance the members whose step stands as taken: the new arrays, the few others put back
+        adv = ok if cut is None else ok & ~cut
+        stay = np.flatnonzero(~adv)
+        x_new[stay] = x[stay]
+        x = x_new
+        k_new = K[6].copy()
+        k_new[stay] = k1[stay]
+        k1 = k_new
+        tc = np.where(adv, t_end, tc)
         if nq:
-            qacc[adv] += dq[adv]
+            dq[stay] = 0.0
+            qacc += dq
         # grid arrivals: the plain forced steps, and event cuts that ended on the grid point
-        arrived = np.flatnonzero((adv & forced) | (cut & (tc == tgt)))
+        arrived = adv & forced
+        if cut is not None:
+            arrived |= cut & (tc == tgt)
+        arrived = np.flatnonzero(arrived)
         if arrived.size:
-            am = act[arrived]
-            X[am, nxt[arrived]] = x[arrived]
+            am, j = act[arrived], nxt[arrived]
+            X[am, j] = x[arrived]
             if nq:
-                Qout[am, nxt[arrived]] = qacc[arrived]
-            nxt[arrived] += 1
-            done = nxt[arrived] >= T
+                Qout[am, j] = qacc[arrived]
+            j += 1
+            done = j >= T
             live[arrived[done]] = False
-            nxt[arrived[done]] = T - 1  # keeps the index valid; the member no longer steps
+            j[done] = T - 1  # keeps the index valid; the member no longer steps
+            nxt[arrived] = j
             if segments:
                 fresh = arrived[~done]
                 if fresh.size:
@@ -507,8 +530,8 @@ def integrate(f: Callable, t, x0, *, events: Callable | None = None, quadrature:
         h = h_new
 
         # failures: step-size underflow and too many attempts
-        tiny = live & (h < 16 * np.finfo(float).eps * np.maximum(np.abs(tc), np.abs(tg[nxt])))
-        over = live & (steps[act] + rejected[act] >= max_steps)
+        tiny = live & (h < tiny_step[nxt - 1])
+        over = live & (nstep + nrej >= max_steps)
         for mask, why in ((tiny, "the step size fell below the resolution of t"),
                           (over, f"max_steps = {max_steps} step attempts were not enough")):
             if mask.any():
@@ -520,19 +543,20 @@ def integrate(f: Callable, t, x0, *, events: Callable | None = None, quadrature:
                     verdicts.raise_first()
 
         # compact the active set when it has shrunk by a quarter (copies cost more than idle members)
-        nlive = int(live.sum())
-        if nlive == 0:
-            break
+        nlive = int(np.count_nonzero(live))
         if nlive < 0.75 * Ma:
+            steps[act], rejected[act] = nstep, nrej
+            if nlive == 0:
+                break
             keep = np.flatnonzero(live)
             act, tc, x, k1, h, nxt = act[keep], tc[keep], x[keep], k1[keep], h[keep], nxt[keep]
             facold, last_rej, qacc, live = facold[keep], last_rej[keep], qacc[keep], live[keep]
+            nstep, nrej = nstep[keep], nrej[keep]
             if E:
                 g_a, s_prev = g_a[keep], s_prev[keep]
             K = np.empty((7, keep.size, n))
         else:
-            # idle members take zero-length steps at their end time
-            h = np.where(live, h, 0.0)
+            h[~live] = 0.0  # idle members take steps of zero length at their end time
 
     outcome = verdicts.finish("integrate", errors)
     if log:
