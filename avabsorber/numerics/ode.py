@@ -8,7 +8,10 @@ Hairer's PI controller (``DOPRI5``: beta = 0.04, safety 0.9, factors in
 [0.2, 10]).  Every stage of every member still running is one call of f on a
 stack of states: f(t, x, members) with t of shape (M_a,) (every member has
 its own time), x of shape (M_a, n) and ``members`` the indices (M_a,) being
-evaluated, so that f can pick per-member parameters.
+evaluated, so that f can pick per-member parameters (``members`` is increasing,
+and it is ``arange(M)`` until the members still running are compacted, so f
+may skip the gather then).  A member is computed bit for bit as it would be
+alone.
 
 Output is on a common time grid: the grid points are forced step ends (no
 step crosses one, so an input that jumps or kinks at a grid point is never
@@ -64,7 +67,11 @@ _A = [
     np.array([9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 / 18656]),
 ]
 _B = np.array([35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84])
+# the same, shaped (s, 1, 1) to weight the stage array K (7, M, n) directly
+_A3 = [a[:, None, None] for a in _A]
+_B3 = _B[:, None, None]
 _E = np.array([-71 / 57600, 0.0, 71 / 16695, -71 / 1920, 17253 / 339200, -22 / 525, 1 / 40])
+_E3 = _E[:, None, None]
 _P = np.array([
     [1.0, -2.8535800653862835, 3.0717434641059005, -1.1270175653862835],
     [0.0, 0.0, 0.0, 0.0],
@@ -195,15 +202,14 @@ class _Problem:
 
 
 def _combine(coefficients: np.ndarray, K: np.ndarray) -> np.ndarray:
-    """sum_s coefficients[s] K[s], element by element in a fixed order.
+    """sum_s coefficients[s] K[s] for the first len(coefficients) stages, the same for every element.
 
     Not a BLAS product: a matrix-vector kernel rounds the rows at the end of a block differently from
-    the rest, so a member's result would depend on its place in the batch; this way every member is
-    computed exactly as it would be alone.
+    the rest, so a member's result would depend on its place in the batch; a reduction over the
+    leading axis adds the stages in order for every element, so each member is computed bit for bit
+    as it would be alone.
     """
-    s = coefficients.size
-    # a reduction over the leading axis adds the stages in order for every element
-    return np.multiply(coefficients[:, None, None], K[:s]).sum(axis=0)
+    return np.multiply(coefficients, K[:coefficients.shape[0]]).sum(axis=0)
 
 
 def _dp_step(prob: _Problem, tc, x, k1, hs, t_end, members, seg, K, quad: bool):
@@ -218,14 +224,14 @@ def _dp_step(prob: _Problem, tc, x, k1, hs, t_end, members, seg, K, quad: bool):
     if quad:
         qsum = _B[0] * prob.integrand(tc, x, members, seg)
     for s in range(1, 6):
-        y = x + hcol * _combine(_A[s], K)
+        y = x + hcol * _combine(_A3[s], K)
         ts = t_end if s == 5 else tc + _C[s] * hs
         K[s] = prob.rhs(ts, y, members, seg)
         if quad and _B[s]:
             qsum += _B[s] * prob.integrand(ts, y, members, seg)
-    x_new = x + hcol * _combine(_B, K)
+    x_new = x + hcol * _combine(_B3, K)
     K[6] = prob.rhs(t_end, x_new, members, seg)
-    err = hcol * _combine(_E, K)
+    err = hcol * _combine(_E3, K)
     return x_new, err, (hcol * qsum if quad else None)
 
 
@@ -243,7 +249,7 @@ def _locate(prob: _Problem, tc, x, hs, K, sign, f0, f1, pm, pe, members, seg, ev
     output is the step's solution).  Returns theta of the crossed end of each bracket.
     """
     Kp = K[:, pm]
-    KP = np.stack([_combine(_P[:, j], Kp) for j in range(4)], axis=1)
+    KP = np.stack([_combine(_P[:, j, None, None], Kp) for j in range(4)], axis=1)
     xp, hp, tp = x[pm], hs[pm], tc[pm]
     mp, sp = members[pm], seg[pm]
     P = pm.size
@@ -350,7 +356,8 @@ def integrate(f: Callable, t, x0, *, events: Callable | None = None, quadrature:
     atol_a = np.broadcast_to(atol_a, (n,))
     span = float(tg[-1] - tg[0])
     event_tol = 1e-12 * span if event_tol is None else _real_option("event_tol", event_tol)
-    max_step = float("inf") if max_step == np.inf else _real_option("max_step", max_step)
+    unbounded = isinstance(max_step, (int, float, np.floating)) and max_step == np.inf
+    max_step = np.inf if unbounded else _real_option("max_step", max_step)
     max_steps = _count("max_steps", max_steps)
     if first_step is not None:
         first_step = _real_option("first_step", first_step)
@@ -376,9 +383,11 @@ def integrate(f: Callable, t, x0, *, events: Callable | None = None, quadrature:
 
     X = np.full((M, T, n), np.nan)
     X[:, 0] = x0
+    Xflat = X.reshape(M * T, n)
     Qout = np.full((M, T, nq), np.nan) if nq else None
     if nq:
         Qout[:, 0] = 0.0
+        Qflat = Qout.reshape(M * T, nq)
     steps = np.zeros(M, dtype=np.int64)
     rejected = np.zeros(M, dtype=np.int64)
     verdicts = _Verdicts((M,))
@@ -515,9 +524,10 @@ def integrate(f: Callable, t, x0, *, events: Callable | None = None, quadrature:
         arrived = np.flatnonzero(arrived)
         if arrived.size:
             am, j = act[arrived], nxt[arrived]
-            X[am, j] = x[arrived]
+            rows = am * T + j  # rows of the flat (M T, n) view: one index array, cheaper than two
+            Xflat[rows] = x[arrived]
             if nq:
-                Qout[am, j] = qacc[arrived]
+                Qflat[rows] = qacc[arrived]
             j += 1
             done = j >= T
             live[arrived[done]] = False
@@ -536,8 +546,9 @@ def integrate(f: Callable, t, x0, *, events: Callable | None = None, quadrature:
                           (over, f"max_steps = {max_steps} step attempts were not enough")):
             if mask.any():
                 for i in np.flatnonzero(mask):
-                    verdicts.add(np.arange(M) == act[i], RuntimeError,
-                                 f"integrate: {why} at t = {tc[i]:.6g}{{at}}")
+                    because = " (f or the state was not finite there)" if mask is tiny and en[i] == np.inf else ""
+                    verdicts.add(members == act[i], RuntimeError,
+                                 f"integrate: {why} at t = {tc[i]:.6g}{because}{{at}}")
                 live &= ~mask
                 if errors == "raise":
                     verdicts.raise_first()
