@@ -39,6 +39,7 @@ from scipy.integrate import solve_ivp
 from threadpoolctl import threadpool_limits
 
 from avabsorber.numerics import integrate
+from run import best  # benchmarks/run.py: the best wall time of a few calls
 
 SEED = 20160121
 MS, MU, MD = 300.0, 40.0, 15.0
@@ -144,15 +145,6 @@ def reference(prob: dict, i: int) -> np.ndarray:
         out.append(sol.sol(GRID[on]).T)
         x = sol.y[:, -1]
     return np.concatenate(out)
-
-
-def best(fn, repeat: int) -> float:
-    times = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return min(times)
 
 
 def main() -> None:
