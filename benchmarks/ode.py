@@ -187,7 +187,14 @@ def main() -> None:
                 if err <= err_ours:
                     chosen = rtol
                     break
+                if rows and scaled > min(rows)[0]:
+                    # a tighter rtol only costs more: this method cannot be the fastest at matching accuracy
+                    print(f"{method:7s}: at rtol {rtol:g} already slower ({scaled:.2f} s) than the fastest at "
+                          f"matching accuracy ({min(rows)[0]:.2f} s) and not yet as accurate; not pursued")
+                    break
             if chosen is None:
+                if rows and scaled > min(rows)[0]:
+                    continue
                 print(f"{method:7s}: no rtol down to 1e-11 reaches ours' accuracy (at 1e-11: max |x - reference| "
                       f"{err:.2e}, {scaled:.2f} s)")
                 continue
