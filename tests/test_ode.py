@@ -188,6 +188,13 @@ def test_several_crossings_in_one_step_are_taken_in_order():
     assert res.event_direction.tolist() == [1, -1, 1]
 
 
+def test_a_zero_absolute_tolerance_on_a_zero_state_is_no_error():
+    # the second state stays exactly zero; with atol = 0 its scale is zero, and its error too
+    res = integrate(lambda t, x, m: np.stack([-x[:, 0], 0 * x[:, 1]], axis=1), [0.0, 1.0], [[1.0, 0.0]],
+                    atol=0.0, rtol=1e-10)
+    assert abs(res.x[0, -1, 0] - np.exp(-1.0)) < 1e-9 and res.x[0, -1, 1] == 0.0
+
+
 def test_the_step_never_crosses_a_grid_point_even_for_a_large_step():
     # an input that kinks at a grid point: x' = |t - 1|, x(2) = 1 exactly (piecewise quadratic, DP5 exact)
     res = integrate(lambda t, x, m: np.abs(t - 1.0)[:, None], [0.0, 1.0, 2.0], np.zeros((1, 1)))
@@ -225,6 +232,7 @@ def test_a_member_that_cannot_proceed_fails_by_name_or_is_nan():
     (dict(quadrature=3), TypeError, "quadrature must be callable"),
     (dict(errors="ignore"), ValueError, 'errors must be "raise" or "nan"'),
     (dict(segments="yes"), TypeError, "segments must be True or False"),
+    (dict(t=np.linspace(0, 1, 10**6), x0=np.zeros((200, 2))), ValueError, "more than the memory budget"),
 ])
 def test_bad_input_is_refused_by_name(kwargs, error, match):
     args = dict(f=lambda t, x, m: x, t=[0.0, 1.0], x0=[[1.0, 0.0]]) | kwargs

@@ -50,7 +50,7 @@ from typing import Callable
 
 import numpy as np
 
-from ._checks import _array, _count, _flag, _real_option
+from ._checks import _MEMORY_BUDGET, _array, _count, _flag, _real_option
 from .outcome import BatchOutcome, _check_errors, _Verdicts
 
 __all__ = ["integrate", "OdeResult"]
@@ -168,6 +168,7 @@ def _norm(err: np.ndarray, x: np.ndarray, x_new: np.ndarray, atol: np.ndarray, r
     scale = np.maximum(np.abs(x), np.abs(x_new))
     scale *= rtol
     scale += atol
+    np.maximum(scale, 1e-300, out=scale)  # atol = 0 on a state that is zero: an error of 0 there is no error
     r = err / scale
     r *= r
     n = r.shape[1]
@@ -381,6 +382,11 @@ def integrate(f: Callable, t, x0, *, events: Callable | None = None, quadrature:
         q0 = _checked("quadrature", prob.integrand(tc, x, members, seg), M, None, f"(M_a, Q) for x of shape {x.shape}")
         nq = q0.shape[1]
 
+    nbytes = 8 * M * T * (n + nq)
+    if nbytes > _MEMORY_BUDGET:
+        raise ValueError(f"the output of {M} members x {T} grid points x {n + nq} values would take "
+                         f"{nbytes / 2**30:.1f} GiB, more than the memory budget of {_MEMORY_BUDGET / 2**30:g} GiB; "
+                         "pass a coarser grid t or fewer members in x0")
     X = np.full((M, T, n), np.nan)
     X[:, 0] = x0
     Xflat = X.reshape(M * T, n)
@@ -395,7 +401,7 @@ def integrate(f: Callable, t, x0, *, events: Callable | None = None, quadrature:
 
     # the first step (Hairer's estimate), capped by the first grid interval and max_step
     if first_step is None:
-        scale = atol_a + rtol * np.abs(x)
+        scale = np.maximum(atol_a + rtol * np.abs(x), 1e-300)
         d0 = np.sqrt(np.mean(np.square(x / scale), axis=1))
         d1 = np.sqrt(np.mean(np.square(k1 / scale), axis=1))
         h0 = np.where((d0 < 1e-5) | (d1 < 1e-5), 1e-6 * span, 0.01 * d0 / np.where(d1 > 0, d1, 1.0))
@@ -407,12 +413,13 @@ def integrate(f: Callable, t, x0, *, events: Callable | None = None, quadrature:
             h1 = np.where(dm <= 1e-15, np.maximum(1e-6 * span, h0 * 1e-3), (0.01 / dm) ** 0.2)
         h1[~np.isfinite(h1)] = 1e-6 * span
         h = np.minimum(100 * h0, h1)
+        h[~(h > 0)] = 1e-6 * span  # a zero tolerance scale (atol = 0 on a zero state) leaves no estimate
     else:
         h = np.full(M, first_step)
     h = np.minimum(h, max_step)
 
-    # the active set: compact arrays of the members still running (masks and np.copyto inside, not
-    # fancy-index copies: they cost more than the arithmetic on 6-state members)
+    # the active set: compact arrays of the members still running; a step makes new arrays and puts
+    # back the few members whose step was rejected (masked copies cost more than the arithmetic)
     act = members.copy()
     nxt = np.ones(M, dtype=np.intp)  # index of the next grid point of each member
     facold = np.full(M, 1e-4)
