@@ -445,6 +445,8 @@ def _nonlinear_context(model: SymbolicModel, printer: BatchPrinter) -> dict:
         "nonlinear_matrices_body": _function_body(
             nl.augmented, [("Bf", nl.Bf), ("Df", nl.Df), ("Ce", nl.Ce), ("Cv", nl.Cv), ("Dv", nl.Dv)], printer,
             "nonlinear_matrices", "_PARAMETERS"),
+        "actuator_rates_body": _function_body(nl.augmented, [("Ca", nl.Ca), ("Da", nl.Da)], printer,
+                                              "actuator_rates", "_PARAMETERS"),
         "law_unpack": [(str(s), array, j) for array, symbols in (("_e", nl.e), ("_v", nl.v), ("_e_static", nl.e_static))
                        for j, s in enumerate(symbols)],
         "laws": _laws(nl, printer),

@@ -9,6 +9,7 @@ correction to the linear model's force::
     x' = A x + B1 d + B2 u + Bf phi(e, v)        y = C x + D u + Df phi
     e  = Ce x                                    (deflection za - zb from its static value)
     v  = Cv x + Dv d                             (its rate za' - zb')
+    v_u = Ca x + Da d                            (each actuator's rate across its ends)
 
 Nothing here is derived twice: the layout is derived once more with an
 actuator at each element's two nodes (so its force pair enters exactly as an
@@ -66,6 +67,8 @@ class NonlinearModel:
     Ce: sp.Matrix
     Cv: sp.Matrix
     Dv: sp.Matrix
+    Ca: sp.Matrix
+    Da: sp.Matrix
     e: tuple
     v: tuple
     e_static: tuple
@@ -112,18 +115,26 @@ def derive_nonlinear(layout: Layout, model: SymbolicModel) -> NonlinearModel:
         deflections.append(Deflection(e, a, b))
         rates.append(RelativeVelocity(v, a, b))
         rename.update({f: name, e: name, v: name})
+    # each actuator's rate across its ends: its power is u times it, and a semi-active damper's law needs it
+    actuators = [part for part in layout.elements if isinstance(part, Actuator)]
+    actuator_rates = [RelativeVelocity(_unique(f"rate_{a.name}", taken), a.a, a.b) for a in actuators]
     augmented_layout = Layout(
         name=layout.name, bodies=layout.bodies, roads=layout.roads,
-        elements=layout.elements + tuple(forces), outputs=layout.outputs + tuple(deflections) + tuple(rates),
+        elements=layout.elements + tuple(forces),
+        outputs=layout.outputs + tuple(deflections) + tuple(rates) + tuple(actuator_rates),
         road_cutoff=layout.road_cutoff, nodes=layout.nodes)  # no cost: its Q, N, R are not needed
     try:
-        augmented = derive_model(augmented_layout, road_velocity_outputs=frozenset(o.name for o in rates))
+        augmented = derive_model(augmented_layout,
+                                 road_velocity_outputs=frozenset(o.name for o in rates + actuator_rates))
     except LayoutError as exc:
         raise LayoutError(_renamed(str(exc), rename)) from None
     n, m, p, J = len(model.states), len(model.controls), len(model.outputs), len(elements)
     if augmented.A != model.A or augmented.B1 != model.B1:  # a guard: extra controls change no dynamics
         raise LayoutError(f"layout {layout.name!r}: its nonlinear elements changed the linear model")
-    Ce, Cv = augmented.C[p:p + J, :], augmented.C[p + J:, :]
+    Ce, Cv, Ca = augmented.C[p:p + J, :], augmented.C[p + J:p + 2 * J, :], augmented.C[p + 2 * J:, :]
+    if any(x != 0 for x in augmented.D[p + 2 * J:, :]):
+        raise LayoutError(f"layout {layout.name!r}: an actuator's rate depends directly on the controls (a "
+                          "massless node between its ends); its power and a semi-active law need it from the states")
     for rows, what in ((slice(p, p + J), "deflection"), (slice(p + J, p + 2 * J), "rate")):
         D = augmented.D[rows, :]
         for j in range(J):
@@ -149,7 +160,8 @@ def derive_nonlinear(layout: Layout, model: SymbolicModel) -> NonlinearModel:
         semi_active_damping=tuple(layout.element(x.damper).damping
                                   for x in layout.limits if isinstance(x, SemiActive)),
         augmented=augmented,
-        Bf=augmented.B2[:, m:], Df=augmented.D[:p, m:], Ce=Ce, Cv=Cv, Dv=augmented.D1[p + J:, :],
+        Bf=augmented.B2[:, m:], Df=augmented.D[:p, m:], Ce=Ce, Cv=Cv, Dv=augmented.D1[p + J:p + 2 * J, :],
+        Ca=Ca, Da=augmented.D1[p + 2 * J:, :],
         e=e, v=v, e_static=es, laws=laws,
     )
 

@@ -127,7 +127,7 @@ REQUIRED = (
 NONLINEAR = (
     "NONLINEAR", "NONLINEAR_KINDS", "NONLINEAR_ENDS", "NONLINEAR_PARAMETERS", "NONLINEAR_PARAMETER_KINDS",
     "NONLINEAR_PARAMETER_UNITS", "NONLINEAR_DEFAULTS", "ACTUATOR_LIMITS", "SEMI_ACTIVE", "SEMI_ACTIVE_DAMPING",
-    "nonlinear_matrices", "element_forces", "element_events", "rhs", "rhs_jacobian",
+    "nonlinear_matrices", "actuator_rates", "element_forces", "element_events", "element_laws", "rhs", "rhs_jacobian",
 )
 
 # What each output is for (``OUTPUT_ROLES``, one per output): comfort (a ride acceleration), road_holding

@@ -193,6 +193,11 @@ class Model:
         e = Ce x, v = Cv x + Dv d (phi, e, v in the order of ``nonlinear.names``); see the generated module."""
         return self._nonlinear("nonlinear_matrices")(**self._split(params))
 
+    def actuator_rates(self, **params) -> tuple:
+        """``(Ca, Da)``, shapes (*S, m, n) and (*S, m, r): each actuator's rate across its ends,
+        v_u = Ca x + Da d (its power is u v_u); see the generated module."""
+        return self._nonlinear("actuator_rates")(**self._split(params))
+
     def element_forces(self, e, v, e_static, **values) -> tuple:
         """``(phi, dphi_de, dphi_dv)``, each (*S, J), of the elements at deflections ``e``, rates ``v``
         and static deflections ``e_static`` (each (..., J)); ``values`` are the parameters and the
@@ -202,6 +207,11 @@ class Model:
     def element_events(self, e, v, e_static, **values) -> np.ndarray:
         """The elements' switching functions (*S, J): zero on each switching surface (as :meth:`element_forces`)."""
         return self._nonlinear("element_events")(e, v, e_static, **self._nonlinear_values(values))
+
+    def element_laws(self, **values) -> tuple:
+        """``(forces, events)``: the element laws with ``values`` checked once, each a function of
+        ``(e, v, e_static, members)`` (see the generated module); for a simulation's many evaluations."""
+        return self._nonlinear("element_laws")(**self._nonlinear_values(values))
 
     def rhs(self, x, u, d, e_static, **values) -> np.ndarray:
         """x' (*S, n) of the nonlinear model at states ``x``, controls ``u``, road velocities ``d`` and
