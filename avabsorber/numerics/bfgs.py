@@ -171,17 +171,19 @@ def _backtrack(run: _Run, i, ft, pred, ok) -> None:
 
 
 def _minimise(evaluate, z0: np.ndarray, g0: np.ndarray, lo: np.ndarray, hi: np.ndarray, gtol: float,
-              ftol: float, maxiter: int) -> tuple:
+              ftol: float, maxiter: int, f0: np.ndarray | None = None) -> tuple:
     """Minimise F / F(start) from every row of z0 within lo <= z <= hi, all starts at once.
 
     ``evaluate(i, Z)`` returns F / F(start) and its gradient at the rows of Z for the starts i
-    (one batched call of the model); F / F(start) is 1 at z0, whose gradients are g0.  Each
+    (one batched call of the model); F / F(start) is 1 at z0 (or ``f0``, an objective already
+    scaled to order one, such as an augmented Lagrangian), whose gradients are g0.  Each
     start has its own point, BFGS matrix, line search and verdict; each round evaluates one
     trial of every still-running start in one call.  Returns (z, f, g, iterations, stop codes,
     calls).
     """
     N, V = z0.shape
-    run = _Run(z=z0.copy(), f=np.ones(N), g=np.array(g0, dtype=float), B=np.empty((N, V, V)),
+    f = np.ones(N) if f0 is None else np.array(f0, dtype=float)
+    run = _Run(z=z0.copy(), f=f, g=np.array(g0, dtype=float), B=np.empty((N, V, V)),
                fresh=np.ones(N, dtype=bool), d=np.zeros((N, V)), slope=np.zeros(N), held=np.zeros((N, V), bool),
                alpha=np.ones(N), trials=np.zeros(N, dtype=int), flat=np.zeros(N, dtype=int),
                nit=np.zeros(N, dtype=int), stop=np.zeros(N, dtype=int))

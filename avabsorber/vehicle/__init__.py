@@ -108,7 +108,7 @@ from .measures.limits import (
 )
 from .studies.gradient import Gradient, J_gradient, h2_cost_gradient, variance_gradient, weighted_variance_gradient
 from .models.model import Model, catalogue, load_model
-from .studies.optimisation import OptimisationResult, optimise
+from .studies.optimisation import Constraint, OptimisationResult, optimise
 from .roads.road import ROAD_SOURCES, IntensityMatrix, intensity_matrix, road_intensity
 from .measures.simulate import CoarseStepWarning, Simulation, actuator_power, simulate_lti, simulate_road
 from .studies.sweep import SweepResult, sweep
@@ -132,7 +132,7 @@ __all__ = [
     "Transient", "simulate_profile",
     "delay", "decoupled_half_car", "RoadTracks", "left_right_intensity", "wheelbase",
     "wheelbase_design", "ROAD_SOURCES", "road_intensity", "cars",
-    "Gradient", "J_gradient", "h2_cost_gradient", "variance_gradient", "weighted_variance_gradient", "OptimisationResult", "optimise",
+    "Gradient", "J_gradient", "h2_cost_gradient", "variance_gradient", "weighted_variance_gradient", "OptimisationResult", "optimise", "Constraint",
 ]
 
 

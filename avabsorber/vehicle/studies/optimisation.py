@@ -57,13 +57,14 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ...numerics._checks import _MEMORY_BUDGET
+from ...numerics.augmented import _minimise_constrained
 from ...numerics.bfgs import _minimise, _projected_gradient, _verdicts
 from ...numerics.outcome import _quiet_members
-from .gradient import J_gradient, h2_cost_gradient, variance_gradient
+from .gradient import J_gradient, h2_cost_gradient, variance_gradient, weighted_variance_gradient
 from ..models.model import Model, load_model
 from ..roads.road import intensity_matrix
 
-__all__ = ["DESIGNS", "OptimisationResult", "optimise"]
+__all__ = ["DESIGNS", "Constraint", "OptimisationResult", "optimise"]
 
 DESIGNS = ("passive", "lqr")
 _NONNEGATIVE_KINDS = ("damping", "inertance")  # the layout's parameter kinds that may be zero
@@ -109,6 +110,20 @@ class OptimisationResult:
         bound (empty where the optimum is interior).  A converged start with
         an active bound is stationary only within the bounds: its message says
         "optimum on the bound of ..., not an interior optimum".
+    constraints : tuple of str
+        The constraints, as text (``"rms(absorber_stroke) <= 0.0267"``); empty without.
+    constraint_values : ndarray, shape (N, C)
+        Each constraint's measure (r.m.s., variance, a_w or probability) at each optimum.
+    active_constraints : tuple of tuple of str, one per start
+        The constraints on their bound at the optimum (within a relative 1e-6 of the
+        variance they bound).  A converged start with one is a constrained optimum:
+        its message reads "CONVERGENCE on constraint ...".
+    feasible : ndarray of bool, shape (N,)
+        Whether each optimum meets every constraint (to ``ctol``); an infeasible
+        start is never converged and its message begins "INFEASIBLE".
+    multipliers : ndarray, shape (N, C)
+        The Lagrange multipliers of the constraints in their scaled form
+        (F / F(start) against v / v_max - 1); zero for an inactive constraint.
     """
 
     model: Model
@@ -127,11 +142,27 @@ class OptimisationResult:
     fixed: dict
     bounds: dict = field(default_factory=dict)
     active_bounds: tuple = ()
+    constraints: tuple = ()
+    constraint_values: np.ndarray | None = None
+    active_constraints: tuple = ()
+    feasible: np.ndarray | None = None
+    multipliers: np.ndarray | None = None
 
     @property
     def best(self) -> int:
-        """Index of the start whose optimum has the least objective (NaN ones last)."""
-        return int(np.argmin(np.where(np.isfinite(self.fun), self.fun, np.inf)))
+        """Index of the start whose optimum has the least objective (NaN ones last, infeasible ones
+        after the feasible)."""
+        fun = np.where(np.isfinite(self.fun), self.fun, np.inf)
+        if self.feasible is not None and self.feasible.any():
+            fun = np.where(self.feasible, fun, np.inf)
+        return int(np.argmin(fun))
+
+    @property
+    def on_bound(self) -> np.ndarray:
+        """Whether each optimum lies on a parameter bound or a constraint, shape (N,) of bool."""
+        bounds = [bool(a) for a in self.active_bounds] if self.active_bounds else [False] * len(self.fun)
+        limits = [bool(a) for a in self.active_constraints] if self.active_constraints else [False] * len(self.fun)
+        return np.array([a or b for a, b in zip(bounds, limits)], dtype=bool)
 
     @property
     def optimum(self) -> dict:
@@ -157,14 +188,166 @@ class OptimisationResult:
             "best": {"start": b, "optimum": self.optimum, "objective": float(self.fun[b]),
                      "objective_at_start": float(self.fun0[b]), "improvement_percent": float(self.improvement[b]),
                      "converged": bool(self.converged[b]), "message": self.messages[b],
-                     "active_bounds": dict(self.active_bounds[b]) if self.active_bounds else {}},
+                     "active_bounds": dict(self.active_bounds[b]) if self.active_bounds else {},
+                     **self._constraint_summary(b)},
             "starts": [{"start": dict(zip(self.vary, map(float, self.x0[i]))),
                         "optimum": dict(zip(self.vary, map(float, self.x[i]))),
                         "objective_at_start": float(self.fun0[i]), "objective": float(self.fun[i]),
                         "converged": bool(self.converged[i]), "message": self.messages[i],
-                        "iterations": int(self.iterations[i])} for i in range(len(self.fun))],
+                        "iterations": int(self.iterations[i]), **self._constraint_summary(i)}
+                       for i in range(len(self.fun))],
             "evaluations": self.evaluations, "fixed": dict(self.fixed),
         }
+
+
+    def _constraint_summary(self, i: int) -> dict:
+        if not self.constraints:
+            return {}
+        return {"feasible": bool(self.feasible[i]), "active_constraints": list(self.active_constraints[i]),
+                "constraint_values": dict(zip(self.constraints, map(float, self.constraint_values[i])))}
+
+
+# --------------------------------------------------------------------------- constraints
+
+_MEASURES = ("rms", "var", "aw", "exceed")
+_OPERATORS = ("<=",)
+
+
+@dataclass(frozen=True)
+class Constraint:
+    """One design limit, ``measure <= bound``, for :func:`optimise`'s ``constraints``.
+
+    Attributes
+    ----------
+    measure : str
+        ``"rms:<output>"`` (r.m.s., the output's unit), ``"var:<output>"``
+        (its variance), ``"aw:<output>"`` or ``"aw:<output>:<weighting>"``
+        (ISO 2631-1 weighted r.m.s. of an acceleration output, Wk by
+        default) or ``"exceed:<output>:<L>"`` (the Gaussian probability
+        P(|y| > L) = erfc(L / (sqrt 2 rms)), L > 0 in the output's unit).
+    bound : float
+        The upper bound: positive; for ``exceed`` a probability in (0, 1).
+
+    Every constraint is a bound on one variance: rms <= b is var <= b^2,
+    a_w <= b is a_w^2 <= b^2, and, P being decreasing in L / rms, P <= p is
+    rms <= L / (sqrt 2 erfcinv(p)).  The optimiser enforces that variance
+    form, v / v_max - 1 <= 0 (relative, free of the units; its gradient is the
+    exact variance gradient, the chain rule through rms or erfc being a
+    positive factor), and reports the measure itself.
+    """
+
+    measure: str
+    bound: float
+
+    def __str__(self) -> str:
+        kind, _, rest = self.measure.partition(":")
+        if kind == "exceed":
+            output, _, limit = rest.rpartition(":")
+            return f"P(|{output}| > {limit}) <= {self.bound:g}"
+        name = {"rms": "rms", "var": "var", "aw": "a_w"}[kind]
+        return f"{name}({rest.replace(':', ', ')}) <= {self.bound:g}"
+
+
+@dataclass(frozen=True)
+class _Limit:
+    """A checked constraint: the variance it bounds (of ``output``, or weighted by ``weighting``) and v_max."""
+
+    constraint: Constraint
+    kind: str
+    output: str
+    weighting: str | None  # the ISO 2631-1 weighting of an a_w constraint
+    limit: float | None  # L of an exceedance constraint
+    v_max: float
+
+    def measure(self, v: np.ndarray) -> np.ndarray:
+        """The constraint's own measure (rms, variance, a_w or P) of the variance v."""
+        from ..measures.limits import exceedance_probability
+
+        v = np.asarray(v, dtype=float)
+        if self.kind == "var":
+            return v
+        if self.kind == "exceed":
+            bad = ~np.isfinite(v)
+            return np.where(bad, np.nan, exceedance_probability(np.sqrt(np.where(bad, 0.0, np.maximum(v, 0.0))),
+                                                                 self.limit))
+        return np.sqrt(v)
+
+
+def _constraint_item(where: str, item) -> Constraint:
+    """A Constraint from a Constraint, (measure, "<=", bound) or "measure<=bound"."""
+    if isinstance(item, Constraint):
+        return item
+    if isinstance(item, str):
+        measure, op, bound = item.partition("<=")
+        if not op:
+            raise ValueError(f"{where} must read 'MEASURE<=BOUND' (only upper bounds, '<='); got {item!r}")
+        try:
+            number = float(bound)
+        except ValueError:
+            raise ValueError(f"{where}: the bound must be a number; got {bound.strip()!r} in {item!r}") from None
+        return Constraint(measure.strip(), number)
+    if isinstance(item, tuple) and len(item) == 3:
+        measure, op, bound = item
+        if not (isinstance(op, str) and op in _OPERATORS):
+            raise ValueError(f"{where}: the operator must be '<=' (a constraint is an upper bound; bound "
+                             f"-measure for a lower one is not smooth in the variance); got {op!r}")
+        return Constraint(measure, bound)
+    raise TypeError(f"{where} must be a Constraint(measure, bound), a tuple (measure, '<=', bound) or a string "
+                    f"'measure<=bound'; got {item!r:.80}")
+
+
+def _limit(model: Model, where: str, c: Constraint) -> _Limit:
+    """The checked variance form of one constraint (names, units and bound refused by name)."""
+    from scipy.special import erfcinv
+
+    if not isinstance(c.measure, str) or c.measure.partition(":")[0] not in _MEASURES:
+        raise ValueError(f"{where}: the measure must be 'rms:<output>', 'var:<output>', 'aw:<output>' or "
+                         f"'exceed:<output>:<L>'; got {c.measure!r}")
+    kind, _, rest = c.measure.partition(":")
+    bound = _number(f"{where} (the bound of {c.measure})", c.bound)
+    weighting = limit = None
+    if kind == "aw":
+        output, weighting = _aw_output(model, where, rest)
+    elif kind == "exceed":
+        output, sep, text = rest.rpartition(":")
+        try:
+            limit = float(text) if sep else math.nan
+        except ValueError:
+            limit = math.nan
+        if not (math.isfinite(limit) and limit > 0):
+            raise ValueError(f"{where}: an exceedance is 'exceed:<output>:<L>' with a positive travel L; got "
+                             f"{c.measure!r}")
+    else:
+        output = rest
+    if output not in model.outputs:
+        raise ValueError(f"{where}: {output!r} is not an output of {model.name}; its outputs are "
+                         f"{', '.join(model.outputs)}")
+    if kind == "exceed":
+        if not 0 < bound < 1:
+            raise ValueError(f"{where}: the bound of {c.measure} is a probability, in (0, 1); got {bound:g}")
+        v_max = (limit / (math.sqrt(2.0) * float(erfcinv(bound)))) ** 2
+    else:
+        if bound <= 0:
+            raise ValueError(f"{where}: the bound of {c.measure} must be positive (an r.m.s., variance or a_w "
+                             f"is never below 0); got {bound:g}")
+        v_max = bound if kind == "var" else bound**2
+    return _Limit(Constraint(c.measure, bound), kind, output, weighting, limit, v_max)
+
+
+def _limits(model: Model, constraints) -> tuple:
+    """The checked constraints, a tuple of _Limit (empty for None)."""
+    if constraints is None:
+        return ()
+    if isinstance(constraints, (str, Constraint)) or not isinstance(constraints, Sequence):
+        raise TypeError("constraints must be a sequence of constraints (Constraint, (measure, '<=', bound) or "
+                        f"'measure<=bound'); got {type(constraints).__name__} {constraints!r:.80}")
+    limits = tuple(_limit(model, f"constraints[{i}]", _constraint_item(f"constraints[{i}]", item))
+                   for i, item in enumerate(constraints))
+    texts = [str(l.constraint) for l in limits]
+    twice = sorted({t for t in texts if texts.count(t) > 1})
+    if twice:
+        raise ValueError(f"constraints: {', '.join(twice)} given more than once")
+    return limits
 
 
 # --------------------------------------------------------------------------- the problem
@@ -186,6 +369,8 @@ class _Problem:
     W: float
     texts: tuple  # (objective, noise) as text
     is_J: bool  # the model's J (LQR: the cost's own, stationary in the gain)
+    aw: tuple | None = None  # (output, weighting) of an a_w objective
+    limits: tuple = ()  # the constraints, _Limit each
 
     def to_z(self, theta: np.ndarray) -> np.ndarray:
         return np.where(self.log, np.log(np.where(self.log, theta, 1.0)), theta / self.high)
@@ -200,14 +385,17 @@ class _Problem:
         return list(zip(self.to_z(self.low), self.to_z(self.high)))
 
 
-def _names(model: Model, vary) -> tuple:
+def _names(model: Model, vary, design: str = "passive") -> tuple:
+    """The varied names: parameters, and for an LQR design also weights of its cost (they move the gain)."""
     if isinstance(vary, str) or not isinstance(vary, Sequence) or not vary:
         raise TypeError(f"vary must be a nonempty list of parameter names of {model.name} "
                         f"({', '.join(model.parameters)}); got {vary!r}")
     names = tuple(vary)
+    allowed = model.parameters + (model.weights if design == "lqr" else ())
     for name in names:
-        if not isinstance(name, str) or name not in model.parameters:
-            extra = " (a weight: the optimiser varies parameters)" if name in model.weights else ""
+        if not isinstance(name, str) or name not in allowed:
+            extra = (" (a weight: the optimiser varies parameters, and the weights of an LQR design with "
+                     "control='lqr')") if name in model.weights else ""
             raise ValueError(f"vary: {name!r} is not a parameter of {model.name}{extra}; "
                              f"its parameters are {', '.join(model.parameters)}")
     if len(set(names)) != len(names):
@@ -261,19 +449,56 @@ def _bounds(model: Model, vary: tuple, bounds, given: dict) -> tuple:
     return low, high, low > 0
 
 
-def _objective(model: Model, objective, weights: dict) -> tuple:
-    """(weights per output (p,), text) of the objective."""
+def _weighting_name(where: str, weighting) -> str:
+    from ..measures.iso2631 import get_weighting
+
+    try:
+        return get_weighting(weighting).name
+    except ValueError as exc:
+        raise ValueError(f"{where}: {exc}") from None
+
+
+def _aw_output(model: Model, where: str, text: str) -> tuple:
+    """(output, weighting name) of 'aw:<output>' or 'aw:<output>:<weighting>' (Wk by default), checked:
+    an acceleration output of the model (rad/s^2 with We)."""
+    from ..measures.iso2631 import _acceleration_row
+
+    output, _, weighting = text.partition(":")
+    weighting = _weighting_name(where, weighting or "Wk")
+    if output not in model.outputs:
+        raise ValueError(f"{where}: {output!r} is not an output of {model.name}; its outputs are "
+                         f"{', '.join(model.outputs)}")
+    try:
+        _acceleration_row(model, output, weighting)
+    except ValueError as exc:
+        raise ValueError(f"{where}: a_w needs an acceleration output: {exc}") from None
+    return output, weighting
+
+
+def _objective(model: Model, objective, weights: dict, vary: tuple = ()) -> tuple:
+    """(weights per output (p,), text, a_w spec or None) of the objective.
+
+    With weights of the cost varied, "J" is the J of the weights as given (the starts'), evaluated on
+    the loop of the varied weights: a weighted sum of variances, not the design's own cost."""
     p = len(model.outputs)
     if isinstance(objective, str) and objective == "J":
         missing = [w for w in model.weights if w not in weights]
         if missing:
             raise TypeError(f"objective 'J' needs the weights of {model.name}'s cost: missing "
                             f"{', '.join(map(repr, missing))}")
-        return np.asarray(model.output_weights(**{w: weights[w] for w in model.weights}), dtype=float), "J"
+        w = np.asarray(model.output_weights(**{w: weights[w] for w in model.weights}), dtype=float)
+        varied = [v for v in vary if v in model.weights]
+        if varied:
+            given = ", ".join(f"{k}={weights[k]:g}" for k in model.weights)
+            return w, f"J ({given})", None
+        return w, "J", None
+    if isinstance(objective, str) and objective.startswith("aw:"):
+        output, weighting = _aw_output(model, "objective", objective[3:])
+        return np.zeros(p), f"a_w({output}, {weighting})", (output, weighting)
     if isinstance(objective, str) and objective.startswith("var:"):
         objective = {objective[4:]: 1.0}
     if not isinstance(objective, Mapping) or not objective:
-        raise ValueError(f"objective must be 'J', 'var:<output>' or a mapping {{output: weight}} of "
+        raise ValueError(f"objective must be 'J', 'var:<output>', 'aw:<output>' or a mapping {{output: weight}} of "
                          f"{model.name}'s outputs ({', '.join(model.outputs)}); got {objective!r}")
     w = np.zeros(p)
     for name, value in objective.items():
@@ -287,7 +512,7 @@ def _objective(model: Model, objective, weights: dict) -> tuple:
     if not (w > 0).any():
         raise ValueError("objective: at least one weight must be positive")
     text = " + ".join(f"{v:g} var({k})" if v != 1 else f"var({k})" for k, v in objective.items() if v > 0)
-    return w, text
+    return w, text, None
 
 
 def _noise(model: Model, noise, design: str) -> tuple:
@@ -332,7 +557,7 @@ def _check_feedthrough(problem_model: Model, weights: np.ndarray, noise: np.ndar
                          "(its variance is infinite); choose other outputs")
 
 
-def _problem(model, vary, bounds, objective, noise, design, W, values: dict) -> _Problem:
+def _problem(model, vary, bounds, objective, noise, design, W, values: dict, constraints=None) -> _Problem:
     model = load_model(model)
     if design not in DESIGNS:
         raise ValueError(f"control must be one of {', '.join(DESIGNS)}; got {design!r}")
@@ -341,7 +566,7 @@ def _problem(model, vary, bounds, objective, noise, design, W, values: dict) -> 
     W = _number("W", W)
     if W <= 0:
         raise ValueError(f"W (the noise intensity) must be positive; got {W:g}")
-    vary = _names(model, vary)
+    vary = _names(model, vary, design)
     unknown = sorted(set(values) - set(model.parameters) - set(model.weights))
     if unknown:
         raise TypeError(f"{model.name}: unknown parameter or weight {', '.join(map(repr, unknown))}; expected "
@@ -352,18 +577,27 @@ def _problem(model, vary, bounds, objective, noise, design, W, values: dict) -> 
         raise TypeError(f"{model.name}: missing parameter {', '.join(map(repr, missing))} (not varied: give its value)")
     weights = {w: given[w] for w in model.weights if w in given}
     if design == "lqr":
-        absent = [w for w in model.weights if w not in weights]
+        absent = [w for w in model.weights if w not in weights and w not in vary]
         if absent:
             raise TypeError(f"design='lqr' needs the weights of {model.name}'s cost: missing "
                             f"{', '.join(map(repr, absent))}")
     low, high, log = _bounds(model, vary, bounds, given)
-    w, objective_text = _objective(model, objective, weights)
+    w, objective_text, aw = _objective(model, objective, weights, vary)
+    limits = _limits(model, constraints)
     column, noise_text = _noise(model, noise, design)
+    if column[len(model.disturbances):].any():
+        weighted = ([objective_text] if aw else []) + [str(l.constraint) for l in limits if l.kind == "aw"]
+        if weighted:
+            raise ValueError(f"a_w ({', '.join(weighted)}) is the ride comfort under the road: it needs noise "
+                             "through the road, not through an actuator")
+
     fixed = {k: v for k, v in given.items() if k not in vary}
     sample = fixed | dict(zip(vary, np.sqrt(low * high) if log.all() else (low + high) / 2))
-    _check_feedthrough(model, w, column, {p: sample[p] for p in model.parameters})
+    # the constrained outputs need a finite variance as much as the objective's
+    seen = w + sum((np.eye(len(w))[model.outputs.index(l.output)] for l in limits), np.zeros(len(w)))
+    _check_feedthrough(model, seen, column, {p: sample[p] for p in model.parameters})
     return _Problem(model, vary, low, high, log, fixed, w, column, design, W, (objective_text, noise_text),
-                    objective_text == "J")
+                    objective_text == "J", aw, limits)
 
 
 # --------------------------------------------------------------------------- evaluation
@@ -392,6 +626,11 @@ def _through_actuators(problem: _Problem) -> bool:
 def _road_gradient(problem: _Problem, values: dict) -> tuple:
     """F and dF/dtheta (K, V) for noise through the roads: :mod:`.gradient`'s exact gradients."""
     W, rows = _road_intensity(problem), np.flatnonzero(problem.weights)
+    if problem.aw is not None:
+        value, gradient = _aw_squared(problem, values, *problem.aw)
+        aw = np.sqrt(value)
+        with np.errstate(divide="ignore", invalid="ignore"):  # d a_w = d(a_w^2) / (2 a_w)
+            return aw, gradient / (2 * aw[..., None])
     if problem.is_J:
         g = J_gradient(problem.model, problem.vary, W=W, control=problem.design, errors="nan", **values)
         return g.value, g.gradient
@@ -401,9 +640,41 @@ def _road_gradient(problem: _Problem, values: dict) -> tuple:
     return g.value @ w, g.gradient @ w
 
 
-def _force_gradient(problem: _Problem, values: dict) -> tuple:
-    """F and dF/dtheta for noise through actuators (a passive design): :func:`.gradient.h2_cost_gradient`
-    with the loop's noise input B = [B1 B2] c (one adjoint)."""
+def _aw_squared(problem: _Problem, values: dict, output: str, weighting: str) -> tuple:
+    """a_w^2 of ``output`` and its gradient dtheta (K, V): :func:`.gradient.weighted_variance_gradient`."""
+    g = weighted_variance_gradient(problem.model, problem.vary, W=_road_intensity(problem), output=output,
+                                   weighting=weighting, control=problem.design, errors="nan", **values)
+    return g.value, g.gradient
+
+
+def _constraint_gradient(problem: _Problem, values: dict, K: int) -> tuple:
+    """The constraints' variances v (K, C) and their gradients dtheta (K, C, V): one batched call for
+    every r.m.s., variance and exceedance (their outputs' variances), one per a_w."""
+    limits, V = problem.limits, len(problem.vary)
+    v, dv = np.empty((K, len(limits))), np.empty((K, len(limits), V))
+    plain = sorted({l.output for l in limits if l.kind != "aw"}, key=problem.model.outputs.index)
+    if plain and _through_actuators(problem):
+        rows = [problem.model.outputs.index(o) for o in plain]
+        pairs = [_force_gradient(problem, values, np.eye(len(problem.model.outputs))[r]) for r in rows]
+        var = np.stack([np.broadcast_to(a, (K,)) for a, _ in pairs], axis=-1)
+        dvar = np.stack([np.broadcast_to(b, (K, V)) for _, b in pairs], axis=-1)
+    elif plain:
+        g = variance_gradient(problem.model, problem.vary, W=_road_intensity(problem), outputs=plain,
+                              control=problem.design, errors="nan", **values)
+        var, dvar = np.broadcast_to(g.value, (K, len(plain))), np.broadcast_to(g.gradient, (K, V, len(plain)))
+    for j, l in enumerate(limits):
+        if l.kind == "aw":
+            value, gradient = _aw_squared(problem, values, l.output, l.weighting)
+            v[:, j], dv[:, j] = value, gradient
+        else:
+            k = plain.index(l.output)
+            v[:, j], dv[:, j] = var[:, k], dvar[:, :, k]
+    return v, dv
+
+
+def _force_gradient(problem: _Problem, values: dict, weights: np.ndarray | None = None) -> tuple:
+    """F (or sum_i weights_i var(y_i)) and its gradient dtheta for noise through actuators (a passive design):
+    :func:`.gradient.h2_cost_gradient` with the loop's noise input B = [B1 B2] c (one adjoint)."""
     model, c = problem.model, problem.noise
     params = {p: values[p] for p in model.parameters}
     A, B1, B2 = model.state_space(**params)
@@ -413,7 +684,8 @@ def _force_gradient(problem: _Problem, values: dict) -> tuple:
     # The generated functions return every matrix at the full batch shape, so they concatenate as they are.
     B = np.concatenate([B1, B2], axis=-1) @ c
     dB = np.concatenate([dB1, dB2], axis=-1) @ c
-    g = h2_cost_gradient(A, B, C, problem.weights, dA, dB, dC, problem.W, errors="nan")
+    g = h2_cost_gradient(A, B, C, problem.weights if weights is None else weights, dA, dB, dC, problem.W,
+                         errors="nan")
     return g.value, g.gradient
 
 
@@ -436,6 +708,13 @@ def _evaluate_theta(problem: _Problem, theta: np.ndarray) -> tuple:
 def _evaluate(problem: _Problem, Z: np.ndarray) -> tuple:
     """F and its gradient in the optimiser's coordinates z at each row of Z (K, V)."""
     return _evaluate_theta(problem, problem.to_theta(Z))
+
+
+def _constraints_theta(problem: _Problem, theta: np.ndarray) -> tuple:
+    """The constraints' variances v (K, C) and their gradients in z (K, C, V) at the rows of ``theta``."""
+    with _quiet_members():
+        v, dv = _constraint_gradient(problem, _values(problem, theta), theta.shape[0])
+    return v, dv * np.where(problem.log, theta, problem.high)[:, None, :]
 
 
 # --------------------------------------------------------------------------- the driver: projected BFGS across starts
@@ -530,7 +809,7 @@ def _control_of(control, design) -> str:
 def optimise(model, vary: Sequence, bounds: Mapping | None = None, objective="J", *, noise=None,
              control: str | None = None, design: str | None = None, starts=None, W: float = 1.0,
              seed: int | None = 0, gtol: float = 1e-10, ftol: float = 1e-15, maxiter: int = 500,
-             **fixed) -> OptimisationResult:
+             constraints: Sequence | None = None, ctol: float = 1e-9, **fixed) -> OptimisationResult:
     """Minimise an H2 objective over some parameters of a model, from one or many starts at once.
 
     Parameters
@@ -538,16 +817,21 @@ def optimise(model, vary: Sequence, bounds: Mapping | None = None, objective="J"
     model : str, path or Model
         A shipped model or a generated user model.
     vary : sequence of str
-        The parameters to vary.
+        The parameters to vary; with ``control="lqr"`` also weights of the
+        cost (they move the gain; positive, varied as their logarithm).
     bounds : mapping, optional
         name -> (low, high) in the parameter's units; positive for masses and
         stiffnesses, ``low`` may be 0 for a damping.  By default a varied
         name given a positive value (its start) varies from value / 10 to
         value * 10.
-    objective : "J", "var:<output>" or mapping
+    objective : "J", "var:<output>", "aw:<output>" or mapping
         The model's J (eq. 12: its cost weights, which must then be given),
-        the variance of one output, or ``{output: weight}`` for sum_i w_i
-        var(y_i); see the module docstring.
+        the variance of one output, the ISO 2631-1 weighted r.m.s. a_w of an
+        acceleration output (``"aw:<output>:<weighting>"`` for another
+        weighting than Wk; noise through the road), or ``{output: weight}``
+        for sum_i w_i var(y_i); see the module docstring.  With weights
+        varied (``control="lqr"``), "J" is the J of the weights as given,
+        on the loop of the varied weights.
     noise : None, "road", str or mapping
         The white-noise input: every road channel (default), one channel
         (a disturbance or, with ``design="passive"``, an actuator used as a
@@ -577,6 +861,18 @@ def optimise(model, vary: Sequence, bounds: Mapping | None = None, objective="J"
         start: the exact gradients carry it on where F no longer changes);
         ``maxiter`` limits the accepted steps of each start (a start stopped
         by it is not converged).
+    constraints : sequence, optional
+        Upper bounds on measures, all met at once: each a :class:`Constraint`,
+        a tuple ``(measure, "<=", bound)`` or a string ``"measure<=bound"``,
+        the measure ``"rms:<output>"``, ``"var:<output>"``, ``"aw:<output>"``
+        or ``"exceed:<output>:<L>"`` (P(|y| > L) of a Gaussian y), e.g.
+        ``[("rms:absorber_stroke", "<=", 0.08 / 3), "aw:sprung_acceleration<=0.5"]``.
+        Solved by an augmented Lagrangian around the projected BFGS, every
+        start with its own multipliers and penalty (:mod:`avabsorber.numerics.augmented`),
+        with the exact gradients of every constraint.
+    ctol : float
+        With constraints: the relative violation v / v_max - 1 allowed at a
+        converged optimum (and its complementarity, max |min(-c, lambda / mu)|).
     **fixed
         Every parameter not varied (and the weights for ``"J"`` or
         ``design="lqr"``); a varied name's value is its start.
@@ -584,6 +880,9 @@ def optimise(model, vary: Sequence, bounds: Mapping | None = None, objective="J"
     Returns
     -------
     OptimisationResult
+        With constraints, per start also the constraints' values, the active
+        ones and whether it is feasible: an optimum on a constraint or a bound
+        says so in its message, an infeasible start is reported infeasible.
 
     Raises
     ------
@@ -596,8 +895,8 @@ def optimise(model, vary: Sequence, bounds: Mapping | None = None, objective="J"
         19 000 starts of the paper's absorber varying three parameters).
     """
     design = _control_of(control, design)
-    problem = _problem(model, vary, bounds, objective, noise, design, W, fixed)
-    for name, value in (("gtol", gtol), ("ftol", ftol)):
+    problem = _problem(model, vary, bounds, objective, noise, design, W, fixed, constraints)
+    for name, value in (("gtol", gtol), ("ftol", ftol), ("ctol", ctol)):
         if _number(name, value) <= 0:
             raise ValueError(f"{name} must be positive; got {value!r}")
     if isinstance(maxiter, bool) or not isinstance(maxiter, numbers.Integral) or maxiter < 1:
@@ -616,6 +915,9 @@ def optimise(model, vary: Sequence, bounds: Mapping | None = None, objective="J"
     idx = np.flatnonzero(ok)
     scale = F0[idx]
     lo, hi = (np.array(b) for b in zip(*problem.z_bounds()))
+    if problem.limits:
+        return _optimise_constrained(problem, X0, F0, idx, lo, hi, float(gtol), float(ftol), int(maxiter),
+                                     float(ctol))
 
     def evaluate(i, Z):
         F, G = _evaluate(problem, Z)
@@ -633,8 +935,76 @@ def optimise(model, vary: Sequence, bounds: Mapping | None = None, objective="J"
     for k, i in enumerate(idx):
         active[i] = _active_bounds(problem.vary, z[k], lo, hi)
         messages[i] = verdicts[k] + _bound_note(active[i])
+    return _result(problem, X0, F0, X, F, converged, messages, nit, calls + 1, active)
+
+
+def _result(problem: _Problem, X0, F0, X, F, converged, messages, nit, evaluations, active, **constrained):
     return OptimisationResult(
-        model=problem.model, vary=problem.vary, design=design, objective=problem.texts[0], noise=problem.texts[1],
-        x0=X0, x=X, fun0=F0, fun=F, converged=converged, messages=tuple(messages), iterations=nit,
-        evaluations=calls + 1, fixed=dict(problem.fixed), active_bounds=tuple(active), bounds={n: (float(lo), float(hi)) for n, lo, hi in
-                                                              zip(problem.vary, problem.low, problem.high)})
+        model=problem.model, vary=problem.vary, design=problem.design, objective=problem.texts[0],
+        noise=problem.texts[1], x0=X0, x=X, fun0=F0, fun=F, converged=converged, messages=tuple(messages),
+        iterations=nit, evaluations=evaluations, fixed=dict(problem.fixed), active_bounds=tuple(active),
+        bounds={n: (float(lo), float(hi)) for n, lo, hi in zip(problem.vary, problem.low, problem.high)},
+        **constrained)
+
+
+# Within this relative distance of the variance it bounds a constraint is on its bound (active).
+_ACTIVE_CONSTRAINT = 1e-6
+
+
+def _optimise_constrained(problem: _Problem, X0, F0, idx, lo, hi, gtol, ftol, maxiter, ctol) -> OptimisationResult:
+    """The constrained optimum from the starts ``idx`` (those where the design works): the augmented
+    Lagrangian of :mod:`avabsorber.numerics.augmented` on F / F(start) and v / v_max - 1."""
+    N, limits = X0.shape[0], problem.limits
+    v_max = np.array([l.v_max for l in limits])
+    scale = F0[idx]
+
+    def evaluate(i, Z):
+        theta = problem.to_theta(Z)
+        F, G = _evaluate_theta(problem, theta)
+        v, dv = _constraints_theta(problem, theta)
+        return F / scale[i], G / scale[i, None], v / v_max - 1, dv / v_max[:, None]
+
+    out = _minimise_constrained(evaluate, problem.to_z(X0[idx]), lo, hi, gtol, ftol, maxiter, ctol)
+    X, F = problem.to_theta(problem.to_z(X0)), np.full(N, np.nan)
+    X[idx], F[idx] = problem.to_theta(out["z"]), out["f"] * scale
+    C = len(limits)
+    values, multipliers = np.full((N, C), np.nan), np.full((N, C), np.nan)
+    converged, feasible, nit = np.zeros(N, dtype=bool), np.zeros(N, dtype=bool), np.zeros(N, dtype=int)
+    messages = ["the design fails at this start (not finite)"] * N
+    active, on = [{} for _ in range(N)], [() for _ in range(N)]
+    texts = tuple(str(l.constraint) for l in limits)
+    for k, i in enumerate(idx):
+        c = out["c"][k]
+        v = (c + 1) * v_max
+        values[i] = [l.measure(vj) for l, vj in zip(limits, v)]
+        multipliers[i] = out["multipliers"][k]
+        feasible[i] = bool(np.all(c <= ctol))
+        converged[i] = bool(out["converged"][k])
+        nit[i] = out["iterations"][k]
+        active[i] = _active_bounds(problem.vary, out["z"][k], lo, hi)
+        on[i] = tuple(t for t, cj in zip(texts, c) if cj >= -_ACTIVE_CONSTRAINT)
+        messages[i] = _constrained_verdict(out["messages"][k], converged[i], bool(out["infeasible"][k]), texts,
+                                           c, values[i], on[i]) + _bound_note(active[i])
+    return _result(problem, X0, F0, X, F, converged, messages, nit, out["calls"], active, constraints=texts,
+                   constraint_values=values, active_constraints=tuple(on), feasible=feasible,
+                   multipliers=multipliers)
+
+
+def _constrained_verdict(inner: str, converged: bool, infeasible: bool, texts: tuple, c: np.ndarray,
+                         values: np.ndarray, on: tuple) -> str:
+    """The message of one constrained start: infeasible, converged on its active constraints or inside
+    them, or stopped (the inner method's verdict, about the augmented Lagrangian)."""
+    _, _, detail = inner.partition(": ")
+    detail = detail.replace("F / F(start)", "the augmented Lagrangian")  # what the inner method minimised
+    if infeasible or not np.isfinite(c).all():
+        worst = int(np.nanargmax(np.where(np.isfinite(c), c, np.inf)))
+        return (f"INFEASIBLE: {texts[worst]} is not met (its measure is {values[worst]:.6g}, the variance it "
+                f"bounds {100 * c[worst]:.3g} % above its bound) at the best point found; no start of the "
+                "penalty method met it")
+    if converged and on:
+        return f"CONVERGENCE on constraint {' and '.join(on)}: {detail}"
+    if converged:
+        return f"CONVERGENCE: {detail}; no constraint active"
+    if inner.startswith("CONVERGENCE"):
+        return f"STOP: the multipliers of the constraints did not settle (feasible to {max(c.max(), 0):.1e}); {detail}"
+    return inner
