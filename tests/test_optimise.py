@@ -267,6 +267,8 @@ def test_result_summary_is_json_and_consistent(classical):
     ("road", "passive", "J"),
     ("road", "lqr", "J"),
     ("road", "lqr", {"sprung_acceleration": 1.0, "tyre_deflection": 1e4}),
+    ("road", "passive", "aw:sprung_acceleration"),
+    ("road", "lqr", "aw:sprung_acceleration"),
 ])
 def test_the_gradient_the_optimiser_follows_is_the_finite_difference_one(classical, case, design, objective):
     """Exact gradients (the adjoint here for actuator noise, gradient.py's for road noise) against

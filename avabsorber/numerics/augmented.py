@@ -30,7 +30,7 @@ from .bfgs import _minimise, _projected_gradient, _verdicts
 
 __all__: list = []
 
-_FIRST_PENALTY = 10.0  # mu at the start: f is of order one, c a relative violation
+_FIRST_PENALTY = 100.0  # mu at the start: f is of order one, c a relative violation
 _GROWTH = 10.0  # mu's factor where the violation did not fall enough
 _SUFFICIENT_FALL = 0.25  # the violation must fall to this fraction of the previous one to keep mu
 _MAX_PENALTY = 1e12  # beyond this Phi's Hessian is too ill-conditioned for BFGS: a violation left is infeasibility

@@ -1,0 +1,173 @@
+"""Design under limits: optimise with constraints and the a_w objective, the budget design, the travel check.
+
+Oracles, each independent of the augmented Lagrangian:
+
+- SciPy's SLSQP on the same problem, called directly with the same exact
+  gradients (:func:`J_gradient`, :func:`variance_gradient`,
+  :func:`weighted_variance_gradient`), to 1e-6 relative in the parameters;
+- one varied weight with the constraint active: the optimum is where the
+  constraint equals its bound (brentq on the r.m.s. of the LQR design);
+- an inactive constraint leaves the unconstrained optimum where it was;
+- the a_w objective against the closed loop's own ``weighted_rms``.
+"""
+
+import functools
+import math
+
+import numpy as np
+import pytest
+from scipy.optimize import brentq, minimize
+
+import avabsorber as av
+from avabsorber.vehicle.optimisation import Constraint, optimise
+
+BUDGET = 0.08  # the paper's peak absorber stroke (C10) [m], stated as 3 sigma
+ROAD = dict(road=("iso", "C"), V=25.0)
+
+
+@functools.cache
+def _paper(control="lqr"):
+    from avabsorber.apps.paper import data as paper
+
+    p = paper.reference_parameters()
+    weights = paper.WEIGHTS_ACTIVE if control == "lqr" else paper.WEIGHTS_PASSIVE
+    return {k: p[k] for k in ("ms", "mn", "md", "k", "kp", "kd", "cd")} | {"c": p["copt"]} | dict(weights)
+
+
+@functools.cache
+def _W():
+    return float(av.road_intensity(*ROAD.values()))
+
+
+def _rms(values, control="lqr"):
+    return av.rms(av.design("absorber", control, **values), _W())
+
+
+def _slsqp(vary, constraints, control, bounds):
+    """SLSQP on log(theta) with the exact gradients of J / J(start) and of 1 - v / v_max (each constraint's
+    variance; a_w^2 for an a_w one), each computed once per point."""
+    values, W = _paper(control), _W()
+    x0 = np.log([values[n] for n in vary])
+
+    @functools.lru_cache(maxsize=4)
+    def at(key):
+        z = np.frombuffer(key)
+        v = values | dict(zip(vary, np.exp(z)))
+        J = av.J_gradient("absorber", vary, W=W, control=control, **v)
+        out = [(float(J.value), np.asarray(J.gradient) * np.exp(z))]
+        for kind, output, bound in constraints:
+            if kind == "aw":
+                g = av.weighted_variance_gradient("absorber", vary, W=W, output=output, control=control, **v)
+                var, dvar = float(g.value), np.asarray(g.gradient)
+            else:
+                g = av.variance_gradient("absorber", vary, W=W, outputs=[output], control=control, **v)
+                var, dvar = float(g.value[0]), np.asarray(g.gradient)[:, 0]
+            out.append((1 - var / bound**2, -dvar * np.exp(z) / bound**2))
+        return out
+
+    J0 = at(x0.tobytes())[0][0]
+    cons = [{"type": "ineq", "fun": lambda z, j=j: at(z.tobytes())[j][0], "jac": lambda z, j=j: at(z.tobytes())[j][1]}
+            for j in range(1, len(constraints) + 1)]
+    res = minimize(lambda z: at(z.tobytes())[0][0] / J0, x0, jac=lambda z: at(z.tobytes())[0][1] / J0,
+                   method="SLSQP", bounds=[(math.log(bounds[n][0]), math.log(bounds[n][1])) for n in vary],
+                   constraints=cons, options={"ftol": 1e-14, "maxiter": 500})
+    assert res.success, res.message
+    return np.exp(res.x)
+
+
+def test_the_constrained_optimum_is_scipys_slsqp_optimum_with_the_same_gradients():
+    """J of the passive absorber over kd, cd and c with its travel and a_w both held below their optimum's."""
+    vary, control = ("kd", "cd", "c"), "passive"
+    constraints = [("rms", "absorber_stroke", 0.02), ("aw", "sprung_acceleration", 1.25)]
+    values = _paper(control)
+    bounds = {n: (values[n] / 10, values[n] * 10) for n in vary}
+    expected = _slsqp(vary, constraints, control, bounds)
+    result = optimise("absorber", list(vary), bounds, "J", control=control, W=_W(),
+                      constraints=[(f"{k}:{o}", "<=", b) for k, o, b in constraints], **values)
+    assert result.converged[0] and result.feasible[0], result.messages[0]
+    np.testing.assert_allclose(result.x[0], expected, rtol=1e-6)
+    loop = av.design("absorber", control, **result.values())
+    measured = [loop.rms(_W())["absorber_stroke"], loop.weighted_rms(_W(), "sprung_acceleration")]
+    np.testing.assert_allclose(result.constraint_values[0], measured, rtol=1e-10)
+    np.testing.assert_allclose(measured, [b for _, _, b in constraints], rtol=1e-8)  # both on their bounds
+    assert result.active_constraints[0] == result.constraints == ("rms(absorber_stroke) <= 0.02",
+                                                                  "a_w(sprung_acceleration) <= 1.25")
+    assert result.messages[0].startswith("CONVERGENCE on constraint rms(absorber_stroke) <= 0.02 and "
+                                         "a_w(sprung_acceleration) <= 1.25")
+    assert result.on_bound[0] and (result.multipliers[0] > 0).all()
+    # the unconstrained optimum violates both: the constraints are what moved it
+    free = optimise("absorber", list(vary), bounds, "J", control=control, W=_W(), **values)
+    free_loop = av.design("absorber", control, **free.values())
+    assert free_loop.rms(_W())["absorber_stroke"] > 0.02 and free_loop.weighted_rms(_W()) > 1.25
+    assert free.fun[0] < result.fun[0]
+
+
+def test_one_varied_weight_with_the_travel_constraint_active_stops_where_the_travel_equals_its_bound():
+    """J of the paper's weights is least at the paper's rho3 (the LQR is optimal for its own weights),
+    and the travel falls as rho3 grows: the constrained optimum is the rho3 where 3 sigma = 8 cm."""
+    values, bound = _paper(), BUDGET / 3
+    root = brentq(lambda r3: _rms(values | {"rho3": r3})["absorber_stroke"] - bound, values["rho3"], 1.0, xtol=1e-16,
+                  rtol=1e-14)
+    result = optimise("absorber", ["rho3"], {"rho3": (1e-6, 10.0)}, "J", control="lqr", W=_W(),
+                      constraints=[Constraint("rms:absorber_stroke", bound)], **values)
+    assert result.x[0, 0] == pytest.approx(root, rel=1e-6)
+    assert result.constraint_values[0, 0] == pytest.approx(bound, rel=1e-8)
+    assert result.active_constraints[0] == ("rms(absorber_stroke) <= 0.0266667",)
+    assert result.messages[0].startswith("CONVERGENCE on constraint rms(absorber_stroke) <= 0.0266667")
+    assert result.multipliers[0, 0] > 0
+    # J there is the J of the paper's weights on the loop of the chosen rho3
+    loop = av.design("absorber", "lqr", **(values | {"rho3": float(result.x[0, 0])}))
+    J = sum(w * loop.rms(_W())[o] ** 2 for o, w in zip(loop.model.outputs, loop.model.output_weights(
+        **{k: values[k] for k in ("rho1", "rho2", "rho3")})))
+    assert result.fun[0] == pytest.approx(J, rel=1e-10)
+
+
+def test_an_inactive_constraint_leaves_the_unconstrained_optimum_where_it_was():
+    values = _paper("passive")
+    vary = ["kd", "cd", "c"]
+    free = optimise("absorber", vary, None, "J", W=_W(), **values)
+    travel = _rms(values | free.optimum, "passive")["absorber_stroke"]
+    bound = 2 * travel
+    held = optimise("absorber", vary, None, "J", W=_W(), constraints=[f"rms:absorber_stroke<={bound}"], **values)
+    np.testing.assert_allclose(held.x, free.x, rtol=1e-8)
+    assert held.converged[0] and held.feasible[0] and held.active_constraints == ((),)
+    assert held.messages[0].endswith("no constraint active")
+    assert held.multipliers[0, 0] == 0 and held.constraint_values[0, 0] == pytest.approx(travel, rel=1e-10)
+
+
+def test_an_exceedance_constraint_is_its_equivalent_rms_bound():
+    """P(|y| > L) <= p is rms <= L / (sqrt 2 erfcinv(p)): the same optimum, P at the bound exactly."""
+    from scipy.special import erfcinv
+
+    values, L, p = _paper(), 0.08, 0.003
+    bound = L / (math.sqrt(2) * erfcinv(p))
+    root = brentq(lambda r3: _rms(values | {"rho3": r3})["absorber_stroke"] - bound, values["rho3"], 1.0, xtol=1e-16,
+                  rtol=1e-14)
+    by_p = optimise("absorber", ["rho3"], {"rho3": (1e-6, 10.0)}, "J", constraints=[f"exceed:absorber_stroke:{L}<={p}"],
+                    control="lqr", W=_W(), **values)
+    assert by_p.x[0, 0] == pytest.approx(root, rel=1e-6)
+    assert by_p.constraint_values[0, 0] == pytest.approx(p, rel=1e-7)
+    travel = _rms(values | by_p.optimum)["absorber_stroke"]
+    assert av.exceedance_probability(travel, L) == pytest.approx(p, rel=1e-7)
+    assert by_p.active_constraints[0] == ("P(|absorber_stroke| > 0.08) <= 0.003",)
+
+
+def test_the_aw_objective_is_the_loops_weighted_rms_at_the_optimum():
+    values = _paper()
+    result = optimise("absorber", ["kd", "cd"], None, "aw:sprung_acceleration", control="lqr", W=_W(), **values)
+    loop = av.design("absorber", "lqr", **result.values())
+    assert result.objective == "a_w(sprung_acceleration, Wk)"
+    assert result.fun[0] == pytest.approx(float(loop.weighted_rms(**ROAD)), rel=1e-12)
+    assert result.fun0[0] == pytest.approx(float(av.design("absorber", "lqr", **values).weighted_rms(**ROAD)),
+                                           rel=1e-12)
+    assert result.fun[0] < result.fun0[0]
+
+
+def test_an_impossible_constraint_is_reported_infeasible_not_converged():
+    """The absorber's travel cannot fall to 1 mm with kd and cd within a decade of the paper's."""
+    values = _paper("passive")
+    result = optimise("absorber", ["kd", "cd"], None, "J", W=_W(), constraints=["rms:absorber_stroke<=0.001"],
+                      maxiter=50, **values)
+    assert not result.feasible[0] and not result.converged[0]
+    assert result.messages[0].startswith("INFEASIBLE: rms(absorber_stroke) <= 0.001 is not met")
+    assert result.constraint_values[0, 0] > 0.001
