@@ -111,3 +111,16 @@ CASES = [
     pytest.param(lambda: limits.tyre_outputs(car(), ms=1.0), TypeError, r"parameters \(ms\) are only for a model",
                  id="tyre-outputs-params-for-loop"),
 ]
+
+CASES += [
+    pytest.param(lambda: limits.check_travel(active(), W, {"sprung_acceleration": 0.08}), ValueError,
+                 "limits: output 'sprung_acceleration' is in m/s\\^2, not a travel", id="check-travel-not-a-travel"),
+    pytest.param(lambda: limits.check_travel(active(), W, {"absorber_stroke": -0.08}), ValueError,
+                 r"limits\['absorber_stroke'\] must be a positive travel", id="check-travel-negative-limit"),
+    pytest.param(lambda: limits.check_travel(active(), W, {}), TypeError, "limits must be a non-empty dict",
+                 id="check-travel-empty"),
+    pytest.param(lambda: limits.check_travel(active(), W, {"absorber_stroke": 0.08}, sigma=0), ValueError,
+                 r"sigma \(the travel in r.m.s.\) must be finite and positive", id="check-travel-sigma"),
+    pytest.param(lambda: limits.check_travel(active(), None, {"absorber_stroke": 0.08}), TypeError,
+                 "W .* is required", id="check-travel-no-W"),
+]

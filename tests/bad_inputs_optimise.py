@@ -153,3 +153,30 @@ CASES += [
                  id="opt-ctol-zero"),
     pytest.param(lambda: _opt(vary=("kd", "rho3")), ValueError, "with control='lqr'", id="opt-vary-weight-passive"),
 ]
+
+
+def _budget(budget=None, **kwargs):
+    import avabsorber as av
+
+    values = _values() | kwargs.pop("values", {})
+    kwargs.setdefault("road", ("iso", "C"))
+    kwargs.setdefault("V", 25.0)
+    return av.budget_design("absorber", {"absorber_stroke": 0.08} if budget is None else budget, **kwargs, **values)
+
+
+CASES += [
+    pytest.param(lambda: _budget({"wheel_travel": 0.08}), ValueError, "budget: 'wheel_travel' is not an output of absorber",
+                 id="budget-unknown-output"),
+    pytest.param(lambda: _budget({"absorber_stroke": -0.08}), ValueError,
+                 r"budget\['absorber_stroke'\] must be a positive peak", id="budget-negative"),
+    pytest.param(lambda: _budget({}), TypeError, "budget must be a non-empty mapping", id="budget-empty"),
+    pytest.param(lambda: _budget(sigma=-3), ValueError, "sigma must be a positive number of r.m.s.", id="budget-sigma"),
+    pytest.param(lambda: _budget(vary=("kd",)), ValueError, "vary: 'kd' not a weight of absorber's cost",
+                 id="budget-vary-parameter"),
+    pytest.param(lambda: _budget(objective="var:tyre_deflection"), ValueError, "objective must be 'J'",
+                 id="budget-objective"),
+    pytest.param(lambda: _budget(road=None, V=None), TypeError, "budget_design: the road intensity is required",
+                 id="budget-no-road"),
+    pytest.param(lambda: _budget(values={"rho3": 0.0}), ValueError, "bounds: give bounds for 'rho3'",
+                 id="budget-zero-weight"),
+]

@@ -311,3 +311,30 @@ def test_closed_loop_tyre_load_defaults_to_every_tyre_of_the_model():
     assert set(both) == set(av.limits.tyre_outputs(cl))
     for name, load in both.items():
         assert load.ratio == pytest.approx(float(cl.tyre_load(W=1e-4, tyre=name).ratio), rel=1e-14)
+
+
+def test_check_travel_warns_where_the_three_sigma_travel_exceeds_the_stops_and_returns_it():
+    """The paper's LQR absorber needs ~0.1 m r.m.s. absorber travel on class C at 25 m/s: 3 sigma is far
+    beyond an 8 cm stop; its suspension stroke (~1 cm r.m.s.) is well within 8 cm."""
+    from helpers import paper_lqr
+
+    loop, W = paper_lqr(), av.road_intensity(("iso", "C"), 25.0)
+    rms = av.rms(loop, W)
+    with pytest.warns(av.TravelLimitWarning, match=r"absorber_stroke: the 3 sigma travel 0\.3\d* m exceeds the 0\.08 m"):
+        peaks = av.check_travel(loop, W, {"absorber_stroke": 0.08, "suspension_stroke": 0.08})
+    assert peaks["absorber_stroke"] == pytest.approx(3 * rms["absorber_stroke"], rel=1e-12)
+    assert peaks["suspension_stroke"] == pytest.approx(3 * rms["suspension_stroke"], rel=1e-12)
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", av.TravelLimitWarning)  # within the stops: no warning
+        av.check_travel(loop, W, {"suspension_stroke": 0.08})
+        av.check_travel(loop, W, {"absorber_stroke": 0.08}, sigma=0.5)
+
+
+def test_check_travel_counts_the_designs_of_a_batch_that_exceed():
+    loop, W = av.design("absorber", "passive", **paper_absorber(np.array([500.0, 2801.0, 8000.0])), **WEIGHTS_PASSIVE), 1e-3
+    travel = 3 * av.rms(loop, W)["suspension_stroke"]
+    limit = float(np.sort(travel)[1]) * (1 - 1e-9)  # two of the three exceed it
+    with pytest.warns(av.TravelLimitWarning, match="suspension_stroke: .* in 2 of 3 designs"):
+        av.check_travel(loop, W, {"suspension_stroke": limit})

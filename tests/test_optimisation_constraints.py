@@ -13,6 +13,7 @@ Oracles, each independent of the augmented Lagrangian:
 
 import functools
 import math
+import warnings
 
 import numpy as np
 import pytest
@@ -171,3 +172,50 @@ def test_an_impossible_constraint_is_reported_infeasible_not_converged():
     assert not result.feasible[0] and not result.converged[0]
     assert result.messages[0].startswith("INFEASIBLE: rms(absorber_stroke) <= 0.001 is not met")
     assert result.constraint_values[0, 0] > 0.001
+
+
+# ----------------------------------------------------------------------- the budget design
+
+
+@functools.cache
+def _budget_rho3():
+    return av.budget_design("absorber", {"absorber_stroke": BUDGET}, vary=("rho3",), **ROAD, **_paper())
+
+
+def test_the_budget_design_meets_the_paper_stroke_that_its_lqr_weights_exceed():
+    """The paper's weights give about 0.1 m r.m.s. absorber travel (3 sigma 0.3 m against the 8 cm the paper
+    claims); the budget design's 3 sigma travel is the 8 cm, on its bound, and what that costs is J's rise."""
+    b, values = _budget_rho3(), _paper()
+    assert 3 * b.rms_unconstrained["absorber_stroke"] > 3 * BUDGET  # the unconstrained LQR violates the budget
+    assert 3 * b.rms["absorber_stroke"] == pytest.approx(BUDGET, rel=1e-6)
+    assert 3 * b.rms["absorber_stroke"] <= BUDGET * (1 + 1e-6)
+    assert b.active == ("rms(absorber_stroke) <= 0.0266667",)
+    # the returned loop is the LQR of the chosen weights, measured independently
+    loop = av.design("absorber", "lqr", **(values | b.weights))
+    assert loop.rms(**ROAD)["absorber_stroke"] == pytest.approx(b.rms["absorber_stroke"], rel=1e-12)
+    assert b.loop.rms(**ROAD)["absorber_stroke"] == pytest.approx(b.rms["absorber_stroke"], rel=1e-12)
+    assert b.aw == pytest.approx(float(loop.weighted_rms(**ROAD)), rel=1e-12)
+    free = av.design("absorber", "lqr", **values)
+    assert b.J_unconstrained == pytest.approx(float(free.J(**ROAD)), rel=1e-10)  # the J of the paper's weights
+    assert b.aw_unconstrained == pytest.approx(float(free.weighted_rms(**ROAD)), rel=1e-12)
+    assert b.J == pytest.approx(b.result.fun[0], rel=1e-10)
+    assert b.J_cost > 0  # the LQR is optimal for its own weights: any other gain costs J
+    assert b.J_cost == pytest.approx(100 * (b.J / b.J_unconstrained - 1))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", av.TravelLimitWarning)  # within the stops now
+        av.check_travel(b.loop, _W(), {"absorber_stroke": BUDGET * (1 + 1e-6)})
+    with pytest.warns(av.TravelLimitWarning, match="absorber_stroke: the 3 sigma travel"):
+        av.check_travel(b.unconstrained, _W(), {"absorber_stroke": BUDGET})
+
+
+def test_a_budget_the_lqr_already_meets_leaves_the_given_weights_at_no_cost():
+    b = av.budget_design("absorber", {"absorber_stroke": 0.5}, vary=("rho3",), **ROAD, **_paper())
+    assert b.weights["rho3"] == pytest.approx(_paper()["rho3"], rel=1e-9)
+    assert b.active == () and abs(b.J_cost) < 1e-9 and abs(b.aw_cost) < 1e-9
+
+
+def test_a_budget_no_weight_within_its_bounds_can_meet_is_refused_as_infeasible():
+    """rho3 alone cannot bring the travel below the passive absorber's (~26 mm r.m.s.)."""
+    with pytest.raises(ValueError, match=r"budget_design: the budget .* cannot be met by the weights rho3 within their "
+                                         r"bounds: INFEASIBLE: rms\(absorber_stroke\) <= 0.0233333 is not met"):
+        av.budget_design("absorber", {"absorber_stroke": 0.07}, vary=("rho3",), **ROAD, **_paper())

@@ -37,7 +37,9 @@ function-local imports included):
    half car at dynamic index 1 from two quarter cars);
 6. :mod:`.studies`: many designs at once: :mod:`~.studies.sweep` (parameter
    grids), :mod:`~.studies.gradient` (exact gradients of J and the variances),
-   :mod:`~.studies.optimisation` (``optimise``, on :mod:`avabsorber.numerics.bfgs`).
+   :mod:`~.studies.optimisation` (``optimise``, on :mod:`avabsorber.numerics.bfgs` and, with
+   constraints, :mod:`avabsorber.numerics.augmented`), :mod:`~.studies.budget` (the LQR weights
+   that meet a k-sigma travel or force budget).
 
 :mod:`.deprecated` holds the names kept for one release (each warns and names
 its replacement); it reads every room and no room reads it.  The former module
@@ -103,12 +105,13 @@ from .designs.lqg import sensor_matrices
 from .roads.profiles import RoadInput, iso8608_profile
 from .measures.transient import Transient, simulate_profile
 from .measures.limits import (
-    StaticEquilibrium, TyreLoad, exceedance_probability, lift_off_probability, static_equilibrium,
-    travel_exceedance, tyre_load,
+    StaticEquilibrium, TravelLimitWarning, TyreLoad, check_travel, exceedance_probability, lift_off_probability,
+    static_equilibrium, travel_exceedance, tyre_load,
 )
 from .studies.gradient import Gradient, J_gradient, h2_cost_gradient, variance_gradient, weighted_variance_gradient
 from .models.model import Model, catalogue, load_model
 from .studies.optimisation import Constraint, OptimisationResult, optimise
+from .studies.budget import BudgetDesign, budget_design
 from .roads.road import ROAD_SOURCES, IntensityMatrix, intensity_matrix, road_intensity
 from .measures.simulate import CoarseStepWarning, Simulation, actuator_power, simulate_lti, simulate_road
 from .studies.sweep import SweepResult, sweep
@@ -127,12 +130,13 @@ __all__ = [
     "frequency_shaped_lqr", "get_weighting", "signal_rms", "weight_output", "weighted_rms", "weighting_filter",
     "weighting_response",
     "StaticEquilibrium", "TyreLoad", "exceedance_probability", "lift_off_probability", "static_equilibrium",
-    "travel_exceedance", "tyre_load",
+    "travel_exceedance", "tyre_load", "TravelLimitWarning", "check_travel",
     "profiles", "transient", "lqg_design", "sensor_matrices", "RoadInput", "iso8608_profile",
     "Transient", "simulate_profile",
     "delay", "decoupled_half_car", "RoadTracks", "left_right_intensity", "wheelbase",
     "wheelbase_design", "ROAD_SOURCES", "road_intensity", "cars",
     "Gradient", "J_gradient", "h2_cost_gradient", "variance_gradient", "weighted_variance_gradient", "OptimisationResult", "optimise", "Constraint",
+    "BudgetDesign", "budget_design",
 ]
 
 

@@ -77,7 +77,7 @@ from ...numerics._checks import _array, _at, _real_option
 
 __all__ = [
     "G", "StaticEquilibrium", "static_equilibrium", "tyre_outputs", "TyreLoad", "tyre_load",
-    "lift_off_probability", "exceedance_probability", "travel_exceedance",
+    "lift_off_probability", "exceedance_probability", "travel_exceedance", "TravelLimitWarning", "check_travel",
 ]
 
 G = 9.81  # m/s^2, standard gravity as used throughout
@@ -390,6 +390,15 @@ def travel_exceedance(closed_loop, W, limits: dict) -> dict:
     """
     cl = _closed(closed_loop)
     _required_W(W)
+    _travel_limits(cl, limits)
+    rms = _stationary_rms(cl, W)
+    # NaN where a member of an errors="nan" loop failed (its rms is NaN, warned once)
+    return {name: np.where(np.isnan(rms[name]), np.nan, exceedance_probability(np.nan_to_num(rms[name]), limit))
+            for name, limit in limits.items()}
+
+
+def _travel_limits(cl, limits) -> None:
+    """Refuse anything but a non-empty {travel output (m): limit}, by name."""
     if not isinstance(limits, dict) or not limits:
         raise TypeError(f"limits must be a non-empty dict {{output name: limit in m}}; got {limits!r:.80}")
     for name in limits:
@@ -398,10 +407,62 @@ def travel_exceedance(closed_loop, W, limits: dict) -> dict:
         row = cl.model.output_index(name)
         if cl.model.output_units and cl.model.output_units[row] != "m":
             raise ValueError(f"limits: output {name!r} is in {cl.model.output_units[row]}, not a travel (m)")
+
+
+class TravelLimitWarning(UserWarning):
+    """A design's k-sigma travel exceeds the travel its stops allow (:func:`check_travel`)."""
+
+
+def check_travel(closed_loop, W, limits: dict, sigma: float = 3.0) -> dict:
+    """Warn where a design's ``sigma`` r.m.s. travel exceeds the travel allowed; {output: sigma rms, shape S}.
+
+    A Gaussian travel of r.m.s. s passes sigma s a fraction erfc(sigma / sqrt2)
+    of the time (0.27 % at 3 sigma): a design whose 3 sigma travel exceeds the
+    gap to its stops is on them too often for the linear model to hold.
+
+    Parameters
+    ----------
+    closed_loop : ClosedLoop
+    W : float, array_like or IntensityMatrix
+        Road-velocity intensity [m^2/s] (required).
+    limits : dict
+        {travel output: the travel allowed each way [m]} (positive), e.g. a
+        layout's stop gaps.
+    sigma : float
+        The peak in r.m.s. (3 by default).
+
+    Returns
+    -------
+    dict
+        {output: sigma * rms}, each of the loop's batch shape.
+
+    Warns
+    -----
+    TravelLimitWarning
+        Once per output whose sigma r.m.s. travel exceeds its limit in any member,
+        naming the output, the travel, the limit and how many members exceed it.
+    """
+    import warnings
+
+    cl = _closed(closed_loop)
+    _required_W(W)
+    _travel_limits(cl, limits)
+    for name, limit in limits.items():
+        L = _array(f"limits[{name!r}]", limit, 0)
+        if (L <= 0).any():
+            raise ValueError(f"limits[{name!r}] must be a positive travel (each way, m); got {limit!r}")
+    sigma = _real_option("sigma (the travel in r.m.s.)", sigma)
     rms = _stationary_rms(cl, W)
-    # NaN where a member of an errors="nan" loop failed (its rms is NaN, warned once)
-    return {name: np.where(np.isnan(rms[name]), np.nan, exceedance_probability(np.nan_to_num(rms[name]), limit))
-            for name, limit in limits.items()}
+    peaks = {name: sigma * np.asarray(rms[name]) for name in limits}
+    for name, limit in limits.items():
+        over = peaks[name] > np.asarray(limit, dtype=float)
+        if over.any():
+            worst = float(np.nanmax(peaks[name]))
+            which = "" if over.ndim == 0 else f" in {int(over.sum())} of {over.size} designs"
+            warnings.warn(f"{name}: the {sigma:g} sigma travel {worst:.4g} m exceeds the {float(np.max(limit)):.4g} m "
+                          f"allowed{which} (the stops would be reached more often than the linear model allows)",
+                          TravelLimitWarning, stacklevel=2)
+    return peaks
 
 
 def _stationary_rms(cl, W) -> dict:

@@ -999,8 +999,8 @@ def _constrained_verdict(inner: str, converged: bool, infeasible: bool, texts: t
     if infeasible or not np.isfinite(c).all():
         worst = int(np.nanargmax(np.where(np.isfinite(c), c, np.inf)))
         return (f"INFEASIBLE: {texts[worst]} is not met (its measure is {values[worst]:.6g}, the variance it "
-                f"bounds {100 * c[worst]:.3g} % above its bound) at the best point found; no start of the "
-                "penalty method met it")
+                f"bounds {100 * c[worst]:.3g} % above its bound) at the best point found: the penalty method "
+                "could not meet it within the bounds")
     if converged and on:
         return f"CONVERGENCE on constraint {' and '.join(on)}: {detail}"
     if converged:
