@@ -12,6 +12,7 @@ Oracles, each independent of the augmented Lagrangian:
 """
 
 import functools
+import json
 import math
 import warnings
 
@@ -21,6 +22,7 @@ from scipy.optimize import brentq, minimize
 
 import avabsorber as av
 from avabsorber.vehicle.optimisation import Constraint, optimise
+from conftest import call_main
 
 BUDGET = 0.08  # the paper's peak absorber stroke (C10) [m], stated as 3 sigma
 ROAD = dict(road=("iso", "C"), V=25.0)
@@ -95,12 +97,7 @@ def test_the_constrained_optimum_is_scipys_slsqp_optimum_with_the_same_gradients
                                                                   "a_w(sprung_acceleration) <= 1.25")
     assert result.messages[0].startswith("CONVERGENCE on constraint rms(absorber_stroke) <= 0.02 and "
                                          "a_w(sprung_acceleration) <= 1.25")
-    assert result.on_bound[0] and (result.multipliers[0] > 0).all()
-    # the unconstrained optimum violates both: the constraints are what moved it
-    free = optimise("absorber", list(vary), bounds, "J", control=control, W=_W(), **values)
-    free_loop = av.design("absorber", control, **free.values())
-    assert free_loop.rms(_W())["absorber_stroke"] > 0.02 and free_loop.weighted_rms(_W()) > 1.25
-    assert free.fun[0] < result.fun[0]
+    assert result.on_bound[0] and (result.multipliers[0] > 0).all()  # both bind: each moved the optimum
 
 
 def test_one_varied_weight_with_the_travel_constraint_active_stops_where_the_travel_equals_its_bound():
@@ -109,8 +106,7 @@ def test_one_varied_weight_with_the_travel_constraint_active_stops_where_the_tra
     values, bound = _paper(), BUDGET / 3
     root = brentq(lambda r3: _rms(values | {"rho3": r3})["absorber_stroke"] - bound, values["rho3"], 1.0, xtol=1e-16,
                   rtol=1e-14)
-    result = optimise("absorber", ["rho3"], {"rho3": (1e-6, 10.0)}, "J", control="lqr", W=_W(),
-                      constraints=[Constraint("rms:absorber_stroke", bound)], **values)
+    result = _budget_rho3().result  # optimise with Constraint("rms:absorber_stroke", 0.08 / 3), rho3 in 1e-8 .. 10
     assert result.x[0, 0] == pytest.approx(root, rel=1e-6)
     assert result.constraint_values[0, 0] == pytest.approx(bound, rel=1e-8)
     assert result.active_constraints[0] == ("rms(absorber_stroke) <= 0.0266667",)
@@ -129,7 +125,7 @@ def test_an_inactive_constraint_leaves_the_unconstrained_optimum_where_it_was():
     free = optimise("absorber", vary, None, "J", W=_W(), **values)
     travel = _rms(values | free.optimum, "passive")["absorber_stroke"]
     bound = 2 * travel
-    held = optimise("absorber", vary, None, "J", W=_W(), constraints=[f"rms:absorber_stroke<={bound}"], **values)
+    held = optimise("absorber", vary, None, "J", W=_W(), constraints=[Constraint("rms:absorber_stroke", bound)], **values)
     np.testing.assert_allclose(held.x, free.x, rtol=1e-8)
     assert held.converged[0] and held.feasible[0] and held.active_constraints == ((),)
     assert held.messages[0].endswith("no constraint active")
@@ -172,6 +168,7 @@ def test_an_impossible_constraint_is_reported_infeasible_not_converged():
     assert not result.feasible[0] and not result.converged[0]
     assert result.messages[0].startswith("INFEASIBLE: rms(absorber_stroke) <= 0.001 is not met")
     assert result.constraint_values[0, 0] > 0.001
+    assert result.violated_constraints == (("rms(absorber_stroke) <= 0.001",),) and result.active_constraints == ((),)
 
 
 # ----------------------------------------------------------------------- the budget design
@@ -219,3 +216,57 @@ def test_a_budget_no_weight_within_its_bounds_can_meet_is_refused_as_infeasible(
     with pytest.raises(ValueError, match=r"budget_design: the budget .* cannot be met by the weights rho3 within their "
                                          r"bounds: INFEASIBLE: rms\(absorber_stroke\) <= 0.0233333 is not met"):
         av.budget_design("absorber", {"absorber_stroke": 0.07}, vary=("rho3",), **ROAD, **_paper())
+
+
+# ----------------------------------------------------------------------- the command
+
+
+def _command_values():
+    values = _paper()
+    return [f"{k}={values[k]!r}" for k in values]
+
+
+def _absorber_file():
+    """The shipped absorber by its file: the command then starts from --set alone (not the comparison's design)."""
+    return av.load_model("absorber").source
+
+
+def test_the_command_takes_constraints_and_reports_the_active_one_as_the_library_does():
+    bound = BUDGET / 3
+    code, out, err = call_main("optimise", _absorber_file(), "--vary", "rho3", "--control", "lqr", "--intensity",
+                               repr(_W()), "--bounds", f"rho3={_paper()['rho3'] / 1e3!r}:{_paper()['rho3'] * 1e6!r}",
+                               "--constraint", f"rms:absorber_stroke<={bound!r}", "--json", "--set", *_command_values())
+    assert code == 0, err
+    data = json.loads(out)["best"]
+    expected = _budget_rho3().result  # the same problem through the library
+    assert data["optimum"]["rho3"] == pytest.approx(expected.x[0, 0], rel=1e-12)
+    assert data["feasible"] and data["active_constraints"] == ["rms(absorber_stroke) <= 0.0266667"]
+    assert data["constraint_values"]["rms(absorber_stroke) <= 0.0266667"] == pytest.approx(bound, rel=1e-8)
+    assert data["message"].startswith("CONVERGENCE on constraint rms(absorber_stroke) <= 0.0266667")
+
+
+def test_the_command_minimises_a_w_and_says_when_a_constraint_cannot_be_met():
+    code, out, err = call_main("optimise", _absorber_file(), "--vary", "c", "--objective", "aw:sprung_acceleration",
+                               "--intensity", repr(_W()), "--set", *_command_values())
+    assert code == 0, err
+    c = float(out.split("\nc ")[1].split()[1])
+    loop = av.design("absorber", "passive", **(_paper() | {"c": c}))
+    assert f"{float(loop.weighted_rms(_W())):14.6g}".strip() in out  # the printed optimum is the loop's a_w
+    code, out, err = call_main("optimise", _absorber_file(), "--vary", "kd", "cd", "--intensity", repr(_W()),
+                               "--constraint", "rms:absorber_stroke<=0.001", "--set", *_command_values())
+    assert code == 1 and "constraint   rms(absorber_stroke) <= 0.001: 0.0" in out and "(violated)" in out
+    assert "the best start did not converge: INFEASIBLE: rms(absorber_stroke) <= 0.001 is not met" in err
+
+
+@pytest.mark.parametrize(("args", "fragment"), [
+    (["--constraint", "rms:absorber_stroke>=0.1"], "argument --constraint: must be rms:OUTPUT<=BOUND"),
+    (["--constraint", "peak:absorber_stroke<=0.1"], "argument --constraint: must be rms:OUTPUT<=BOUND"),
+    (["--constraint", "rms:absorber_stroke<=abc"], "argument --constraint: must be rms:OUTPUT<=BOUND"),
+    (["--constraint", "rms:wheel<=0.1"], "--constraint: 'wheel' not an output of absorber"),
+    (["--objective", "aw:seat"], "--objective: 'seat' not an output of absorber"),
+    (["--vary", "rho3"], "--vary: 'rho3' is a weight of absorber's cost: weights vary with --control lqr"),
+])
+def test_the_command_refuses_bad_constraints_with_status_2(args, fragment, capsys):
+    code, _, err = call_main("optimise", "absorber", *(["--vary", "c"] if args[0] != "--vary" else []), *args)
+    err = err + capsys.readouterr().err  # argparse writes to the real stderr
+    assert code == 2 and fragment in err

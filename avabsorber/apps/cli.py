@@ -302,13 +302,29 @@ def _weighted_names(text: str, what: str) -> dict:
 
 
 def _objective_arg(text: str):
-    """--objective: J, var:<output> or output=weight,...."""
-    if text == "J" or text.startswith("var:"):
+    """--objective: J, var:<output>, aw:<output> or output=weight,...."""
+    if text == "J" or text.startswith(("var:", "aw:")):
         return text
     try:
         return _weighted_names(text, "output")
     except argparse.ArgumentTypeError:
-        raise argparse.ArgumentTypeError(f"must be J, var:OUTPUT or OUTPUT=WEIGHT,...; got {text!r}") from None
+        raise argparse.ArgumentTypeError(f"must be J, var:OUTPUT, aw:OUTPUT or OUTPUT=WEIGHT,...; got {text!r}") from None
+
+
+def _constraint_arg(text: str) -> str:
+    """--constraint KIND:OUTPUT<=BOUND (the form optimise reads; its names are checked against the model later)."""
+    import math
+
+    measure, op, bound = text.partition("<=")
+    try:
+        number = float(bound)
+    except ValueError:
+        number = math.nan
+    kind = measure.partition(":")[0].strip()
+    if not op or kind not in ("rms", "var", "aw", "exceed") or ":" not in measure or not math.isfinite(number):
+        raise argparse.ArgumentTypeError("must be rms:OUTPUT<=BOUND, var:OUTPUT<=BOUND, aw:OUTPUT<=BOUND or "
+                                         f"exceed:OUTPUT:L<=P (an upper bound, a finite number); got {text!r}")
+    return text
 
 
 def _noise_arg(text: str):
@@ -352,13 +368,19 @@ def _add_optimise(sub) -> None:
             "default to value/10 .. value*10.\n\n"
             "  avabsorber optimise absorber --vary kd cd c\n"
             "  avabsorber optimise absorber --vary c --control lqr --objective var:sprung_acceleration\n"
+            "  avabsorber optimise absorber --vary rho3 --control lqr --intensity 0.00126 \\\n"
+            "      --bounds rho3=1e-6:10 --constraint 'rms:absorber_stroke<=0.0267'\n"
             "  avabsorber optimise my_models/absorber_force.py --vary kd cd --noise f \\\n"
             "      --objective var:primary_displacement --set M=1 K=1 m=0.1 kd=0.1 cd=0.02 --starts 4"),
         epilog=_EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("model", metavar="MODEL", help="shipped model name or generated .py file")
     p.add_argument("--vary", nargs="+", required=True, metavar="NAME", help="the parameters to vary")
-    p.add_argument("--objective", type=_objective_arg, default="J", metavar="J|var:OUTPUT|OUT=W,...",
-                   help="what to minimise (default J, the model's cost)")
+    p.add_argument("--objective", type=_objective_arg, default="J", metavar="J|var:OUTPUT|aw:OUTPUT|OUT=W,...",
+                   help="what to minimise (default J, the model's cost; aw: the ISO 2631-1 a_w of an acceleration)")
+    p.add_argument("--constraint", type=_constraint_arg, action="append", default=[], metavar="KIND:OUTPUT<=BOUND",
+                   dest="constraints",
+                   help="an upper bound the optimum must meet (repeatable): rms:, var:, aw:OUTPUT<=BOUND or "
+                        "exceed:OUTPUT:L<=P, e.g. 'rms:absorber_stroke<=0.0267'")
     p.add_argument("--control", choices=("passive", "lqr"), default=None, help="u = 0 (default) or LQR")
     p.add_argument("--design", choices=("passive", "lqr"), default=None,
                    help="deprecated name of --control (still accepted, with a note on stderr)")
@@ -423,7 +445,8 @@ def _run_optimise(args: argparse.Namespace) -> int:
     values = _optimise_values(args)
     _check_optimise_values(args, model, values)
     result = optimise(model, args.vary, bounds or None, args.objective, noise=args.noise, control=args.control,
-                      starts=args.starts, W=args.intensity, seed=args.seed, **values)
+                      starts=args.starts, W=args.intensity, seed=args.seed, constraints=args.constraints or None,
+                      **values)
     if args.json:
         print(dumps(result.to_dict()))
     else:
@@ -445,14 +468,23 @@ def _check_optimise_names(args: argparse.Namespace, model) -> None:
             raise ValuesError(f"{option}: {', '.join(map(repr, unknown))} not {what} of {model.name} "
                               f"({', '.join(known) or 'none'})")
 
-    refuse("--vary", args.vary, model.parameters, "a parameter")
+    weights = [n for n in args.vary if n in model.weights]
+    if weights and args.control != "lqr":
+        raise ValuesError(f"--vary: {', '.join(map(repr, weights))} is a weight of {model.name}'s cost: weights "
+                          "vary with --control lqr (they move its gain)")
+    refuse("--vary", [n for n in args.vary if n not in weights], model.parameters, "a parameter")
     refuse("--bounds", [n for n, _ in args.bounds], tuple(args.vary), "varied (--vary)")
     refuse("--set", [n for n, _ in args.assignments], model.parameters + model.weights, "a parameter or weight")
     objective = args.objective
-    if isinstance(objective, str) and objective.startswith("var:"):
-        objective = {objective[4:]: 1.0}
+    if isinstance(objective, str) and objective.startswith(("var:", "aw:")):
+        objective = {objective.partition(":")[2].partition(":")[0]: 1.0}
     if isinstance(objective, dict):
         refuse("--objective", objective, model.outputs, "an output")
+    outputs = []
+    for text in args.constraints:
+        kind, _, rest = text.partition("<=")[0].partition(":")
+        outputs.append(rest.rpartition(":")[0] if kind == "exceed" else rest.partition(":")[0])
+    refuse("--constraint", [o.strip() for o in outputs], model.outputs, "an output")
     noise = args.noise
     if noise is not None and noise != "road":
         refuse("--noise", [noise] if isinstance(noise, str) else noise, model.disturbances + model.controls,
@@ -489,8 +521,13 @@ def _print_optimum(result) -> None:
         side = result.active_bounds[b].get(name) if result.active_bounds else None
         note = f"   on the {side} bound" if side else ""
         print(f"{name:12s} {result.x0[b, j]:14.6g} {result.x[b, j]:14.6g}   [{lo:.4g}, {hi:.4g}]{note}")
+    change = result.improvement[b]
     print(f"{'objective':12s} {result.fun0[b]:14.6g} {result.fun[b]:14.6g}   "
-          f"{result.improvement[b]:.3f} % lower")
+          f"{abs(change):.3f} % {'lower' if change >= 0 else 'higher (the price of the constraints)'}")
+    for j, text in enumerate(result.constraints):
+        state = ("active" if text in result.active_constraints[b] else
+                 "violated" if text in result.violated_constraints[b] else "inactive")
+        print(f"{'constraint':12s} {text}: {result.constraint_values[b, j]:.6g} ({state})")
     converged = int(result.converged.sum())
     print(f"best of {len(result.fun)} start(s) (start {b}); {converged} converged; "
           f"{result.evaluations} batched evaluations; {result.messages[b]}")

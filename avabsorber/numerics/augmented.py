@@ -14,8 +14,9 @@ not fallen to a quarter of the previous one, mu grows tenfold (Nocedal and
 Wright, Algorithm 17.4, in its bound-constrained form).  A start has converged
 where its inner minimisation has (a small projected gradient of Phi) and
 max_j |min(-c_j, lambda_j / mu)| <= ctol: feasible to ctol and complementary.
-A start whose penalty reaches ``_MAX_PENALTY`` while still violating a
-constraint, or that runs out of outer rounds violating one, is infeasible.
+A start whose violation no longer falls while mu grows (``_STALLED`` rounds),
+whose penalty reaches ``_MAX_PENALTY`` while still violating a constraint, or
+that runs out of outer rounds violating one, is infeasible.
 
 The caller scales f to order one at the start and each c_j to a relative
 violation (v / v_max - 1), so ctol is relative and free of the units.
@@ -35,6 +36,9 @@ _GROWTH = 10.0  # mu's factor where the violation did not fall enough
 _SUFFICIENT_FALL = 0.25  # the violation must fall to this fraction of the previous one to keep mu
 _MAX_PENALTY = 1e12  # beyond this Phi's Hessian is too ill-conditioned for BFGS: a violation left is infeasibility
 _OUTER = 40  # outer rounds (multiplier updates) per start
+# A violation that falls by less than this fraction in _STALLED consecutive rounds, mu growing each time,
+# is the least violation the box allows (a stationary point of it): the start is infeasible.
+_NO_FALL, _STALLED = 1e-6, 3
 
 
 def _phi(f, g, c, dc, lam, mu) -> tuple:
@@ -65,7 +69,7 @@ def _minimise_constrained(evaluate, z0: np.ndarray, lo: np.ndarray, hi: np.ndarr
     f, g, c, dc = evaluate(np.arange(N), z)
     C = c.shape[1]
     lam, mu = np.zeros((N, C)), np.full(N, _FIRST_PENALTY)
-    violation = np.full(N, np.inf)
+    violation, stalled = np.full(N, np.inf), np.zeros(N, dtype=int)
     converged, infeasible, done = (np.zeros(N, dtype=bool) for _ in range(3))
     messages, nit, calls = [""] * N, np.zeros(N, dtype=int), 1
     for _ in range(_OUTER):
@@ -93,8 +97,10 @@ def _minimise_constrained(evaluate, z0: np.ndarray, lo: np.ndarray, hi: np.ndarr
         lam[run] = np.maximum(0.0, lam_r + mu_r[:, None] * c[run])
         grow = now > _SUFFICIENT_FALL * violation[run]
         mu[run] = np.where(grow, np.minimum(mu_r * _GROWTH, _MAX_PENALTY), mu_r)
+        still = ~finished & (now > ctol) & (now >= (1 - _NO_FALL) * violation[run])
+        stalled[run] = np.where(still, stalled[run] + 1, 0)
         violation[run] = now
-        stuck = ~finished & (mu_r >= _MAX_PENALTY) & (now > ctol)
+        stuck = ~finished & (now > ctol) & ((mu_r >= _MAX_PENALTY) | (stalled[run] >= _STALLED))
         infeasible[run[stuck]] = True
         done[run[finished | stuck | ~np.isfinite(kkt)]] = True
     left = ~done & (np.maximum(c, 0.0).max(-1) > ctol)

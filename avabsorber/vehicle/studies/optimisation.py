@@ -118,6 +118,8 @@ class OptimisationResult:
         The constraints on their bound at the optimum (within a relative 1e-6 of the
         variance they bound).  A converged start with one is a constrained optimum:
         its message reads "CONVERGENCE on constraint ...".
+    violated_constraints : tuple of tuple of str, one per start
+        The constraints not met at the optimum (by more than ``ctol``).
     feasible : ndarray of bool, shape (N,)
         Whether each optimum meets every constraint (to ``ctol``); an infeasible
         start is never converged and its message begins "INFEASIBLE".
@@ -145,6 +147,7 @@ class OptimisationResult:
     constraints: tuple = ()
     constraint_values: np.ndarray | None = None
     active_constraints: tuple = ()
+    violated_constraints: tuple = ()
     feasible: np.ndarray | None = None
     multipliers: np.ndarray | None = None
 
@@ -204,6 +207,7 @@ class OptimisationResult:
         if not self.constraints:
             return {}
         return {"feasible": bool(self.feasible[i]), "active_constraints": list(self.active_constraints[i]),
+                "violated_constraints": list(self.violated_constraints[i]),
                 "constraint_values": dict(zip(self.constraints, map(float, self.constraint_values[i])))}
 
 
@@ -971,7 +975,7 @@ def _optimise_constrained(problem: _Problem, X0, F0, idx, lo, hi, gtol, ftol, ma
     values, multipliers = np.full((N, C), np.nan), np.full((N, C), np.nan)
     converged, feasible, nit = np.zeros(N, dtype=bool), np.zeros(N, dtype=bool), np.zeros(N, dtype=int)
     messages = ["the design fails at this start (not finite)"] * N
-    active, on = [{} for _ in range(N)], [() for _ in range(N)]
+    active, on, off = [{} for _ in range(N)], [() for _ in range(N)], [() for _ in range(N)]
     texts = tuple(str(l.constraint) for l in limits)
     for k, i in enumerate(idx):
         c = out["c"][k]
@@ -982,12 +986,13 @@ def _optimise_constrained(problem: _Problem, X0, F0, idx, lo, hi, gtol, ftol, ma
         converged[i] = bool(out["converged"][k])
         nit[i] = out["iterations"][k]
         active[i] = _active_bounds(problem.vary, out["z"][k], lo, hi)
-        on[i] = tuple(t for t, cj in zip(texts, c) if cj >= -_ACTIVE_CONSTRAINT)
+        on[i] = tuple(t for t, cj in zip(texts, c) if -_ACTIVE_CONSTRAINT <= cj <= ctol)
+        off[i] = tuple(t for t, cj in zip(texts, c) if not cj <= ctol)
         messages[i] = _constrained_verdict(out["messages"][k], converged[i], bool(out["infeasible"][k]), texts,
                                            c, values[i], on[i]) + _bound_note(active[i])
     return _result(problem, X0, F0, X, F, converged, messages, nit, out["calls"], active, constraints=texts,
-                   constraint_values=values, active_constraints=tuple(on), feasible=feasible,
-                   multipliers=multipliers)
+                   constraint_values=values, active_constraints=tuple(on), violated_constraints=tuple(off),
+                   feasible=feasible, multipliers=multipliers)
 
 
 def _constrained_verdict(inner: str, converged: bool, infeasible: bool, texts: tuple, c: np.ndarray,
