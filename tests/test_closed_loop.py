@@ -174,6 +174,9 @@ def test_tyre_load_travel_and_static_equilibrium_of_every_design(loops, key):
     from scipy.stats import norm
 
     np.testing.assert_allclose(p, 2 * norm.sf(0.01 / rms[travel]), rtol=1e-10)
+    with pytest.warns(av.TravelLimitWarning, match=travel):  # a stop gap below 3 sigma warns on every design
+        peak = av.check_travel(loop, W, {travel: 2.9 * rms[travel]})[travel]
+    np.testing.assert_allclose(peak, 3 * rms[travel], rtol=1e-12)
 
 
 @pytest.mark.parametrize("key", CASES, ids=lambda k: "-".join(k))
@@ -269,6 +272,7 @@ CHECKED = {
     "weighted_rms": test_weighted_rms_of_every_design_matches_quadrature_of_the_weighting,
     "tyre_load": test_tyre_load_travel_and_static_equilibrium_of_every_design,
     "travel_exceedance": test_tyre_load_travel_and_static_equilibrium_of_every_design,
+    "check_travel": test_tyre_load_travel_and_static_equilibrium_of_every_design,
     "static_equilibrium": test_tyre_load_travel_and_static_equilibrium_of_every_design,
     "frequency_response": test_frequency_response_of_every_design_has_the_exact_delay,
     "simulate_road": test_road_simulation_of_every_design_is_the_shifted_road_through_dlsim,

@@ -259,31 +259,32 @@ def _run_plot(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def _assignment(text: str) -> tuple:
-    """--set name=value: a parameter or weight and a finite number."""
+def _finite_or_none(text: str) -> float | None:
+    """The finite number ``text`` reads as, or None (an option's parser then names what it expected)."""
     import math
 
-    name, sep, value = text.partition("=")
     try:
-        number = float(value)
+        number = float(text)
     except ValueError:
-        number = math.nan
-    if not sep or not name.strip() or not math.isfinite(number):
+        return None
+    return number if math.isfinite(number) else None
+
+
+def _assignment(text: str) -> tuple:
+    """--set name=value: a parameter or weight and a finite number."""
+    name, sep, value = text.partition("=")
+    number = _finite_or_none(value)
+    if not sep or not name.strip() or number is None:
         raise argparse.ArgumentTypeError(f"must be NAME=NUMBER (a finite number); got {text!r}")
     return name.strip(), number
 
 
 def _bound(text: str) -> tuple:
     """--bounds name=low:high."""
-    import math
-
     name, sep, pair = text.partition("=")
     low, colon, high = pair.partition(":")
-    try:
-        lo, hi = float(low), float(high)
-    except ValueError:
-        lo = hi = math.nan
-    if not sep or not colon or not name.strip() or not (math.isfinite(lo) and math.isfinite(hi)):
+    lo, hi = _finite_or_none(low), _finite_or_none(high)
+    if not sep or not colon or not name.strip() or lo is None or hi is None:
         raise argparse.ArgumentTypeError(f"must be NAME=LOW:HIGH (finite numbers); got {text!r}")
     if not lo < hi:
         raise argparse.ArgumentTypeError(f"must be NAME=LOW:HIGH with LOW < HIGH; got {text!r}")
@@ -313,15 +314,9 @@ def _objective_arg(text: str):
 
 def _constraint_arg(text: str) -> str:
     """--constraint KIND:OUTPUT<=BOUND (the form optimise reads; its names are checked against the model later)."""
-    import math
-
     measure, op, bound = text.partition("<=")
-    try:
-        number = float(bound)
-    except ValueError:
-        number = math.nan
     kind = measure.partition(":")[0].strip()
-    if not op or kind not in ("rms", "var", "aw", "exceed") or ":" not in measure or not math.isfinite(number):
+    if not op or kind not in ("rms", "var", "aw", "exceed") or ":" not in measure or _finite_or_none(bound) is None:
         raise argparse.ArgumentTypeError("must be rms:OUTPUT<=BOUND, var:OUTPUT<=BOUND, aw:OUTPUT<=BOUND or "
                                          f"exceed:OUTPUT:L<=P (an upper bound, a finite number); got {text!r}")
     return text

@@ -57,7 +57,7 @@ CONTROLS = ("passive", "lqr", "lqg", "shaped", "preview")
 # Every measure a closed loop answers, each one public function of (loop, ...) that works on every
 # loop of every control: the tests hold one check per entry and fail when one is added without it.
 MEASURES = ("state_covariance", "output_covariance", "rms", "J", "weighted_rms", "tyre_load", "travel_exceedance",
-            "static_equilibrium", "frequency_response", "simulate_road", "simulate_profile", "to_control",
+            "check_travel", "static_equilibrium", "frequency_response", "simulate_road", "simulate_profile", "to_control",
             "to_scipy")
 # The exact gradients of the measures (avabsorber.vehicle.gradient), each a public function of
 # (model, wrt, control=..., W=..., ...) for every control on every road: the tests hold one check per entry.
