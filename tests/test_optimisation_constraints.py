@@ -111,6 +111,15 @@ def test_one_varied_weight_with_the_travel_constraint_active_stops_where_the_tra
     assert result.constraint_values[0, 0] == pytest.approx(bound, rel=1e-8)
     assert result.active_constraints[0] == ("rms(absorber_stroke) <= 0.0266667",)
     assert result.messages[0].startswith("CONVERGENCE on constraint rms(absorber_stroke) <= 0.0266667")
+    # KKT: dJ/drho3 + lambda d(v / v_max)/drho3 = 0 at the optimum, from the exact gradients there (J of the
+    # paper's weights: the output weights as an objective of the loop of the chosen rho3)
+    at = values | {"rho3": float(result.x[0, 0])}
+    w = av.load_model("absorber").output_weights(**{k: values[k] for k in ("rho1", "rho2", "rho3")})
+    outputs = av.load_model("absorber").outputs
+    g = av.variance_gradient("absorber", ["rho3"], W=_W(), control="lqr", **at)
+    dJ = float(np.asarray(g.gradient)[0] @ np.asarray(w, dtype=float))
+    dv = float(np.asarray(g.gradient)[0, outputs.index("absorber_stroke")])
+    assert result.multipliers[0, 0] == pytest.approx(-dJ / (dv / bound**2), rel=1e-5)
     assert result.multipliers[0, 0] > 0
     # J there is the J of the paper's weights on the loop of the chosen rho3
     loop = av.design("absorber", "lqr", **(values | {"rho3": float(result.x[0, 0])}))
@@ -133,7 +142,8 @@ def test_an_inactive_constraint_leaves_the_unconstrained_optimum_where_it_was():
 
 
 def test_an_exceedance_constraint_is_its_equivalent_rms_bound():
-    """P(|y| > L) <= p is rms <= L / (sqrt 2 erfcinv(p)): the same optimum, P at the bound exactly."""
+    """P(|y| > L) <= p is rms <= L / (sqrt 2 erfcinv(p)): the optimum is where that r.m.s. is reached, P at the
+    bound exactly, from every start of a batch."""
     from scipy.special import erfcinv
 
     values, L, p = _paper(), 0.08, 0.003
@@ -141,8 +151,12 @@ def test_an_exceedance_constraint_is_its_equivalent_rms_bound():
     root = brentq(lambda r3: _rms(values | {"rho3": r3})["absorber_stroke"] - bound, values["rho3"], 1.0, xtol=1e-16,
                   rtol=1e-14)
     by_p = optimise("absorber", ["rho3"], {"rho3": (1e-6, 10.0)}, "J", constraints=[f"exceed:absorber_stroke:{L}<={p}"],
-                    control="lqr", W=_W(), **values)
-    assert by_p.x[0, 0] == pytest.approx(root, rel=1e-6)
+                    control="lqr", W=_W(), starts=3, **values)
+    # every start of the batch (the paper's rho3, infeasible, and two drawn) has its own multipliers and reaches it
+    assert by_p.converged.all() and by_p.feasible.all()
+    np.testing.assert_allclose(by_p.x[:, 0], root, rtol=1e-6)
+    np.testing.assert_allclose(by_p.multipliers[:, 0], by_p.multipliers[0, 0], rtol=1e-4)  # in F's own unit
+    assert by_p.multipliers[0, 0] > 0
     assert by_p.constraint_values[0, 0] == pytest.approx(p, rel=1e-7)
     travel = _rms(values | by_p.optimum)["absorber_stroke"]
     assert av.exceedance_probability(travel, L) == pytest.approx(p, rel=1e-7)

@@ -8,7 +8,9 @@ the constraints enter the inner objective of Powell, Hestenes and Rockafellar,
     Phi(z) = f(z) + sum_j (max(0, lambda_j + mu c_j(z))^2 - lambda_j^2) / (2 mu),
 
 whose gradient is g + sum_j max(0, lambda_j + mu c_j) dc_j (exact, from the
-caller's exact gradients of f and c).  After each inner minimisation the
+caller's exact gradients of f and c).  Each inner minimisation starts from the
+previous one's point and BFGS matrix, and is solved only as tightly as the
+outer progress needs (``_INEXACT``) until the last.  After each inner minimisation the
 multipliers move to max(0, lambda + mu c) and, where the largest violation has
 not fallen to a quarter of the previous one, mu grows tenfold (Nocedal and
 Wright, Algorithm 17.4, in its bound-constrained form).  A start has converged
@@ -39,6 +41,10 @@ _OUTER = 40  # outer rounds (multiplier updates) per start
 # A violation that falls by less than this fraction in _STALLED consecutive rounds, mu growing each time,
 # is the least violation the box allows (a stationary point of it): the start is infeasible.
 _NO_FALL, _STALLED = 1e-6, 3
+# The inner minimisations are inexact until the last (Nocedal and Wright's omega_k): their projected
+# gradient tolerance is this fraction of the previous round's KKT measure, at most _LOOSEST, at least
+# gtol; a start converges only from a round solved to gtol itself.
+_INEXACT, _LOOSEST = 1e-2, 1e-3
 
 
 def _phi(f, g, c, dc, lam, mu) -> tuple:
@@ -47,6 +53,13 @@ def _phi(f, g, c, dc, lam, mu) -> tuple:
     P = f + (t**2 - lam**2).sum(-1) / (2 * mu)
     G = g + np.einsum("kc,kcv->kv", t, dc)
     return P, G
+
+
+def _inner(inner, z, G0, lo, hi, omega, gtol, ftol, maxiter, P0, B) -> tuple:
+    """One round's inner minimisations, every start to its own tolerance omega (at least gtol), in one
+    batched run: (z, gradient of Phi, iterations, stop codes, calls); B is updated in place."""
+    z, _, G, nit, stop, calls = _minimise(inner, z, G0, lo, hi, np.maximum(omega, gtol), ftol, maxiter, f0=P0, B0=B)
+    return z, G, nit, stop, calls
 
 
 def _kkt(c: np.ndarray, lam: np.ndarray, mu: np.ndarray) -> np.ndarray:
@@ -70,6 +83,8 @@ def _minimise_constrained(evaluate, z0: np.ndarray, lo: np.ndarray, hi: np.ndarr
     C = c.shape[1]
     lam, mu = np.zeros((N, C)), np.full(N, _FIRST_PENALTY)
     violation, stalled = np.full(N, np.inf), np.zeros(N, dtype=int)
+    B = np.full((N, V, V), np.nan)  # each start's BFGS matrix, carried from round to round (NaN: none yet)
+    omega = np.full(N, _LOOSEST)  # each start's inner tolerance this round
     converged, infeasible, done = (np.zeros(N, dtype=bool) for _ in range(3))
     messages, nit, calls = [""] * N, np.zeros(N, dtype=int), 1
     for _ in range(_OUTER):
@@ -82,7 +97,10 @@ def _minimise_constrained(evaluate, z0: np.ndarray, lo: np.ndarray, hi: np.ndarr
             return _phi(*evaluate(run[i], Z), lam_r[i], mu_r[i])
 
         P0, G0 = _phi(f[run], g[run], c[run], dc[run], lam_r, mu_r)
-        zr, _, Gr, iterations, stop, inner_calls = _minimise(inner, z[run], G0, lo, hi, gtol, ftol, maxiter, f0=P0)
+        Br, tight = B[run], omega[run] <= gtol
+        zr, Gr, iterations, stop, inner_calls = _inner(inner, z[run], G0, lo, hi, omega[run], gtol, ftol, maxiter,
+                                                       P0, Br)
+        B[run] = Br
         calls += inner_calls + 1
         z[run] = zr
         f[run], g[run], c[run], dc[run] = evaluate(run, zr)  # f and c at the inner optimum (Phi's rows hold only their sum)
@@ -92,7 +110,8 @@ def _minimise_constrained(evaluate, z0: np.ndarray, lo: np.ndarray, hi: np.ndarr
             messages[i] = verdicts[k]
         kkt = _kkt(c[run], lam_r, mu_r)
         now = np.maximum(c[run], 0.0).max(-1)
-        finished = ok & (kkt <= ctol) & np.isfinite(kkt)
+        finished = ok & tight & (kkt <= ctol) & np.isfinite(kkt)
+        omega[run] = np.where(kkt <= ctol, gtol, np.clip(_INEXACT * kkt, gtol, _LOOSEST))
         converged[run[finished]] = True
         lam[run] = np.maximum(0.0, lam_r + mu_r[:, None] * c[run])
         grow = now > _SUFFICIENT_FALL * violation[run]
@@ -104,6 +123,7 @@ def _minimise_constrained(evaluate, z0: np.ndarray, lo: np.ndarray, hi: np.ndarr
         infeasible[run[stuck]] = True
         done[run[finished | stuck | ~np.isfinite(kkt)]] = True
     left = ~done & (np.maximum(c, 0.0).max(-1) > ctol)
+    converged &= ~left
     infeasible |= left
     return dict(z=z, f=f, c=c, multipliers=lam, penalty=mu, converged=converged & ~infeasible,
                 infeasible=infeasible, messages=tuple(messages), iterations=nit, calls=calls)

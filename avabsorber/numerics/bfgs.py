@@ -171,17 +171,21 @@ def _backtrack(run: _Run, i, ft, pred, ok) -> None:
 
 
 def _minimise(evaluate, z0: np.ndarray, g0: np.ndarray, lo: np.ndarray, hi: np.ndarray, gtol: float,
-              ftol: float, maxiter: int, f0: np.ndarray | None = None) -> tuple:
+              ftol: float, maxiter: int, f0: np.ndarray | None = None, B0: np.ndarray | None = None) -> tuple:
     """Minimise F / F(start) from every row of z0 within lo <= z <= hi, all starts at once.
 
-    ``evaluate(i, Z)`` returns F / F(start) and its gradient at the rows of Z for the starts i
+    ``gtol`` is a number or one per start.  ``evaluate(i, Z)`` returns F / F(start) and its gradient at
+    the rows of Z for the starts i
     (one batched call of the model); F / F(start) is 1 at z0 (or ``f0``, an objective already
     scaled to order one, such as an augmented Lagrangian), whose gradients are g0.  Each
     start has its own point, BFGS matrix, line search and verdict; each round evaluates one
     trial of every still-running start in one call.  Returns (z, f, g, iterations, stop codes,
-    calls).
+    calls).  ``B0`` (N, V, V), optional: the starts' Hessian approximations from an earlier run of a
+    nearby objective (an outer loop's previous round), used instead of the scaled identity and
+    overwritten with the final ones.
     """
     N, V = z0.shape
+    gtol = np.broadcast_to(np.asarray(gtol, dtype=float), (N,))  # one per start (an outer loop's own tolerances)
     f = np.ones(N) if f0 is None else np.array(f0, dtype=float)
     run = _Run(z=z0.copy(), f=f, g=np.array(g0, dtype=float), B=np.empty((N, V, V)),
                fresh=np.ones(N, dtype=bool), d=np.zeros((N, V)), slope=np.zeros(N), held=np.zeros((N, V), bool),
@@ -189,6 +193,9 @@ def _minimise(evaluate, z0: np.ndarray, g0: np.ndarray, lo: np.ndarray, hi: np.n
                nit=np.zeros(N, dtype=int), stop=np.zeros(N, dtype=int))
     everyone = np.arange(N)
     _reset(run, everyone)
+    if B0 is not None:
+        warm = np.isfinite(B0).all(axis=(-2, -1)) & (np.linalg.eigvalsh(np.where(np.isfinite(B0), B0, 0.0)) > 0).all(-1)
+        run.B[warm], run.fresh[warm] = B0[warm], False
     run.stop[_projected_gradient(run.z, run.g, lo, hi) <= gtol] = _GTOL
     _directions(run, everyone, lo, hi)
     calls = 0
@@ -197,10 +204,13 @@ def _minimise(evaluate, z0: np.ndarray, g0: np.ndarray, lo: np.ndarray, hi: np.n
         ft, gt = evaluate(i, zt)
         calls += 1
         accept, armijo, pred, ok, moved = _accepted(run, i, zt, ft, gt)
-        _advance(run, i[accept], zt[accept], ft[accept], gt[accept], armijo[accept], lo, hi, gtol, ftol, maxiter)
+        _advance(run, i[accept], zt[accept], ft[accept], gt[accept], armijo[accept], lo, hi, gtol[i[accept]], ftol,
+                 maxiter)
         reject = ~accept
         _backtrack(run, i[reject], ft[reject], pred[reject], ok[reject])
         _give_up(run, i[reject], moved[reject], lo, hi)
+    if B0 is not None:
+        B0[...] = run.B
     return run.z, run.f, run.g, run.nit, run.stop, calls
 
 

@@ -124,8 +124,10 @@ class OptimisationResult:
         Whether each optimum meets every constraint (to ``ctol``); an infeasible
         start is never converged and its message begins "INFEASIBLE".
     multipliers : ndarray, shape (N, C)
-        The Lagrange multipliers of the constraints in their scaled form
-        (F / F(start) against v / v_max - 1); zero for an inactive constraint.
+        The Lagrange multipliers of the constraints in their variance form, in
+        the objective's unit: F at the optimum falls by about
+        multiplier * d(v_max) / v_max when a bound's variance v_max is
+        loosened; zero for an inactive constraint.
     """
 
     model: Model
@@ -981,7 +983,7 @@ def _optimise_constrained(problem: _Problem, X0, F0, idx, lo, hi, gtol, ftol, ma
         c = out["c"][k]
         v = (c + 1) * v_max
         values[i] = [l.measure(vj) for l, vj in zip(limits, v)]
-        multipliers[i] = out["multipliers"][k]
+        multipliers[i] = out["multipliers"][k] * scale[k]  # of F itself, not of F / F(start)
         feasible[i] = bool(np.all(c <= ctol))
         converged[i] = bool(out["converged"][k])
         nit[i] = out["iterations"][k]
