@@ -695,3 +695,24 @@ def test_an_optimum_outside_the_default_bounds_is_reported_on_its_bound(classica
     inner = optimise(classical[model], ["kd", "cd"], None, f"var:{output}", noise=noise, starts=1, seed=1,
                      M=1.0, K=1.0, m=mu, kd=kd_opt, cd=cd_opt)
     assert inner.active_bounds == ({},) and "bound" not in inner.messages[0]
+
+
+def test_a_travel_constraint_under_a_white_force_holds_where_scipys_lyapunov_reaches_its_bound(classical):
+    """The force-excited absorber (noise through the actuator column, the adjoint route of the optimiser),
+    cd varied: the unconstrained optimum's travel is cut by a fifth, more damping is the only way, so the
+    constrained optimum is the cd where SciPy's Lyapunov variance of the stroke equals the bound."""
+    from scipy.optimize import brentq
+
+    model, mu = classical["absorber_force"], 0.1
+    values = {"M": 1.0, "K": 1.0, "m": mu, "kd": mu * 0.9**2, "cd": 0.05}
+    column = (model.disturbances + model.controls).index("f")
+    common = dict(noise="f", W=1.0, **{k: v for k, v in values.items() if k != "cd"})
+    free = optimise(model, ["cd"], {"cd": (1e-3, 1.0)}, "var:primary_displacement", cd=0.05, **common)
+    stroke = lambda cd: _scipy_variance(model, values | {"cd": cd}, "absorber_stroke", column) ** 0.5
+    bound = 0.8 * stroke(free.x[0, 0])
+    root = brentq(lambda cd: stroke(cd) - bound, free.x[0, 0], 1.0, xtol=1e-15, rtol=1e-14)
+    held = optimise(model, ["cd"], {"cd": (1e-3, 1.0)}, "var:primary_displacement", cd=0.05,
+                    constraints=[("rms:absorber_stroke", "<=", bound)], **common)
+    assert held.x[0, 0] == pytest.approx(root, rel=1e-6) and held.converged[0]
+    assert held.active_constraints[0] == (held.constraints[0],) and held.constraint_values[0, 0] == pytest.approx(bound)
+    assert held.fun[0] > free.fun[0]
