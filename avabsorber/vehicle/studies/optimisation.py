@@ -17,7 +17,19 @@ of such columns (one white noise through several channels: base
 acceleration a on an undamped primary is -M a on the primary and -m a on
 the absorber, relative to the base).  So the classical absorber problems
 are ordinary layout files (``examples/layouts/``).  ``design="lqr"`` closes
-the loop with the LQR gain of the model's cost at every step (eqs. 12-16).
+the loop with the LQR gain of the model's cost at every step (eqs. 12-16);
+its weights may then be varied too (they move the gain).  ``"aw:<output>"``
+is the ISO 2631-1 a_w of an acceleration output (its weighted variance's
+exact gradient, d a_w = d a_w^2 / (2 a_w)).
+
+Constraints (``constraints=``, :class:`Constraint`): r.m.s., variance, a_w or
+exceedance probability of outputs below bounds, several at once, each
+enforced as the variance bound it is equivalent to.  They are solved by an
+augmented Lagrangian around the same batched projected BFGS
+(:mod:`avabsorber.numerics.augmented`: every start its own multipliers and
+penalty), with the constraints' exact gradients; a start reports its
+constraint values, the active ones ("CONVERGENCE on constraint ...") and
+whether it is feasible ("INFEASIBLE: ..." otherwise, never converged).
 
 Method: a projected BFGS method (Bertsekas 1982, with Powell's damped BFGS
 update), vectorised across the starts in numpy: every start has its own
