@@ -111,3 +111,72 @@ CASES += [
     pytest.param(lambda: _optimise(starts=3, seed=1.5), TypeError, r"seed must be a nonnegative integer or None; got 1.5",
                  id="optimise-seed-float"),
 ]
+
+CASES += [
+    pytest.param(lambda: _opt(constraints=["rms:wheel_travel<=0.1"]), ValueError,
+                 r"constraints\[0\]: 'wheel_travel' is not an output of absorber", id="opt-constraint-unknown-output"),
+    pytest.param(lambda: _opt(constraints=[("aw:absorber_stroke", "<=", 0.5)]), ValueError,
+                 r"constraints\[0\]: a_w needs an acceleration output: output 'absorber_stroke' is in m",
+                 id="opt-constraint-aw-not-acceleration"),
+    pytest.param(lambda: _opt(constraints=[("rms:absorber_stroke", "<=", -0.1)]), ValueError,
+                 r"constraints\[0\]: the bound of rms:absorber_stroke must be positive", id="opt-constraint-negative-bound"),
+    pytest.param(lambda: _opt(constraints=[("rms:absorber_stroke", ">=", 0.1)]), ValueError,
+                 r"constraints\[0\]: the operator must be '<='", id="opt-constraint-operator"),
+    pytest.param(lambda: _opt(constraints=["rms:absorber_stroke>=0.1"]), ValueError,
+                 r"constraints\[0\] must read 'MEASURE<=BOUND'", id="opt-constraint-string-operator"),
+    pytest.param(lambda: _opt(constraints=["peak:absorber_stroke<=0.1"]), ValueError,
+                 r"constraints\[0\]: the measure must be 'rms:<output>'", id="opt-constraint-unknown-measure"),
+    pytest.param(lambda: _opt(constraints=["exceed:absorber_stroke<=0.01"]), ValueError,
+                 r"constraints\[0\]: an exceedance is 'exceed:<output>:<L>' with a positive travel L",
+                 id="opt-constraint-exceed-no-limit"),
+    pytest.param(lambda: _opt(constraints=["exceed:absorber_stroke:0.08<=1.5"]), ValueError,
+                 r"constraints\[0\]: the bound of exceed:absorber_stroke:0.08 is a probability, in \(0, 1\)",
+                 id="opt-constraint-exceed-bound"),
+    pytest.param(lambda: _opt(constraints=["aw:sprung_acceleration:Wx<=0.5"]), ValueError,
+                 r"constraints\[0\]: weighting must be one of", id="opt-constraint-aw-weighting"),
+    pytest.param(lambda: _opt(constraints="rms:absorber_stroke<=0.1"), TypeError,
+                 "constraints must be a sequence of constraints", id="opt-constraints-str"),
+    pytest.param(lambda: _opt(constraints=[0.1]), TypeError, r"constraints\[0\] must be a Constraint",
+                 id="opt-constraint-number"),
+    pytest.param(lambda: _opt(constraints=["rms:absorber_stroke<=0.1", ("rms:absorber_stroke", "<=", 0.1)]),
+                 ValueError, r"constraints: rms\(absorber_stroke\) <= 0.1 given more than once", id="opt-constraint-twice"),
+    pytest.param(lambda: _opt(constraints=[("rms:absorber_stroke", "<=", float("nan"))]), TypeError,
+                 r"constraints\[0\] \(the bound of rms:absorber_stroke\) must be a finite real number",
+                 id="opt-constraint-nan-bound"),
+    pytest.param(lambda: _opt(objective="aw:tyre_deflection"), ValueError,
+                 "objective: a_w needs an acceleration output: output 'tyre_deflection' is in m", id="opt-objective-aw-length"),
+    pytest.param(lambda: _opt(objective="aw:seat"), ValueError, "objective: 'seat' is not an output of absorber",
+                 id="opt-objective-aw-unknown"),
+    pytest.param(lambda: _opt(objective="aw:sprung_acceleration", noise="u"), ValueError,
+                 "a_w .* needs noise through the road, not through an actuator", id="opt-objective-aw-actuator-noise"),
+    pytest.param(lambda: _opt(constraints=["rms:absorber_stroke<=0.1"], ctol=0.0), ValueError, "ctol must be positive",
+                 id="opt-ctol-zero"),
+    pytest.param(lambda: _opt(vary=("kd", "rho3")), ValueError, "with control='lqr'", id="opt-vary-weight-passive"),
+]
+
+
+def _budget(budget=None, **kwargs):
+    import avabsorber as av
+
+    values = _values() | kwargs.pop("values", {})
+    kwargs.setdefault("road", ("iso", "C"))
+    kwargs.setdefault("V", 25.0)
+    return av.budget_design("absorber", {"absorber_stroke": 0.08} if budget is None else budget, **kwargs, **values)
+
+
+CASES += [
+    pytest.param(lambda: _budget({"wheel_travel": 0.08}), ValueError, "budget: 'wheel_travel' is not an output of absorber",
+                 id="budget-unknown-output"),
+    pytest.param(lambda: _budget({"absorber_stroke": -0.08}), ValueError,
+                 r"budget\['absorber_stroke'\] must be a positive peak", id="budget-negative"),
+    pytest.param(lambda: _budget({}), TypeError, "budget must be a non-empty mapping", id="budget-empty"),
+    pytest.param(lambda: _budget(sigma=-3), ValueError, "sigma must be a positive number of r.m.s.", id="budget-sigma"),
+    pytest.param(lambda: _budget(vary=("kd",)), ValueError, "vary: 'kd' not a weight of absorber's cost",
+                 id="budget-vary-parameter"),
+    pytest.param(lambda: _budget(objective="var:tyre_deflection"), ValueError, "objective must be 'J'",
+                 id="budget-objective"),
+    pytest.param(lambda: _budget(road=None, V=None), TypeError, "budget_design: the road intensity is required",
+                 id="budget-no-road"),
+    pytest.param(lambda: _budget(values={"rho3": 0.0}), ValueError, "bounds: give bounds for 'rho3'",
+                 id="budget-zero-weight"),
+]
