@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 __all__ = ["FIGURES", "COMPARISON_FIGURE", "CARS_FIGURE", "RC", "write_figures", "write_comparison_figure",
-           "write_cars_figure", "write_model_figure"]
+           "write_cars_figure", "write_model_figure", "write_simulation_figure"]
 
 FIGURES = (
     "fig2_J_vs_damping.png",
@@ -342,5 +342,92 @@ def _write_model_figure(r, path: Path, where: str) -> Path:
             "shaped": "frequency-shaped LQR (the model's weights, Wk)"}[r.control]
     fig.suptitle(f"{r.model}, {kind}; road intensity W = {r.W:.3g} m²/s ({W})" + (f"\n{where}" if where else ""),
                  fontsize=10)
+    fig.savefig(path)
+    return path
+
+
+# Event marks of a nonlinear run: what the surface is (by the element's kind or the actuator's limit).
+_EVENT_STYLE = {"stop": dict(color="tab:red", label="stop contact"),
+                "contact": dict(color="tab:blue", label="lift-off"),
+                "limit": dict(color="tab:orange", label="force at its limit")}
+
+
+def write_simulation_figure(run, out: Path, name: str, title: str = "") -> Path:
+    """``avabsorber simulate``: the time histories of one nonlinear run with its events marked.
+
+    Panels: the comfort acceleration, the travel outputs (with their stops'
+    gaps where the run has them), every contact's load (zero: lift-off),
+    every actuator's force and command; shaded spans where a stop touches,
+    a tyre is off the road or a force is at its limit (from the located
+    events).
+    """
+    import matplotlib
+
+    with matplotlib.rc_context(RC):
+        return _write_simulation_figure(run, Path(out) / name, title)
+
+
+def _spans(run, surface: str) -> list:
+    """[(t_enter, t_leave)] of one surface of a run of one design, from its located crossings."""
+    _, times, dirs = run.events[surface]
+    t0, t1 = float(run.t[0]), float(run.t[-1])
+    spans, since = [], t0 if bool(np.asarray(run.engaged_at_start[surface])) else None
+    for t, s in sorted(zip(times.tolist(), dirs.tolist())):
+        if s > 0:
+            since = t
+        elif since is not None:
+            spans.append((since, t))
+            since = None
+    if since is not None:
+        spans.append((since, t1))
+    return spans
+
+
+def _write_simulation_figure(run, path: Path, title: str) -> Path:
+    comfort = [n for n in run.outputs if run.roles.get(n) == "comfort"][:1]
+    travel = [n for n in run.outputs if run.roles.get(n) == "travel"]
+    contacts = [j for j, k in enumerate(run.kinds) if k == "contact"]
+    panels = [("acc", comfort)] + [("travel", [n]) for n in travel] + [("load", contacts)] * bool(contacts) + [
+        ("force", list(range(len(run.actuators))))] * bool(run.actuators)
+    fig, axes = _subplots(len(panels), 1, figsize=(8.0, 1.7 * len(panels) + 0.8), sharex=True, squeeze=False)
+    axes = axes[:, 0]
+    t = run.t
+    for ax, (kind, what) in zip(axes, panels):
+        if kind in ("acc", "travel"):
+            for n in what:
+                ax.plot(t, run.outputs[n], color="black", linewidth=1.1, label=n.replace("_", " "))
+            ax.set_ylabel(what[0].replace("_", " ") if what else "", fontsize=8)
+        elif kind == "load":
+            for j in what:
+                ax.plot(t, run.element_force[:, j] / 1e3, linewidth=1.1, label=f"{run.elements[j]} load")
+            ax.axhline(0.0, color="tab:blue", linewidth=0.8, linestyle=":")
+            ax.set_ylabel("contact load [kN]", fontsize=8)
+        else:
+            for i in what:
+                a = run.actuators[i]
+                ax.plot(t, run.command[:, i], color="0.6", linewidth=0.9, label=f"{a} command")
+                ax.plot(t, run.force[:, i], color="black", linewidth=1.1, label=f"{a} applied")
+                if a in run.limits:
+                    F = float(np.asarray(run.limits[a]))
+                    for s in (-1, 1):
+                        ax.axhline(s * F, color="tab:orange", linewidth=0.8, linestyle=":")
+            ax.set_ylabel("actuator force [N]", fontsize=8)
+        ax.legend(fontsize=7, loc="upper right")
+    marked = set()
+    for surface in run.events:
+        element = surface if surface in run.elements else None
+        kind = run.kinds[run.elements.index(element)] if element else ("limit" if surface.endswith("_limit") else None)
+        if kind not in _EVENT_STYLE:
+            continue
+        style = _EVENT_STYLE[kind]
+        for a, b in _spans(run, surface):
+            for ax in axes:
+                ax.axvspan(a, b, color=style["color"], alpha=0.15, linewidth=0,
+                           label=None if kind in marked or ax is not axes[0] else style["label"])
+            marked.add(kind)
+    if marked:
+        axes[0].legend(fontsize=7, loc="upper right")
+    axes[-1].set_xlabel("time [s]")
+    fig.suptitle(title, fontsize=10)
     fig.savefig(path)
     return path

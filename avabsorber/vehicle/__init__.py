@@ -104,6 +104,9 @@ from .measures.iso2631 import (
 from .designs.lqg import sensor_matrices
 from .roads.profiles import RoadInput, iso8608_profile
 from .measures.transient import Transient, simulate_profile
+from .measures.nonlinear_simulation import SEMI_ACTIVE_CONTROLS, NonlinearRun, simulate_nonlinear
+from .models.nonlinear import NonlinearElements
+from .models.actuator_forces import actuator_rate, saturate, semi_active_force
 from .measures.limits import (
     StaticEquilibrium, TravelLimitWarning, TyreLoad, check_travel, exceedance_probability, lift_off_probability,
     static_equilibrium, travel_exceedance, tyre_load,
@@ -132,7 +135,8 @@ __all__ = [
     "StaticEquilibrium", "TyreLoad", "exceedance_probability", "lift_off_probability", "static_equilibrium",
     "travel_exceedance", "tyre_load", "TravelLimitWarning", "check_travel",
     "profiles", "transient", "lqg_design", "sensor_matrices", "RoadInput", "iso8608_profile",
-    "Transient", "simulate_profile",
+    "Transient", "simulate_profile", "NonlinearRun", "simulate_nonlinear", "SEMI_ACTIVE_CONTROLS",
+    "NonlinearElements", "actuator_rate", "saturate", "semi_active_force",
     "delay", "decoupled_half_car", "RoadTracks", "left_right_intensity", "wheelbase",
     "wheelbase_design", "ROAD_SOURCES", "road_intensity", "cars",
     "Gradient", "J_gradient", "h2_cost_gradient", "variance_gradient", "weighted_variance_gradient", "OptimisationResult", "optimise", "Constraint",

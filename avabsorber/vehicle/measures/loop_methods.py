@@ -16,6 +16,7 @@ from .iso2631 import weighted_rms
 from .limits import G, static_equilibrium, travel_exceedance, tyre_load
 from .simulate import simulate_road
 from .transient import simulate_profile
+from .nonlinear_simulation import simulate_nonlinear
 from ..loop.closed_loop import ClosedLoop
 
 __all__: list = []
@@ -68,8 +69,14 @@ def _simulate_profile(self, road, **options):
     return simulate_profile(self, road, **options)
 
 
+def _simulate_nonlinear(self, road, **options):
+    """:func:`~avabsorber.vehicle.nonlinear_simulation.simulate_nonlinear` of this loop."""
+    return simulate_nonlinear(self, road, **options)
+
+
 def _attach() -> None:
-    for name in ("weighted_rms", "frequency_response", "to_control", "to_scipy", "static_equilibrium", "tyre_load", "travel_exceedance", "simulate_road", "simulate_profile"):
+    for name in ("weighted_rms", "frequency_response", "to_control", "to_scipy", "static_equilibrium", "tyre_load", "travel_exceedance", "simulate_road", "simulate_profile",
+                 "simulate_nonlinear"):
         method = globals()[f"_{name}"]
         method.__name__ = method.__qualname__ = name
         method.__qualname__ = f"ClosedLoop.{name}"

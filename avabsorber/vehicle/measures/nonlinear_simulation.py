@@ -1,0 +1,607 @@
+"""Nonlinear simulation of a closed loop: stops, lift-off, asymmetric dampers, actuator limits, semi-active dampers.
+
+The linear loop is the design model; this simulation is the judge.  The
+plant is the model's nonlinear form about its static equilibrium (the Lur'e
+form of the generated ``nonlinear_matrices``: the linear model plus the
+correction forces phi of its stops, tyre contacts and asymmetric dampers,
+each a force pair between two nodes),
+
+    z' = A z + B1 d + B_u (u + G z) + B_phi phi(e, v),    e = C_e x,  v = C_v x + D_v d,
+    y  = C z + D (u + G z) + D_phi phi,
+
+with z the loop's states (the plant's x first, then any controller states),
+A, B1, C the linear loop (u = -G z gives it back exactly) and u the force
+the actuators apply: the controller's command u_c = -G z passed through the
+limits of the layout,
+
+- an active actuator (``lqr``, ``lqg``, ``shaped``, ``preview``):
+  saturation |u| <= F_max and, where the layout gives a time constant tau,
+  a first-order lag F' = (sat(u_c) - F) / tau (a state per actuator),
+  rate-limited to |F'| <= r where it gives a rate;
+- a semi-active damper (``skyhook``, ``groundhook``, ``hybrid``,
+  ``clipped_optimal``; the actuator of a ``SemiActive`` part, in parallel
+  with its damper of damping c_nom): the command clipped to the forces the
+  damper can give, so that its total force -c_nom v + u is -c v with c in
+  [c_min, c_max] (dissipative only: see
+  :func:`~avabsorber.vehicle.designs.semi_active.semi_active_force`);
+- ``passive``: u = 0.
+
+Gravity: the states are deviations from the static equilibrium, so a
+tyre lifts off at its static load: its contact force is
+-k (e_s + e) clipped at zero, e_s the element's static deflection from
+:func:`~avabsorber.vehicle.limits.static_equilibrium`; stop gaps are measured
+from the static position (the ride height).
+
+Method: the batched Dormand-Prince integrator of :mod:`avabsorber.numerics.ode`,
+every member (design x road) with its own step, steps ending at the road's
+samples (the road velocity is linear between them, as the linear
+simulation's first-order hold, and delayed exactly per contact), every
+switching surface (a stop's touch, a lift-off, a damper's change of
+direction, a saturation, a semi-active clip) located by the dense output
+and the step restarted there.  With no surface crossed the run equals the
+linear simulation (:func:`~avabsorber.vehicle.transient.simulate_profile`)
+to the integrator's tolerance (the tests: 1e-10); with crossings it equals
+SciPy's ``solve_ivp`` with events (the tests: 1e-6).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Mapping
+
+import numpy as np
+
+from ...numerics._checks import _array, _real_option
+from ...numerics.ode import integrate
+from ..models.actuator_forces import actuator_rate, saturate, semi_active_force
+from ..roads.profiles import RoadInput
+from .iso2631 import signal_rms
+from .limits import G, static_equilibrium
+from .transient import Transient, _closed_loop, _loop_track_names, _output_names, _tracks, vdv
+
+__all__ = ["SEMI_ACTIVE_CONTROLS", "NonlinearRun", "simulate_nonlinear"]
+
+# The designs whose force a semi-active damper gives (clipped to its quadrants); any other active design
+# drives a force actuator with the layout's limits.
+SEMI_ACTIVE_CONTROLS = ("skyhook", "groundhook", "hybrid", "clipped_optimal")
+
+
+@dataclass(frozen=True)
+class NonlinearRun(Transient):
+    """A nonlinear simulation of designs over one road: the outputs, forces and events, and their measures.
+
+    Attributes (beyond :class:`~avabsorber.vehicle.transient.Transient`'s)
+    ------------------------------------------------------------------
+    state : ndarray, shape (*S, T, N)
+        The loop's states at the samples (deviations from static equilibrium).
+    command, force : ndarray, shape (*S, T, m)
+        The controller's command u_c = -G z and the force the actuators apply [N].
+    actuator_velocity : ndarray, shape (*S, T, m)
+        The relative velocity of each actuator's ends [m/s] (its power is force x velocity).
+    elements : tuple of str
+        The nonlinear elements, with ``kinds`` ("stop", "contact", "damper").
+    element_force : ndarray, shape (*S, T, J)
+        The force of each element on its first end [N]: a stop's force, a
+        contact's total load (compression positive, zero when lifted off),
+        an asymmetric damper's correction to its linear force.
+    events : dict
+        {surface name: (member index array (k, len(S)), time (k,), direction (k,))}
+        every crossing located, direction +1 into the surface's engaged side
+        (a stop touching, a tyre lifting off, a force reaching its limit).
+    engaged_at_start : dict
+        {surface name: bool array of shape S}.
+    limits : dict
+        {actuator: F_max [N]} of the force limits applied (active designs).
+    steps : ndarray, shape S
+        Accepted steps of each member.
+    """
+
+    state: np.ndarray = field(default=None, repr=False)
+    command: np.ndarray = field(default=None, repr=False)
+    force: np.ndarray = field(default=None, repr=False)
+    actuator_velocity: np.ndarray = field(default=None, repr=False)
+    actuators: tuple = ()
+    elements: tuple = ()
+    kinds: tuple = ()
+    element_force: np.ndarray = field(default=None, repr=False)
+    events: dict = field(default_factory=dict, repr=False)
+    engaged_at_start: dict = field(default_factory=dict, repr=False)
+    limits: dict = field(default_factory=dict)
+    steps: np.ndarray = field(default=None, repr=False)
+
+    @property
+    def shape(self) -> tuple:
+        return self.state.shape[:-2]
+
+    def _engaged_time(self, surface: str) -> tuple:
+        """(time on the engaged side [s], number of entries), each of shape S, from the located crossings."""
+        members, times, directions = self.events[surface]
+        start = np.array(self.engaged_at_start[surface], dtype=bool)
+        t0, t1 = float(self.t[0]), float(self.t[-1])
+        total = np.zeros(self.shape)
+        count = np.zeros(self.shape, dtype=int)
+        since = np.where(start, t0, np.nan)
+        order = np.lexsort((times,) + tuple(members[:, k] for k in range(members.shape[1] - 1, -1, -1)))
+        for i in order:
+            idx = tuple(members[i])
+            if directions[i] > 0:
+                count[idx] += 1
+                since[idx] = times[i]
+            elif not np.isnan(since[idx]):
+                total[idx] += times[i] - since[idx]
+                since[idx] = np.nan
+        open_ = ~np.isnan(since)
+        total[open_] += t1 - since[open_]
+        return total, count
+
+    def lift_off(self) -> dict:
+        """{contact: (time off the road [s], number of lift-offs)}, each of shape S, from the located events."""
+        return {name: self._engaged_time(name) for name, kind in zip(self.elements, self.kinds) if kind == "contact"}
+
+    def stop_contacts(self) -> dict:
+        """{stop: (number of contacts, peak stop force [N] at the samples)}, each of shape S."""
+        out = {}
+        for j, (name, kind) in enumerate(zip(self.elements, self.kinds)):
+            if kind == "stop":
+                out[name] = (self._engaged_time(name)[1], np.abs(self.element_force[..., j]).max(axis=-1))
+        return out
+
+    def time_at_limit(self) -> dict:
+        """{actuator: time [s] its force was at its limit (saturated or clipped)}, each of shape S."""
+        return {a: self._engaged_time(f"{a}_limit")[0] for a in self.actuators if f"{a}_limit" in self.events}
+
+    def power(self) -> np.ndarray:
+        """P = u v of every actuator [W], shape (*S, T, m): positive when it puts energy in."""
+        return self.force * self.actuator_velocity
+
+    def measures(self, *, acceleration: str | None = None, weighting: str = "Wk") -> dict:
+        """What a ride engineer reads off, {measure: array of shape S}.
+
+        ``aw_<acc>`` (ISO 2631-1 weighted r.m.s. of the run) and ``vdv_<acc>``
+        (of the weighted acceleration) of the comfort acceleration, the peak
+        of every travel output, per contact ``min_load_<c>``,
+        ``lift_off_time_<c>`` and ``lift_offs_<c>``, per stop
+        ``stop_contacts_<s>`` and ``peak_stop_force_<s>``, per actuator
+        ``time_at_limit_<u>``, ``peak_power_<u>``, ``mean_power_<u>``
+        (the mean of u v) and ``energy_<u>`` (the integral of |u v|, the
+        energy an actuator that cannot recover it spends).
+        """
+        out = {}
+        if acceleration is None:
+            comfort = [n for n in self.outputs if self.roles.get(n) == "comfort"]
+            acceleration = comfort[0] if comfort else None
+        if acceleration is not None:
+            a = self.output(acceleration)
+            out[f"aw_{acceleration}"] = signal_rms(a, self.dt, weighting)
+            out[f"vdv_{acceleration}"] = vdv(a, self.dt, weighting=weighting)
+        for name in self.outputs:
+            if self.roles.get(name) == "travel":
+                out[f"max_{name}"] = self.peak(name)
+        for j, (name, kind) in enumerate(zip(self.elements, self.kinds)):
+            if kind == "contact":
+                off, count = self._engaged_time(name)
+                out[f"min_load_{name}"] = self.element_force[..., j].min(axis=-1)
+                out[f"lift_off_time_{name}"], out[f"lift_offs_{name}"] = off, count
+            elif kind == "stop":
+                out[f"stop_contacts_{name}"] = self._engaged_time(name)[1]
+                out[f"peak_stop_force_{name}"] = np.abs(self.element_force[..., j]).max(axis=-1)
+        P = self.power()
+        for i, a in enumerate(self.actuators):
+            if f"{a}_limit" in self.events:
+                out[f"time_at_limit_{a}"] = self._engaged_time(f"{a}_limit")[0]
+            out[f"peak_power_{a}"] = np.abs(P[..., i]).max(axis=-1)
+            out[f"mean_power_{a}"] = _trapezoid(P[..., i], self.dt) / (self.t[-1] - self.t[0])
+            out[f"energy_{a}"] = _trapezoid(np.abs(P[..., i]), self.dt)
+        return out
+
+
+def _trapezoid(y: np.ndarray, dt: float) -> np.ndarray:
+    return dt * (y.sum(axis=-1) - (y[..., 0] + y[..., -1]) / 2)
+
+
+# --------------------------------------------------------------------------- the loop's inputs
+
+def _input_maps(loop, B2, D, Bf, Df) -> tuple:
+    """(B_u, D_u, B_phi, D_phi): how the applied forces u and the element forces phi enter the loop.
+
+    B_u, B_phi (*S, N, .) act on the loop's states, D_u, D_phi (*S, p, .) on its outputs.  The plant's
+    own rows are B2, Bf (and D, Df); a controller state sees a force through what it reads: an LQG
+    filter the sensors (it knows the u it applies, not phi), a shaped design's weighting filter its
+    acceleration, a preview filter the road only.
+    """
+    control, n, N = loop.control, loop.model.n, loop.A.shape[-1]
+    shape = loop.shape
+    wide = lambda M: np.broadcast_to(M, shape + np.shape(M)[-2:])
+    B2, D, Bf, Df = (wide(M) for M in (B2, D, Bf, Df))
+    zeros = lambda M: np.zeros(shape + (N - n, M.shape[-1]))
+    if N == n:
+        return B2, D, Bf, Df
+    if control == "shaped":
+        from .iso2631 import append_weighting
+
+        row = loop.model.output_index(loop.controller.output)
+        A, _, _, C, _ = loop.plant
+        _, B_u, _, D_u = append_weighting(wide(A), B2, wide(C), row, loop.controller.weighting, D=D)
+        _, B_phi, _, D_phi = append_weighting(wide(A), Bf, wide(C), row, loop.controller.weighting, D=Df)
+        return B_u, D_u, B_phi, D_phi
+    if control == "preview":
+        return (np.concatenate([B2, zeros(B2)], axis=-2), D, np.concatenate([Bf, zeros(Bf)], axis=-2), Df)
+    if control == "lqg":
+        L = loop.controller.L
+        Df_m = _sensor_force_rows(loop, Bf, Df)
+        if N == 2 * n and not loop.delayed:  # z = (x, e), e = x - x_hat: u cancels in e, phi does not
+            return (np.concatenate([B2, np.zeros_like(B2)], axis=-2), D,
+                    np.concatenate([Bf, Bf - L @ Df_m], axis=-2), Df)
+        B2a = np.concatenate([B2, np.zeros(shape + (N - 2 * n, B2.shape[-1]))], axis=-2)
+        return (np.concatenate([B2, B2a], axis=-2), D, np.concatenate([Bf, L @ Df_m], axis=-2), Df)
+    raise ValueError(f"simulate_nonlinear: a {control!r} loop has controller states the nonlinear simulation "
+                     "cannot drive")
+
+
+def _sensor_force_rows(loop, Bf, Df) -> np.ndarray:
+    """D_phi of the LQG sensors: how the element forces reach each measured signal (y_m = C_m x + D_m u + .)."""
+    from ..designs.lqg import sensor_matrices
+
+    sensors = loop.controller.sensor_spec
+    return sensor_matrices(loop.model, sensors, forces=(Bf, Df), **loop.params)[2]
+
+
+# --------------------------------------------------------------------------- the members' data
+
+@dataclass(frozen=True)
+class _Members:
+    """Everything a right-hand side needs, one row per member (design x road), flattened.
+
+    The linear maps are stacked so that an evaluation is three batched products:
+    [e; v; v_u] = L [x; d] and z' = R [z; d; u - u_c; phi], u_c = -G z.
+    """
+
+    L: np.ndarray      # (M, 2J + m, n + r): [Ce 0; Cv Dv; Ca Da]
+    R: np.ndarray      # (M, N, N + r + m + J): [A, B1, B_u, B_phi]
+    G: np.ndarray      # (M, m, N)
+    e_static: np.ndarray  # (M, J)
+    design: np.ndarray    # (M,) the design (flat index into S) of each member
+    F_max: np.ndarray  # (M, m), inf where unlimited
+    tau: np.ndarray    # (M, m), 1 where no lag (unused)
+    rate: np.ndarray   # (M, m), inf where no rate limit
+    semi: np.ndarray   # (m,) bool: the actuator is a semi-active damper's
+    c_nom: np.ndarray  # (M, m)
+    c_min: np.ndarray  # (M, m)
+    c_max: np.ndarray  # (M, m)
+    road: np.ndarray   # (R * T * q,) road velocity samples, flat
+    T: int
+    q: int
+    track: np.ndarray  # (r,) the track of each column
+    delay: np.ndarray  # (M, r)
+    which_road: np.ndarray  # (M,) the road of each member
+    dt: float
+    n: int
+    N: int
+    J: int
+    lag: bool
+
+
+_PART = ("L", "R", "G", "e_static", "design", "F_max", "tau", "rate", "c_nom", "c_min", "c_max", "delay",
+         "which_road")
+
+
+def _road_at(mb: _Members, t: np.ndarray, delay: np.ndarray, which: np.ndarray) -> np.ndarray:
+    """d (M_a, r): each column's track at t - tau, linear between samples, zero before the start."""
+    s = t[:, None] - delay                      # (M_a, r)
+    f = s / mb.dt
+    k = np.clip(np.floor(f).astype(np.intp), 0, mb.T - 2)
+    w = np.clip(f - k, 0.0, 1.0)
+    at = (which[:, None] * mb.T + k) * mb.q + mb.track  # flat index of sample k of the column's track
+    lo, hi = mb.road[at], mb.road[at + mb.q]
+    return np.where(s < 0, 0.0, lo + w * (hi - lo))
+
+
+def _mv(M: np.ndarray, x: np.ndarray) -> np.ndarray:
+    return np.matmul(M, x[..., None])[..., 0]
+
+
+class _System:
+    """The right-hand side and the switching functions of the members (see the module docstring)."""
+
+    def __init__(self, laws: tuple, members: _Members, surfaces: tuple) -> None:
+        self.forces, self.switches = laws
+        self.members, self.surfaces = members, surfaces
+        self.M = members.L.shape[0]
+
+    def _part(self, mem: np.ndarray) -> dict:
+        if mem.size == self.M and mem[0] == 0 and mem[-1] == self.M - 1:
+            return {k: getattr(self.members, k) for k in _PART}
+        return {k: getattr(self.members, k)[mem] for k in _PART}
+
+    def _evaluate(self, t, X, mem) -> tuple:
+        mb = self.members
+        part = self._part(mem)
+        N, J, n = mb.N, mb.J, mb.n
+        z, F = X[:, :N], X[:, N:]
+        d = _road_at(mb, t, part["delay"], part["which_road"])
+        xd = np.concatenate([z[:, :n], d], axis=-1)
+        ev = _mv(part["L"], xd)
+        e, v, v_a = ev[:, :J], ev[:, J:2 * J], ev[:, 2 * J:]
+        phi = self.forces(e, v, part["e_static"], part["design"])[0] if J else e
+        u_c = -_mv(part["G"], z)
+        u = saturate(u_c, part["F_max"]) if not mb.lag else F
+        if mb.semi.any():
+            u = np.where(mb.semi, semi_active_force(u_c, v_a, part["c_nom"], part["c_min"], part["c_max"]), u)
+        return part, z, F, d, e, v, phi, u_c, u, v_a
+
+    def rhs(self, t, X, mem) -> np.ndarray:
+        part, z, F, d, _, _, phi, u_c, u, _ = self._evaluate(t, X, mem)
+        dz = _mv(part["R"], np.concatenate([z, d, u - u_c, phi], axis=-1))
+        if not self.members.lag:
+            return dz
+        dF = np.where(self.members.semi, 0.0,
+                      actuator_rate(F, saturate(u_c, part["F_max"]), part["tau"], part["rate"]))
+        return np.concatenate([dz, dF], axis=-1)
+
+    def events(self, t, X, mem) -> np.ndarray:
+        part, z, F, d, e, v, phi, u_c, u, v_a = self._evaluate(t, X, mem)
+        columns = []
+        if e.shape[-1]:
+            columns.append(self.switches(e, v, part["e_static"], part["design"]))
+        for kind, i in self.surfaces:
+            if kind == "limit":
+                columns.append((np.abs(u_c[:, i]) - part["F_max"][:, i])[:, None])
+            elif kind == "rate":
+                target = np.clip(u_c[:, i], -part["F_max"][:, i], part["F_max"][:, i])
+                columns.append((np.abs(target - F[:, i]) / part["tau"][:, i] - part["rate"][:, i])[:, None])
+            elif kind == "direction":
+                columns.append(v_a[:, i:i + 1])
+            else:  # "clip": positive where the command lies outside what the damper can give
+                lo, hi = _semi_bounds({k: part[k][:, i] for k in ("c_nom", "c_min", "c_max")}, v_a[:, i])
+                columns.append(np.maximum(u_c[:, i] - hi, lo - u_c[:, i])[:, None])
+        return np.concatenate(columns, axis=-1) if columns else np.zeros((X.shape[0], 0))
+
+
+def _semi_bounds(part: dict, v: np.ndarray) -> tuple:
+    """The actuator forces a semi-active damper can add to -c_nom v: (c_nom - c) v for c in [c_min, c_max]."""
+    a, b = (part["c_nom"] - part["c_max"]) * v, (part["c_nom"] - part["c_min"]) * v
+    return np.minimum(a, b), np.maximum(a, b)
+
+
+# --------------------------------------------------------------------------- the simulation
+
+def _nonlinear_values(model, values, shape: tuple) -> dict:
+    """The nonlinear parameters: the layout's documented defaults, replaced by ``values``, broadcast to S."""
+    info = model.nonlinear
+    if values is None:
+        values = {}
+    if not isinstance(values, Mapping):
+        raise TypeError(f"values must be a mapping {{nonlinear parameter: value}}; got {type(values).__name__}")
+    unknown = sorted(set(values) - set(info.parameters))
+    if unknown:
+        known = ", ".join(info.parameters) or "none"
+        raise KeyError(f"values: {model.name} has no nonlinear parameter {', '.join(map(repr, unknown))}; "
+                       f"its nonlinear parameters are {known}")
+    out = {}
+    for name in info.parameters:
+        value = _array(f"values[{name!r}]", values.get(name, info.defaults[name]), 0)
+        if not np.isfinite(value).all():
+            raise ValueError(f"values[{name!r}] must be finite; got {value!r}")
+        try:
+            out[name] = np.broadcast_to(value, shape)
+        except ValueError:
+            raise ValueError(f"values[{name!r}] of shape {value.shape} does not broadcast against the designs' "
+                             f"batch {shape}") from None
+    return out
+
+
+def _selected(info, elements) -> list:
+    """Indices of the nonlinear elements simulated: all (True), none (False) or those named."""
+    if elements is True:
+        return list(range(len(info.names)))
+    if elements is False:
+        return []
+    names = (elements,) if isinstance(elements, str) else tuple(elements)
+    for name in names:
+        if name not in info.names:
+            raise ValueError(f"elements: no nonlinear element {name!r}; the model's are {', '.join(info.names)}")
+    return [j for j, name in enumerate(info.names) if name in names]
+
+
+def simulate_nonlinear(closed_loop, road, *, elements=True, limits: bool = True, values: Mapping | None = None,
+                       outputs=None, tracks=None, g: float = G, rtol: float = 1e-8, atol: float = 1e-12,
+                       x0=None) -> NonlinearRun:
+    """Simulate designs with the model's nonlinear elements and actuator limits (see the module docstring).
+
+    Parameters
+    ----------
+    closed_loop : ClosedLoop
+        Batch shape S of designs that succeeded (any control).
+    road : RoadInput or sequence of RoadInput
+        One road, or R roads on the same time grid (realisations, events):
+        the run's shape is then (*S, R).
+    elements : bool or sequence of str
+        The nonlinear elements simulated (all by default; False: none, the
+        linear plant).
+    limits : bool
+        Apply the actuators' force limits, lags and rate limits (a
+        semi-active damper's quadrants always apply).
+    values : mapping, optional
+        Nonlinear parameters (gaps, stop stiffnesses, force limits, ...) that
+        replace the layout's defaults (``model.nonlinear.defaults``); arrays
+        broadcast against S.
+    outputs, tracks, x0 :
+        As :func:`~avabsorber.vehicle.transient.simulate_profile`.
+    g : float
+        Gravity [m/s^2] for the static loads.
+    rtol, atol : float
+        The integrator's tolerances (relative, and absolute in the states' units).
+
+    Returns
+    -------
+    NonlinearRun
+    """
+    loop = _closed_loop(closed_loop)
+    model = loop.model
+    roads = [road] if isinstance(road, RoadInput) else list(road) if isinstance(road, (list, tuple)) else None
+    if not roads or not all(isinstance(r, RoadInput) for r in roads):
+        raise TypeError(f"road must be a RoadInput (from avabsorber.vehicle.profiles) or a sequence of them; "
+                        f"got {type(road).__name__}")
+    t = roads[0].t
+    if any(r.t.shape != t.shape or r.dt != roads[0].dt for r in roads[1:]):
+        raise ValueError("road: the roads of one run must share their time grid (the same dt and duration)")
+    if loop.params is None:
+        raise ValueError("closed_loop: the loop does not record the parameters it was designed at; make it with "
+                         "design()")
+    g = _real_option("g", g)
+    rtol, atol = _real_option("rtol", rtol), _real_option("atol", atol)
+    names = _output_names(loop, outputs)
+    chosen = _tracks(roads[0], _loop_track_names(loop), tracks)
+    info = model.nonlinear
+    S, R, n, N, m = loop.shape, len(roads), model.n, loop.A.shape[-1], model.m
+    nl = _nonlinear_values(model, values, S)
+    keep = _selected(info, elements)
+    Bf, Df, Ce, Cv, Dv = model.nonlinear_matrices(**loop.params)
+    Ca, Da = model.actuator_rates(**loop.params)
+    e_static = np.einsum("...ji,...i->...j", Ce, static_equilibrium(loop, g).state)
+    Bf, Df, e_static = Bf[..., keep], Df[..., keep], e_static[..., keep]
+    Ce, Cv, Dv = Ce[..., keep, :], Cv[..., keep, :], Dv[..., keep, :]
+    A, B1, B2, C, D = loop.plant
+    B_u, D_u, B_phi, D_phi = _input_maps(loop, B2, D, Bf, Df)
+
+    control = loop.control
+    semi = np.zeros(m, dtype=bool)
+    F_max, tau, rate = np.full(S + (m,), np.inf), np.zeros(S + (m,)), np.full(S + (m,), np.inf)
+    c_nom, c_min, c_max = np.zeros(S + (m,)), np.zeros(S + (m,)), np.zeros(S + (m,))
+    if control in SEMI_ACTIVE_CONTROLS:
+        ranges = {a: (lo, hi) for a, _, lo, hi in info.semi_active}
+        for unit in loop.controller.semi_active:
+            if unit.actuator not in ranges:
+                raise ValueError(f"{model.name}: the layout gives actuator {unit.actuator!r} no semi-active damping "
+                                 "range (a SemiActive part with c_min and c_max), so its damper's force cannot be "
+                                 "clipped; add one to the layout and regenerate")
+            i = model.controls.index(unit.actuator)
+            semi[i] = True
+            c_nom[..., i] = np.broadcast_to(np.asarray(loop.params[unit.damper], dtype=float), S)
+            lo, hi = ranges[unit.actuator]
+            c_min[..., i], c_max[..., i] = nl[lo], nl[hi]
+    elif control != "passive" and limits:
+        for actuator, force, time_constant, rate_limit in info.actuator_limits:
+            i = model.controls.index(actuator)
+            if force:
+                F_max[..., i] = nl[force]
+            if time_constant:
+                tau[..., i] = nl[time_constant]
+            if rate_limit:
+                rate[..., i] = nl[rate_limit]
+    lag = bool((tau > 0).any())
+    if lag and not ((tau > 0) | semi).all():
+        raise ValueError("values: a lag must be given to every active actuator or none (a time constant of 0 "
+                         "is no lag)")
+
+    # flatten members: design-major, road-minor
+    D_count = int(np.prod(S, dtype=int))
+    M = D_count * R
+    flat = lambda X: np.repeat(np.broadcast_to(X, S + np.shape(X)[len(S):]).reshape((-1,) + np.shape(X)[len(S):]),
+                               R, axis=0)
+    wide = lambda X: np.broadcast_to(X, S + np.shape(X)[-2:])
+    J, r = Ce.shape[-2], loop.B1.shape[-1]
+    L = np.zeros(S + (2 * J + m, n + r))
+    L[..., :J, :n], L[..., J:2 * J, :n], L[..., J:2 * J, n:] = wide(Ce), wide(Cv), wide(Dv)
+    L[..., 2 * J:, :n], L[..., 2 * J:, n:] = wide(Ca), wide(Da)
+    Rmat = np.concatenate([wide(loop.A), wide(loop.B1), wide(B_u), wide(B_phi)], axis=-1)
+    road_samples = np.stack([np.stack([rd.track(c)[1] for c in chosen], axis=-1) for rd in roads])  # (R, T, q)
+    members = _Members(
+        L=flat(L), R=flat(Rmat), G=flat(loop.G), e_static=flat(np.broadcast_to(e_static, S + (J,))),
+        design=np.repeat(np.arange(D_count), R), F_max=flat(F_max), tau=flat(np.where(tau > 0, tau, 1.0)),
+        rate=flat(rate), semi=semi, c_nom=flat(c_nom), c_min=flat(c_min), c_max=flat(c_max),
+        road=road_samples.reshape(-1), T=road_samples.shape[1], q=road_samples.shape[2],
+        track=np.asarray(loop.tracks.track), delay=flat(np.broadcast_to(loop.tracks.delay, S + (r,))),
+        which_road=np.tile(np.arange(R), D_count), dt=roads[0].dt, n=n, N=N, J=J, lag=lag)
+    surfaces, labels = [], [info.names[j] for j in keep]
+    for i, a in enumerate(model.controls):
+        if semi[i]:
+            surfaces += [("direction", i), ("clip", i)]
+            labels += [f"{a}_direction", f"{a}_limit"]
+        elif control != "passive" and np.isfinite(F_max[..., i]).any():
+            surfaces.append(("limit", i))
+            labels.append(f"{a}_limit")
+            if lag and np.isfinite(rate[..., i]).any():
+                surfaces.append(("rate", i))
+                labels.append(f"{a}_rate_limit")
+    values = {k: np.broadcast_to(np.asarray(v, dtype=float), S) for k, v in loop.params.items()} | dict(nl)
+    forces, switches = model.element_laws(**values)
+    pick = lambda f: (lambda e_, v_, s_, mem_: f(_widen_elements(e_, keep, info.J),
+                                                  _widen_elements(v_, keep, info.J),
+                                                  _widen_elements(s_, keep, info.J), mem_)[..., keep]
+                      if len(keep) < info.J else f(e_, v_, s_, mem_))
+    laws = (lambda e_, v_, s_, mem_: tuple(x[..., keep] for x in forces(*(_widen_elements(a_, keep, info.J)
+                                                                           for a_ in (e_, v_, s_)), mem_)),
+            pick(switches))
+    system = _System(laws, members, tuple(surfaces))
+    N_aug = N + (m if lag else 0)
+    X0 = np.zeros((M, N_aug))
+    if x0 is not None:
+        X0[:, :N] = flat(_array("x0", x0, 1))
+    result = integrate(system.rhs, t, X0, events=system.events if labels else None, rtol=rtol, atol=atol)
+    X = result.x  # (M, T, N_aug)
+    # the outputs, forces and element loads at the samples, from the states (exact: algebraic in them)
+    Tn = t.shape[0]
+    mem = np.repeat(np.arange(M), Tn)
+    tt = np.tile(t, M)
+    part, z, F, d, e, v, phi, u_c, u, v_a = system._evaluate(tt, X.reshape(M * Tn, N_aug), mem)
+    rows = [loop.output_index(nm) for nm in names]
+    y = (np.einsum("mij,mj->mi", np.repeat(flat(loop.C[..., rows, :]), Tn, axis=0), z)
+         + np.einsum("mij,mj->mi", np.repeat(flat(np.broadcast_to(D_u, S + D_u.shape[-2:])[..., rows, :]), Tn,
+                                             axis=0), u - u_c)
+         + np.einsum("mij,mj->mi", np.repeat(flat(np.broadcast_to(D_phi, S + D_phi.shape[-2:])[..., rows, :]), Tn,
+                                             axis=0), phi))
+    shape = S + ((R,) if not isinstance(road, RoadInput) else ())
+    back = lambda Y: Y.reshape(shape + Y.shape[1:])
+    kinds = tuple(info.kinds[j] for j in keep)
+    loads = _element_loads(info, keep, e, phi, part, laws[0])
+    events, start = _event_log(result, labels, shape, system, t, X0)
+    roles = getattr(model, "output_roles", {})
+    return NonlinearRun(
+        t, {nm: back(y[:, i].reshape(M, Tn)) for i, nm in enumerate(names)}, roads[0], "foh", chosen,
+        {nm: roles.get(nm, "none") for nm in names},
+        state=back(X[..., :N]), command=back(u_c.reshape(M, Tn, m)), force=back(u.reshape(M, Tn, m)),
+        actuator_velocity=back(v_a.reshape(M, Tn, m)), actuators=tuple(model.controls),
+        elements=tuple(info.names[j] for j in keep), kinds=kinds, element_force=back(loads.reshape(M, Tn, -1)),
+        events=events, engaged_at_start=start,
+        limits={a: F_max[..., i] for i, a in enumerate(model.controls) if np.isfinite(F_max[..., i]).any()},
+        steps=result.steps.reshape(shape))
+
+
+def _widen_elements(a: np.ndarray, keep: list, J: int) -> np.ndarray:
+    """Rows over the elements kept, widened to all J of the model (zeros for those left out)."""
+    out = np.zeros(a.shape[:-1] + (J,))
+    out[..., keep] = a
+    return out
+
+
+def _element_loads(info, keep, e, phi, part, forces) -> np.ndarray:
+    """The force each element reports: a contact's total load (>= 0), a stop's force, a damper's correction.
+
+    A contact's load is k max(-(e_s + e), 0) = phi - k (e_s + e), k its spring's stiffness: the slope of
+    its law off the road (the generated dphi/de where it is lifted off).
+    """
+    loads = np.array(phi)
+    contacts = [k for k, j in enumerate(keep) if info.kinds[j] == "contact"]
+    if contacts:
+        off = np.where(np.isin(np.arange(e.shape[-1]), contacts), 1.0 - part["e_static"], 0.0)
+        stiffness = forces(off, np.zeros_like(off), part["e_static"], part["design"])[1]
+        for k in contacts:
+            loads[:, k] = phi[:, k] - stiffness[:, k] * (part["e_static"][:, k] + e[:, k])
+    return loads
+
+
+def _event_log(result, labels: list, shape: tuple, system: _System, t, X0) -> tuple:
+    """({surface: (member indices, times, directions)}, {surface: engaged at the start}) in the run's shape."""
+    events, start = {}, {}
+    if not labels:
+        return events, start
+    g0 = system.events(np.full(X0.shape[0], t[0]), X0, np.arange(X0.shape[0]))
+    for k, label in enumerate(labels):
+        pick = result.event_index == k
+        flat = result.event_member[pick]
+        members = (np.array(np.unravel_index(flat, shape)).T.reshape(-1, len(shape)) if shape
+                   else np.zeros((flat.size, 0), dtype=int))
+        events[label] = (members, result.event_time[pick], result.event_direction[pick])
+        start[label] = (g0[:, k] > 0).reshape(shape)
+    return events, start
