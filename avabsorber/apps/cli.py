@@ -31,7 +31,7 @@ EXIT_USAGE = 2
 EXIT_INTERRUPTED = 130  # 128 + SIGINT, as shells report it
 
 # Commands whose results are staged and moved into --out only when complete (see .results).
-_STAGED = ("reproduce", "compare", "plot")
+_STAGED = ("reproduce", "compare", "plot", "simulate")
 _EPILOG = "exit status: 0 success, 1 failure, 2 usage error, 130 interrupted (Ctrl-C)"
 
 
@@ -53,6 +53,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_compare(sub)
     _add_plot(sub)
     _add_optimise(sub)
+    _add_simulate(sub)
     seen = set()
     for ep in sorted(entry_points(group="avabsorber.commands"), key=lambda e: e.name):
         if ep.name not in seen:  # one install may be visible twice (e.g. editable + wheel)
@@ -526,6 +527,95 @@ def _print_optimum(result) -> None:
     converged = int(result.converged.sum())
     print(f"best of {len(result.fun)} start(s) (start {b}); {converged} converged; "
           f"{result.evaluations} batched evaluations; {result.messages[b]}")
+
+
+def _add_simulate(sub) -> None:
+    from ..vehicle.loop.closed_loop import CONTROLS
+    from .simulate import PROFILES
+
+    p = _add_results_command(
+        sub, "simulate",
+        help="simulate a design over a bump, a pothole or an ISO 8608 road with the layout's limits",
+        description="Design MODEL (passive, LQR, a semi-active law, ...) on its linear model and simulate it "
+                    "with its nonlinear elements (bump and rebound stops, tyres that lift off, asymmetric "
+                    "dampers) and its actuators' limits (force, lag, a semi-active damper's range).  Writes "
+                    "simulate_<model>_<control>_<profile>.png (the time histories, events shaded), .csv (the "
+                    "samples) and _events.csv (every located stop contact, lift-off and limit) into --out, and "
+                    "prints what a ride engineer reads off.  Values: a shipped model of the equal-terms "
+                    "comparison takes its design there, any other needs --values; --set NAME=VALUE changes a "
+                    "parameter, a weight, a nonlinear parameter (gap_bump, u_max, ...) or a semi-active "
+                    "law's gain (c_sky, c_ground, alpha).\n\n" + _values_help().replace(
+                        "models: a shipped", "MODEL: a shipped"),
+        func=_run_simulate,
+    )
+    p.add_argument("model", metavar="MODEL", help="shipped model name or generated .py file")
+    p.add_argument("--profile", choices=PROFILES, default="bump", help="the road (default bump)")
+    p.add_argument("--control", choices=CONTROLS, default="passive", help="the design (default passive)")
+    p.add_argument("--speed", type=_speed, default=10.0, metavar="V", help="vehicle speed in m/s (default 10)")
+    p.add_argument("--height", type=_positive_number("height in m"), default=0.05, metavar="H",
+                   help="bump height or pothole depth in m (default 0.05)")
+    p.add_argument("--length", type=_positive_number("length in m"), default=0.5, metavar="L",
+                   help="bump or pothole length in m (default 0.5)")
+    p.add_argument("--road", default="C", type=str.upper, choices=tuple("ABCDEFGH"), metavar="CLASS",
+                   help="ISO 8608 class of --profile iso (default C)")
+    p.add_argument("--duration", type=_positive_number("duration in s"), default=2.0, metavar="T",
+                   help="simulated time in s (default 2)")
+    p.add_argument("--dt", type=_positive_number("sample step in s"), default=1e-3, metavar="DT",
+                   help="sample step in s (default 0.001)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the ISO 8608 road (default 0)")
+    p.add_argument("--values", type=Path, metavar="FILE.json", help="parameter values and weights (see above)")
+    p.add_argument("--set", dest="assignments", type=_assignment, action="append", default=[],
+                   metavar="NAME=VALUE", help="a parameter, weight, nonlinear parameter or law gain (repeatable)")
+    p.add_argument("--no-limits", action="store_true", help="an ideal actuator (no force limit or lag)")
+
+
+_LAW_GAINS = ("c_sky", "c_ground", "alpha", "c_passive")
+
+
+def _run_simulate(args: argparse.Namespace) -> int:
+    from .compare import compared_models, design_values
+    from .figures import write_simulation_figure
+    from .results import results_folder
+    from .simulate import profile_road, simulate_case, simulation_file_names, write_time_histories
+    from .values import ValuesError, resolve_models
+
+    start = time.perf_counter()
+    spec, = resolve_models([args.model], args.values, every_entry_used=False)
+    model = spec.model
+    sets = dict(args.assignments)
+    if len(sets) != len(args.assignments):
+        raise ValuesError("--set names a value twice")
+    known = set(model.parameters) | set(model.weights) | set(model.nonlinear.parameters) | set(_LAW_GAINS)
+    unknown = sorted(set(sets) - known)
+    if unknown:
+        raise ValuesError(f"--set: {', '.join(map(repr, unknown))} not a parameter, weight, nonlinear parameter "
+                          f"or law gain of {model.name}")
+    active = args.control != "passive"
+    if spec.values is not None:
+        base = dict(spec.values)
+    elif args.model in compared_models():
+        base = design_values(args.model, active)
+    else:
+        raise ValuesError(f"{model.name} is not a model of the comparison: give its values with --values")
+    values = {k: v for k, v in (base | sets).items() if k in set(model.parameters) | set(model.weights)}
+    nonlinear = {k: v for k, v in sets.items() if k in model.nonlinear.parameters}
+    options = {k: v for k, v in sets.items() if k in _LAW_GAINS}
+    if args.control == "passive":
+        values = {k: v for k, v in values.items() if k in model.parameters}
+    road = profile_road(args.profile, args.speed, args.dt, args.duration, height=args.height,
+                        length=args.length, road_class=args.road, seed=args.seed)
+    case = simulate_case(model, args.control, road, values, design_options=options, nonlinear_values=nonlinear,
+                         limits=not args.no_limits)
+    names = simulation_file_names(model.name, args.control, args.profile)
+    with results_folder(args.out, list(names), force=args.force) as staging:
+        write_time_histories(case.run, staging / names[1], staging / names[2])
+        title = (f"{model.name}, {args.control}, {road.description}"
+                 + ("" if not args.no_limits else " (ideal actuator)"))
+        write_simulation_figure(case.run, staging, names[0], title)
+    for key, value in case.run.measures().items():
+        print(f"{key:36s} {float(value):.5g}")
+    print(f"\nwrote {', '.join(names)} to {args.out} in {time.perf_counter() - start:.1f} s")
+    return EXIT_OK
 
 
 def _os_message(exc: OSError) -> str:
