@@ -37,7 +37,8 @@ def test_generated_files_import_only_the_helpers_and_record_their_version(name):
     defined = {node.name for node in tree.body if isinstance(node, ast.FunctionDef)}
     # Only the public model functions are defined in the file: no helper is inlined again.
     assert defined == {"state_space", "outputs", "cost", "coordinates", "state_space_derivatives",
-                       "outputs_derivatives", "cost_derivatives"}
+                       "outputs_derivatives", "cost_derivatives", "nonlinear_matrices", "element_forces",
+                       "element_events", "rhs", "rhs_jacobian"}
     assert importlib.import_module(f"avabsorber.generated.{name}").SUPPORT_API == generated_support.SUPPORT_API
     contract.check_support(text, name)
 
