@@ -116,10 +116,13 @@ def derive_nonlinear(layout: Layout, model: SymbolicModel) -> NonlinearModel:
         name=layout.name, bodies=layout.bodies, roads=layout.roads,
         elements=layout.elements + tuple(forces), outputs=layout.outputs + tuple(deflections) + tuple(rates),
         road_cutoff=layout.road_cutoff, nodes=layout.nodes)  # no cost: its Q, N, R are not needed
-    try:
-        augmented = derive_model(augmented_layout, road_velocity_outputs=frozenset(o.name for o in rates))
-    except LayoutError as exc:
-        raise LayoutError(_renamed(str(exc), rename)) from None
+    if not elements:  # nothing to add: the linear model is its own augmented model (and costs no derivation)
+        augmented = model
+    else:
+        try:
+            augmented = derive_model(augmented_layout, road_velocity_outputs=frozenset(o.name for o in rates))
+        except LayoutError as exc:
+            raise LayoutError(_renamed(str(exc), rename)) from None
     n, m, p, J = len(model.states), len(model.controls), len(model.outputs), len(elements)
     if augmented.A != model.A or augmented.B1 != model.B1:  # a guard: extra controls change no dynamics
         raise LayoutError(f"layout {layout.name!r}: its nonlinear elements changed the linear model")
@@ -149,7 +152,7 @@ def derive_nonlinear(layout: Layout, model: SymbolicModel) -> NonlinearModel:
         semi_active_damping=tuple(layout.element(x.damper).damping
                                   for x in layout.limits if isinstance(x, SemiActive)),
         augmented=augmented,
-        Bf=augmented.B2[:, m:], Df=augmented.D[:p, m:], Ce=Ce, Cv=Cv, Dv=augmented.D1[p + J:, :],
+        Bf=augmented.B2[:, m:], Df=augmented.D[:p, m:], Ce=Ce, Cv=Cv, Dv=augmented.D1[p + J:p + 2 * J, :],
         e=e, v=v, e_static=es, laws=laws,
     )
 
