@@ -123,11 +123,14 @@ def derive_nonlinear(layout: Layout, model: SymbolicModel) -> NonlinearModel:
         elements=layout.elements + tuple(forces),
         outputs=layout.outputs + tuple(deflections) + tuple(rates) + tuple(actuator_rates),
         road_cutoff=layout.road_cutoff, nodes=layout.nodes)  # no cost: its Q, N, R are not needed
-    try:
-        augmented = derive_model(augmented_layout,
-                                 road_velocity_outputs=frozenset(o.name for o in rates + actuator_rates))
-    except LayoutError as exc:
-        raise LayoutError(_renamed(str(exc), rename)) from None
+    if not elements and not actuators:  # nothing to add: the linear model is its own augmented model
+        augmented = model
+    else:
+        try:
+            augmented = derive_model(augmented_layout,
+                                     road_velocity_outputs=frozenset(o.name for o in rates + actuator_rates))
+        except LayoutError as exc:
+            raise LayoutError(_renamed(str(exc), rename)) from None
     n, m, p, J = len(model.states), len(model.controls), len(model.outputs), len(elements)
     if augmented.A != model.A or augmented.B1 != model.B1:  # a guard: extra controls change no dynamics
         raise LayoutError(f"layout {layout.name!r}: its nonlinear elements changed the linear model")
