@@ -611,7 +611,7 @@ def _run_simulate(args: argparse.Namespace) -> int:
         write_time_histories(case.run, staging / names[1], staging / names[2])
         title = (f"{model.name}, {args.control}, {road.description}"
                  + ("" if not args.no_limits else " (ideal actuator)"))
-        write_simulation_figure(case.run, staging, names[0], title)
+        write_simulation_figure(case.run, staging, names[0], title, dict(zip(model.outputs, model.output_units)))
     for key, value in case.run.measures().items():
         print(f"{key:36s} {float(value):.5g}")
     print(f"\nwrote {', '.join(names)} to {args.out} in {time.perf_counter() - start:.1f} s")

@@ -349,22 +349,22 @@ def _write_model_figure(r, path: Path, where: str) -> Path:
 # Event marks of a nonlinear run: what the surface is (by the element's kind or the actuator's limit).
 _EVENT_STYLE = {"stop": dict(color="tab:red", label="stop contact"),
                 "contact": dict(color="tab:blue", label="lift-off"),
-                "limit": dict(color="tab:orange", label="force at its limit")}
+                "limit": dict(color="tab:orange", label="force at its limit (semi-active: clipped)")}
 
 
-def write_simulation_figure(run, out: Path, name: str, title: str = "") -> Path:
+def write_simulation_figure(run, out: Path, name: str, title: str = "", units: dict | None = None) -> Path:
     """``avabsorber simulate``: the time histories of one nonlinear run with its events marked.
 
     Panels: the comfort acceleration, the travel outputs (with their stops'
     gaps where the run has them), every contact's load (zero: lift-off),
     every actuator's force and command; shaded spans where a stop touches,
     a tyre is off the road or a force is at its limit (from the located
-    events).
+    events).  ``units`` {output: unit} labels the axes.
     """
     import matplotlib
 
     with matplotlib.rc_context(RC):
-        return _write_simulation_figure(run, Path(out) / name, title)
+        return _write_simulation_figure(run, Path(out) / name, title, units or {})
 
 
 def _spans(run, surface: str) -> list:
@@ -383,7 +383,7 @@ def _spans(run, surface: str) -> list:
     return spans
 
 
-def _write_simulation_figure(run, path: Path, title: str) -> Path:
+def _write_simulation_figure(run, path: Path, title: str, units: dict) -> Path:
     comfort = [n for n in run.outputs if run.roles.get(n) == "comfort"][:1]
     travel = [n for n in run.outputs if run.roles.get(n) == "travel"]
     contacts = [j for j, k in enumerate(run.kinds) if k == "contact"]
@@ -396,7 +396,9 @@ def _write_simulation_figure(run, path: Path, title: str) -> Path:
         if kind in ("acc", "travel"):
             for n in what:
                 ax.plot(t, run.outputs[n], color="black", linewidth=1.1, label=n.replace("_", " "))
-            ax.set_ylabel(what[0].replace("_", " ") if what else "", fontsize=8)
+            label = what[0].replace("_", " ") if what else ""
+            unit = units.get(what[0]) if what else None
+            ax.set_ylabel(f"{label}\n[{_unit(unit)}]" if unit else label, fontsize=8)
         elif kind == "load":
             for j in what:
                 ax.plot(t, run.element_force[:, j] / 1e3, linewidth=1.1, label=f"{run.elements[j]} load")

@@ -78,6 +78,7 @@ from ...numerics._checks import _array, _at, _real_option
 __all__ = [
     "G", "StaticEquilibrium", "static_equilibrium", "static_deflections", "tyre_outputs", "TyreLoad", "tyre_load",
     "lift_off_probability", "exceedance_probability", "travel_exceedance", "TravelLimitWarning", "check_travel",
+    "stop_gaps",
 ]
 
 G = 9.81  # m/s^2, standard gravity as used throughout
@@ -414,6 +415,10 @@ def travel_exceedance(closed_loop, W, limits: dict) -> dict:
     """
     cl = _closed(closed_loop)
     _required_W(W)
+    if limits is None:
+        limits = stop_gaps(cl.model)
+        if not limits:
+            raise ValueError(f"{cl.model.name}: its layout has no stops across a travel output; give limits=")
     _travel_limits(cl, limits)
     rms = _stationary_rms(cl, W)
     # NaN where a member of an errors="nan" loop failed (its rms is NaN, warned once)
@@ -437,7 +442,33 @@ class TravelLimitWarning(UserWarning):
     """A design's k-sigma travel exceeds the travel its stops allow (:func:`check_travel`)."""
 
 
-def check_travel(closed_loop, W, limits: dict, sigma: float = 3.0) -> dict:
+def stop_gaps(model, **params) -> dict:
+    """{travel output: the gap to its nearer stop [m]} of a model whose layout has stops across its travels.
+
+    A travel output za - zb (``OUTPUT_DEFINITIONS``) is limited by the stops between a and b (either
+    order), at the smaller of their gaps (bump or rebound, from the static position; the layout's
+    defaults, or ``params``).  A stop's switching function is its penetration, -gap at rest, so the gap
+    is read from the generated law itself.
+    """
+    from ..models.model import load_model
+
+    model = load_model(model)
+    info = model.nonlinear
+    if not info.J:
+        return {}
+    rest = np.zeros(info.J)
+    values = {p: 1.0 for p in model.parameters} | dict(info.defaults) | params  # a stop's gap needs no mass
+    at_rest = model.element_events(rest, rest, rest, **values)
+    definitions = dict(zip(model.outputs, model.module.OUTPUT_DEFINITIONS))
+    gaps = {}
+    for name in model.outputs_with_role("travel"):
+        for j, (kind, (a, b)) in enumerate(zip(info.kinds, info.ends)):
+            if kind == "stop" and definitions[name] in (f"z{a} - z{b}", f"z{b} - z{a}"):
+                gaps[name] = min(gaps.get(name, np.inf), float(-at_rest[j]))
+    return gaps
+
+
+def check_travel(closed_loop, W, limits: dict | None = None, sigma: float = 3.0) -> dict:
     """Warn where a design's ``sigma`` r.m.s. travel exceeds the travel allowed; {output: sigma rms, shape S}.
 
     A Gaussian travel of r.m.s. s passes sigma s a fraction erfc(sigma / sqrt2)
@@ -449,9 +480,9 @@ def check_travel(closed_loop, W, limits: dict, sigma: float = 3.0) -> dict:
     closed_loop : ClosedLoop
     W : float, array_like or IntensityMatrix
         Road-velocity intensity [m^2/s] (required).
-    limits : dict
-        {travel output: the travel allowed each way [m]} (positive), e.g. a
-        layout's stop gaps.
+    limits : dict, optional
+        {travel output: the travel allowed each way [m]} (positive); by default
+        the layout's stop gaps (:func:`stop_gaps`).
     sigma : float
         The peak in r.m.s. (3 by default).
 
@@ -470,6 +501,10 @@ def check_travel(closed_loop, W, limits: dict, sigma: float = 3.0) -> dict:
 
     cl = _closed(closed_loop)
     _required_W(W)
+    if limits is None:
+        limits = stop_gaps(cl.model)
+        if not limits:
+            raise ValueError(f"{cl.model.name}: its layout has no stops across a travel output; give limits=")
     _travel_limits(cl, limits)
     for name, limit in limits.items():
         L = _array(f"limits[{name!r}]", limit, 0)
