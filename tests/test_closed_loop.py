@@ -232,6 +232,24 @@ def test_profile_simulation_of_every_design_matches_lsim_with_the_road_shifted_h
 
 
 @pytest.mark.parametrize("key", CASES, ids=lambda k: "-".join(k))
+def test_nonlinear_simulation_of_every_design_with_its_elements_off_is_lsim(loops, key):
+    # every controller's states run with the plant, the rear contact fed the front road late
+    loop = loops[key]
+    bump = av.profiles.bump(0.05, 0.5, SPEED, DT, 0.24)
+    run = av.simulate_nonlinear(loop, bump, elements=False, limits=False, rtol=1e-10, atol=1e-13)
+    _, d = bump.track(bump.tracks[0])
+    t = np.arange(d.size) * DT
+    cols = np.zeros((t.size, loop.B1.shape[1]))
+    for j, (k, tau) in enumerate(zip(loop.tracks.track, np.atleast_1d(loop.tracks.delay))):
+        m = int(round(tau / DT))
+        cols[m:, j] = d[: t.size - m]
+    name = loop.outputs[0]
+    row = loop.output_index(name)
+    _, y, _ = sig.lsim((loop.A, loop.B1, loop.C[row:row + 1], np.zeros((1, loop.B1.shape[1]))), cols, t)
+    np.testing.assert_allclose(run.outputs[name], y, rtol=1e-6, atol=1e-7 * np.abs(y).max())
+
+
+@pytest.mark.parametrize("key", CASES, ids=lambda k: "-".join(k))
 def test_gradients_of_every_design_match_central_differences_of_its_measures(key):
     """J_gradient, variance_gradient (one output) and weighted_variance_gradient by a stiffness, a damping and
     a weight (on the half car a lever arm too: it moves the wheelbase delay) along a random log-direction,
@@ -281,6 +299,7 @@ CHECKED = {
     "frequency_response": test_frequency_response_of_every_design_has_the_exact_delay,
     "simulate_road": test_road_simulation_of_every_design_is_the_shifted_road_through_dlsim,
     "simulate_profile": test_profile_simulation_of_every_design_matches_lsim_with_the_road_shifted_here,
+    "simulate_nonlinear": test_nonlinear_simulation_of_every_design_with_its_elements_off_is_lsim,
     "to_control": test_frequency_response_of_every_design_has_the_exact_delay,
     "to_scipy": test_export_names_every_state_input_and_output,
 }

@@ -57,8 +57,8 @@ CONTROLS = ("passive", "lqr", "lqg", "shaped", "preview", "skyhook", "groundhook
 # Every measure a closed loop answers, each one public function of (loop, ...) that works on every
 # loop of every control: the tests hold one check per entry and fail when one is added without it.
 MEASURES = ("state_covariance", "output_covariance", "rms", "J", "weighted_rms", "tyre_load", "travel_exceedance",
-            "check_travel", "static_equilibrium", "frequency_response", "simulate_road", "simulate_profile", "to_control",
-            "to_scipy")
+            "check_travel", "static_equilibrium", "frequency_response", "simulate_road", "simulate_profile",
+            "simulate_nonlinear", "to_control", "to_scipy")
 # The exact gradients of the measures (avabsorber.vehicle.gradient), each a public function of
 # (model, wrt, control=..., W=..., ...) for every control on every road: the tests hold one check per entry.
 GRADIENTS = ("J_gradient", "variance_gradient", "weighted_variance_gradient")

@@ -419,8 +419,10 @@ def simulate_nonlinear(closed_loop, road, *, elements=True, limits: bool = True,
         The nonlinear elements simulated (all by default; False: none, the
         linear plant).
     limits : bool
-        Apply the actuators' force limits, lags and rate limits (a
-        semi-active damper's quadrants always apply).
+        Apply the actuators' limits: an active actuator's force limit, lag
+        and rate limit, a semi-active damper's quadrants.  False: ideal
+        actuators that give the force commanded (a semi-active law then runs
+        as its ideal two-sided damper, the linear loop's).
     values : mapping, optional
         Nonlinear parameters (gaps, stop stiffnesses, force limits, ...) that
         replace the layout's defaults (``model.nonlinear.defaults``); arrays
@@ -468,7 +470,7 @@ def simulate_nonlinear(closed_loop, road, *, elements=True, limits: bool = True,
     semi = np.zeros(m, dtype=bool)
     F_max, tau, rate = np.full(S + (m,), np.inf), np.zeros(S + (m,)), np.full(S + (m,), np.inf)
     c_nom, c_min, c_max = np.zeros(S + (m,)), np.zeros(S + (m,)), np.zeros(S + (m,))
-    if control in SEMI_ACTIVE_CONTROLS:
+    if control in SEMI_ACTIVE_CONTROLS and limits:
         ranges = {a: (lo, hi) for a, _, lo, hi in info.semi_active}
         for unit in loop.controller.semi_active:
             if unit.actuator not in ranges:
@@ -480,7 +482,7 @@ def simulate_nonlinear(closed_loop, road, *, elements=True, limits: bool = True,
             c_nom[..., i] = np.broadcast_to(np.asarray(loop.params[unit.damper], dtype=float), S)
             lo, hi = ranges[unit.actuator]
             c_min[..., i], c_max[..., i] = nl[lo], nl[hi]
-    elif control != "passive" and limits:
+    elif control not in SEMI_ACTIVE_CONTROLS and control != "passive" and limits:
         for actuator, force, time_constant, rate_limit in info.actuator_limits:
             i = model.controls.index(actuator)
             if force:
@@ -497,13 +499,14 @@ def simulate_nonlinear(closed_loop, road, *, elements=True, limits: bool = True,
     # flatten members: design-major, road-minor
     D_count = int(np.prod(S, dtype=int))
     M = D_count * R
-    flat = lambda X: np.repeat(np.broadcast_to(X, S + np.shape(X)[len(S):]).reshape((-1,) + np.shape(X)[len(S):]),
-                               R, axis=0)
+    flat = lambda X: np.repeat(np.broadcast_to(X, S + np.shape(X)[len(S):]).reshape(
+        (D_count,) + np.shape(X)[len(S):]), R, axis=0)
     wide = lambda X: np.broadcast_to(X, S + np.shape(X)[-2:])
     J, r = Ce.shape[-2], loop.B1.shape[-1]
     L = np.zeros(S + (2 * J + m, n + r))
-    L[..., :J, :n], L[..., J:2 * J, :n], L[..., J:2 * J, n:] = wide(Ce), wide(Cv), wide(Dv)
-    L[..., 2 * J:, :n], L[..., 2 * J:, n:] = wide(Ca), wide(Da)
+    rm = Dv.shape[-1]  # the model's road columns (a preview loop's extra ones feed its filter only)
+    L[..., :J, :n], L[..., J:2 * J, :n], L[..., J:2 * J, n:n + rm] = wide(Ce), wide(Cv), wide(Dv)
+    L[..., 2 * J:, :n], L[..., 2 * J:, n:n + rm] = wide(Ca), wide(Da)
     Rmat = np.concatenate([wide(loop.A), wide(loop.B1), wide(B_u), wide(B_phi)], axis=-1)
     road_samples = np.stack([np.stack([rd.track(c)[1] for c in chosen], axis=-1) for rd in roads])  # (R, T, q)
     members = _Members(
