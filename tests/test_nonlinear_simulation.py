@@ -24,6 +24,9 @@ DEFAULTS = av.load_model("absorber").nonlinear.defaults
 ROAD = profiles.bump(0.05, 0.5, 10.0, 2e-3, 0.5, start=0.05)
 SMALL_ROAD = profiles.bump(0.002, 0.5, 10.0, 2e-3, 0.5, start=0.05)
 TIGHT = {"gap_bump": 0.02, "gap_stroke": 0.03}
+# the same grid: a pothole (half-cosine edges) and a 5 cm step (a half-cosine rise over 0.2 m) beside the bump
+EVENTS = {"bump": ROAD, "pothole": profiles.pothole(0.05, 0.6, 10.0, 2e-3, 0.5, edge=0.2, start=0.05),
+          "step": profiles.step(0.05, 10.0, 2e-3, 0.5, length=0.2, start=0.05)}
 
 
 def _hand_model(p: dict, nl: dict, K=None, semi=False, limited=False):
@@ -141,7 +144,22 @@ def test_lqg_and_shaped_loops_without_events_are_their_linear_simulations():
             assert np.max(np.abs(run.outputs[name] - y)) <= 1e-9 * np.max(np.abs(y)), (loop.control, name)
 
 
-@pytest.mark.parametrize("case", ["passive", "lqr_limited", "clipped_optimal"])
+def test_bump_pothole_and_step_of_a_passive_design_equal_solve_ivp(loops):
+    names = list(EVENTS)
+    run = loops["passive"].simulate_nonlinear([EVENTS[n] for n in names], values=TIGHT, rtol=1e-10, atol=1e-13)
+    nl = dict(DEFAULTS, **TIGHT)
+    for k, name in enumerate(names):
+        x, log = _solve_ivp(P, nl, EVENTS[name], None)
+        scale = np.max(np.abs(x), axis=0)
+        assert np.max(np.abs(run.state[k] - x) / scale) <= 1e-6, name
+        for i, element in enumerate(run.elements):  # every located crossing, at solve_ivp's time
+            members, times, _ = run.events[element]
+            hand = np.array([te for j, te in log if j == i])
+            assert np.allclose(np.sort(times[members[:, 0] == k]), hand, atol=1e-6, rtol=0), (name, element)
+        assert len(log) > 0 and (run.measures()["lift_offs_kp"][k] >= 1 or name == "step"), name
+
+
+@pytest.mark.parametrize("case", ["lqr_limited", "clipped_optimal"])
 def test_events_with_lift_off_and_stop_contact_equal_solve_ivp(loops, case):
     control = case.split("_limited")[0]
     loop = loops[control]
