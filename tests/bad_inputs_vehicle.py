@@ -404,7 +404,7 @@ CASES = [
                  id="wiring-tyre-load-no-W"),
     pytest.param(lambda: active().tyre_load(1e-3, tyre="sprung_acceleration"), ValueError,
                  r"tyre must be a length output \(m\)", id="wiring-tyre-load-not-length"),
-    pytest.param(lambda: active().travel_exceedance(1e-3), TypeError, r"limits must be a non-empty dict",
+    pytest.param(lambda: active().travel_exceedance(1e-3, limits={}), TypeError, r"limits must be a non-empty dict",
                  id="wiring-travel-no-limits"),
     pytest.param(lambda: active().travel_exceedance(road=("iso", "C"), V=20.0, limits={"tyre": 0.1}), KeyError,
                  r"no output 'tyre'", id="wiring-travel-unknown-output"),

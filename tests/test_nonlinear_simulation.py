@@ -267,3 +267,17 @@ def test_bad_roads_are_refused(loops):
     other = profiles.bump(0.05, 0.5, 10.0, 1e-3, 0.5)
     with pytest.raises(ValueError, match="share their time grid"):
         loops["passive"].simulate_nonlinear([ROAD, other])
+
+
+def test_stop_gaps_are_the_layouts_and_limit_the_travel_checks(loops):
+    gaps = av.limits.stop_gaps("absorber")
+    assert gaps == {"suspension_stroke": min(DEFAULTS["gap_bump"], DEFAULTS["gap_rebound"]),
+                    "absorber_stroke": DEFAULTS["gap_stroke"]}
+    assert av.limits.stop_gaps("absorber", gap_stroke=0.05)["absorber_stroke"] == 0.05
+    W = av.road.iso_intensity("C", 25.0)
+    with pytest.warns(av.TravelLimitWarning, match="absorber_stroke: the 3 sigma travel"):
+        peaks = loops["lqr"].check_travel(W)
+    rms = loops["lqr"].rms(W)["absorber_stroke"]
+    assert np.isclose(peaks["absorber_stroke"], 3 * rms)
+    p = loops["lqr"].travel_exceedance(W)["absorber_stroke"]
+    assert np.isclose(p, av.exceedance_probability(rms, gaps["absorber_stroke"]))

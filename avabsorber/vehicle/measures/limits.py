@@ -407,11 +407,12 @@ def tyre_load(closed_loop, W, *, tyre=None, g: float = G):
     return TyreLoad(ratio, lift, rms, np.broadcast_to(xs, np.shape(rms)))
 
 
-def travel_exceedance(closed_loop, W, limits: dict) -> dict:
+def travel_exceedance(closed_loop, W, limits: dict | None = None) -> dict:
     """P(|travel| > limit) for each output in ``limits`` ({output: limit [m]}), {output: array of shape S}.
 
     Travels are about the static position (the r.m.s. of the stationary
-    response), the limits symmetric (module docstring).
+    response), the limits symmetric (module docstring); by default the
+    layout's stop gaps (:func:`stop_gaps`).
     """
     cl = _closed(closed_loop)
     _required_W(W)

@@ -13,7 +13,7 @@ from __future__ import annotations
 from .frequency import frequency_response
 from .interop import to_control, to_scipy
 from .iso2631 import weighted_rms
-from .limits import G, static_equilibrium, travel_exceedance, tyre_load
+from .limits import G, check_travel, static_equilibrium, travel_exceedance, tyre_load
 from .simulate import simulate_road
 from .transient import simulate_profile
 from .nonlinear_simulation import simulate_nonlinear
@@ -59,6 +59,11 @@ def _travel_exceedance(self, W=None, limits: dict | None = None, *, road=None, V
     return travel_exceedance(self, self._intensity_of(W, road, V, "travel_exceedance"), limits)
 
 
+def _check_travel(self, W=None, limits: dict | None = None, sigma: float = 3.0, *, road=None, V=None) -> dict:
+    """:func:`~avabsorber.vehicle.limits.check_travel` of this loop (the layout's stop gaps by default)."""
+    return check_travel(self, self._intensity_of(W, road, V, "check_travel"), limits, sigma)
+
+
 def _simulate_road(self, W, dt: float, steps: int, realisations: int = 1, outputs=None, rng=None):
     """:func:`~avabsorber.vehicle.simulate.simulate_road` of this loop."""
     return simulate_road(self, W, dt, steps, realisations, outputs, rng)
@@ -75,7 +80,7 @@ def _simulate_nonlinear(self, road, **options):
 
 
 def _attach() -> None:
-    for name in ("weighted_rms", "frequency_response", "to_control", "to_scipy", "static_equilibrium", "tyre_load", "travel_exceedance", "simulate_road", "simulate_profile",
+    for name in ("weighted_rms", "frequency_response", "to_control", "to_scipy", "static_equilibrium", "tyre_load", "travel_exceedance", "check_travel", "simulate_road", "simulate_profile",
                  "simulate_nonlinear"):
         method = globals()[f"_{name}"]
         method.__name__ = method.__qualname__ = name
