@@ -374,7 +374,7 @@ def test_command_writes_figures_and_report(reproduction_run, reproduction):
     expected = json.loads(json.dumps(report_dict(reproduction)))
     assert data["claims"] == expected["claims"] and data["alternatives"] == expected["alternatives"]
     assert "C13" in (out / "report.md").read_text()
-    assert "C10" in reproduction_run.stdout and "wrote 7 figures" in reproduction_run.stdout
+    assert "C10" in reproduction_run.stdout and f"wrote {len(FIGURES)} figures" in reproduction_run.stdout
     assert not [p for p in out.parent.iterdir() if p.name != out.name]  # no staging folder left behind
 
 

@@ -24,6 +24,7 @@ FIGURES = (
     "fig6_absorber_stroke_power.png",
     "fig8_active_suspension.png",
     "fig9_control_force.png",
+    "fig10_limits_semi_active.png",
 )
 
 COMPARISON_FIGURE = "compare_layouts.png"
@@ -173,7 +174,56 @@ def _write_figures(r, out: Path) -> list:
     ax.set_title("Figure 9: control force per unit road velocity h'")
     ax.legend()
     save(fig, FIGURES[6])
+
+    save(_limits_figure(r.limits), FIGURES[7])
     return paths
+
+
+LIMITS_STYLE = {
+    "passive_absorber": dict(color="0.6", linestyle="-", linewidth=2.2, label="passive absorber"),
+    "active_unlimited": dict(color="black", linestyle="-", linewidth=1.2, label="active, unlimited"),
+    "active_limited": dict(color="tab:red", linestyle="--", linewidth=1.3, label="active, 8 cm stops + force limit"),
+    "budget_limited": dict(color="tab:blue", linestyle="-", linewidth=1.3, label="budget 3σ ≤ 8 cm, limited"),
+    "clipped_optimal": dict(color="tab:green", linestyle="-.", linewidth=1.3, label="semi-active clipped optimal"),
+    "skyhook": dict(color="tab:orange", linestyle=":", linewidth=1.8, label="semi-active skyhook"),
+}
+
+
+def _limits_figure(study):
+    """Beyond the paper: the designs of :mod:`.paper.limits` over the pothole, time histories side by side."""
+    from .paper.limits import DESIGNS, ROADS
+
+    k = ROADS.index("pothole")
+    s = study.summary["settings"]
+    fig, axes = _subplots(2, 2, figsize=(10.0, 6.4), sharex=True)
+    panels = (("sprung_acceleration", "sprung-mass acceleration [m/s²]", 1.0),
+              ("tyre_load", "tyre load [kN] (0: lifted off)", 1e-3),
+              ("absorber_stroke", "absorber travel x5 [cm]", 100.0),
+              ("force", "actuator force u [N]", 1.0))
+    t = study.runs[DESIGNS[0]][0].t
+    shown = (t >= s["pothole"]["start"] - 0.05) & (t <= s["pothole"]["start"] + 0.75)
+    for ax, (what, label, scale) in zip(axes.flat, panels):
+        for name in DESIGNS:
+            ax.plot(t[shown], study.history(name, what)[k][shown] * scale, **LIMITS_STYLE[name])
+        ax.set_ylabel(label)
+    gap = 100 * s["gap_stroke"]
+    for y in (gap, -gap):
+        axes[1, 0].axhline(y, color="black", linewidth=0.8, alpha=0.6)
+    axes[1, 0].annotate(f"absorber stops ±{gap:g} cm", (t[shown][0], gap), textcoords="offset points", xytext=(4, -12),
+                        fontsize=8)
+    for y in (s["u_max"], -s["u_max"]):
+        axes[1, 1].axhline(y, color="tab:red", linewidth=0.8, alpha=0.6)
+    axes[1, 1].annotate(f"force limit ±{s['u_max']:g} N", (t[shown][0], s["u_max"]), textcoords="offset points",
+                        xytext=(4, 4), fontsize=8, color="tab:red")
+    axes[0, 1].axhline(0.0, color="black", linewidth=0.8)
+    for ax in axes[1]:
+        ax.set_xlabel("time [s]")
+    axes[0, 0].legend(loc="upper right", fontsize=7.5)
+    fig.subplots_adjust(wspace=0.3)
+    fig.suptitle(f"Beyond the paper: limits and semi-active absorbers over a pothole "
+                 f"({100 * s['pothole']['depth']:g} cm × {s['pothole']['length']:g} m, sharp edges) at "
+                 f"{study.summary['V']:g} m/s")
+    return fig
 
 
 def write_comparison_figure(results: list, out: Path) -> Path:

@@ -4,7 +4,8 @@
 "note"}, ...}, "parameters": {...}, "versions": {...}}`` plus the labelled
 ``alternatives``, the ``assumptions`` and, in a section of its own that is
 no claim of the paper, ``beyond_the_paper`` (ISO 2631-1 a_w, tyre load; see
-:mod:`.beyond`); numbers are plain floats in each claim's own units.  The
+:mod:`.beyond`) and ``limits_and_semi_active`` (stroke and force limits,
+semi-active absorbers, nonlinear runs; see :mod:`.limits`); numbers are plain floats in each claim's own units.  The
 file is strict JSON (:mod:`avabsorber.apps.strict_json`): a non-finite number
 is ``null``.
 """
@@ -50,7 +51,8 @@ def report_dict(r) -> dict:
                        "W": r.W, "road": dict(paper.ROAD), "xi_grid": [float(r.xi[0]), float(r.xi[-1]), int(r.xi.size)]})
     return plain({"source": paper.CITATION, "claims": claims, "parameters": parameters,
                   "alternatives": r.alternatives, "assumptions": r.assumptions,
-                  "beyond_the_paper": r.beyond_the_paper, "timings_s": r.timings, "versions": _versions()})
+                  "beyond_the_paper": r.beyond_the_paper,
+                  "limits_and_semi_active": r.limits.summary if r.limits is not None else {}, "timings_s": r.timings, "versions": _versions()})
 
 
 def _fmt(value) -> str:
@@ -107,6 +109,7 @@ def _markdown(data: dict, figures: list) -> str:
                 out.append(f"- {k}: {_fmt(v)}")
         out.append("")
     out += _beyond_markdown(data["beyond_the_paper"])
+    out += _limits_markdown(data.get("limits_and_semi_active"))
     out += ["## Assumptions the paper leaves open", ""] + [f"- {a}" for a in data["assumptions"]]
     out += ["", "## Figures", ""] + [f"![{Path(p).stem}]({Path(p).name})" for p in figures]
     out += ["", "## Versions", "", "- " + ", ".join(f"{k} {v}" for k, v in data["versions"].items()), ""]
@@ -150,6 +153,68 @@ def _h2_markdown(h2: dict | None) -> list:
                    f"{d['tuning_ratio']:.4f} | {d['absorber_damping_ratio']:.4f} | {d['J']:.6g} |")
     return out + ["", f"J improvement of the H2-optimal absorber over Den Hartog's: {h2['improvement_percent']:.3f} %.",
                   ""]
+
+
+_LINEAR_COLUMNS = (("J", "J [per unit W]", "{:.5g}"), ("aw", "a_w (Wk) [m/s²]", "{:.3f}"),
+                   ("three_sigma_absorber_travel", "3σ absorber travel [cm]", "{:.1f}", 100),
+                   ("rms_force", "r.m.s. force [N]", "{:.0f}"))
+_RUN_COLUMNS = (("aw", "a_w [m/s²]", "{:.3f}"), ("vdv", "VDV [m/s^1.75]", "{:.2f}"),
+                ("min_tyre_load", "min tyre load [N]", "{:.0f}"), ("lift_off_time", "lift-off [ms]", "{:.1f}", 1e3),
+                ("lift_offs", "lift-offs", "{:.0f}"), ("max_absorber_travel", "peak travel [cm]", "{:.1f}", 100),
+                ("absorber_stop_contacts", "stop contacts", "{:.0f}"),
+                ("peak_absorber_stop_force", "peak stop force [N]", "{:.0f}"),
+                ("peak_force", "peak force [N]", "{:.0f}"), ("time_at_limit", "time at limit [ms]", "{:.1f}", 1e3),
+                ("peak_power", "peak power [W]", "{:.1f}"), ("mean_power", "mean power [W]", "{:.2f}"))
+
+
+def _table(designs: dict, key: str, columns: tuple) -> list:
+    out = ["| design | " + " | ".join(c[1] for c in columns) + " |", "|---|" + "---|" * len(columns)]
+    for name, d in designs.items():
+        cells = []
+        for c in columns:
+            value = d[key].get(c[0])
+            cells.append("-" if value is None else c[2].format(value * (c[3] if len(c) > 3 else 1)))
+        out.append(f"| {name.replace('_', ' ')} | " + " | ".join(cells) + " |")
+    return out + [""]
+
+
+def _limits_markdown(limits: dict | None) -> list:
+    """The stroke, force-limit and semi-active section, kept apart from the claims (empty if not computed)."""
+    if not limits:
+        return []
+    s, b = limits["settings"], limits["budget"]
+    out = ["## Stroke and force limits, semi-active absorbers (beyond the paper, not claims of the paper)", "",
+           limits["label"] + ".", "",
+           f"Designs: the passive and the LQR active absorber of the reproduction; the active absorber with no "
+           f"absorber stops and no actuator limit (*unlimited*), behind absorber stops at {100 * s['gap_stroke']:g} cm "
+           f"and an actuator of force limit {s['u_max']:g} N with a {1e3 * s['tau_u']:g} ms lag (*limited*); the LQR "
+           f"weights chosen so that {s['sigma']:g}σ absorber travel ≤ {100 * s['stroke']:g} cm on the paper's road "
+           f"(*budget*: rho1 {b['weights']['rho1']:.4g}, rho2 {b['weights']['rho2']:.4g}, rho3 "
+           f"{b['weights']['rho3']:.4g}; J +{b['J_cost_percent']:.2f} %, a_w +{b['aw_cost_percent']:.2f} % over the "
+           f"paper's LQR; {b['message']}), limited likewise; a semi-active absorber damper with damping in "
+           f"[{s['cd_min']:g}, {s['cd_max']:g}] N s/m, the LQR force clipped to it (*clipped optimal*) and Karnopp's "
+           f"sky damper of gain {s['c_sky']:g} N s/m on the passive absorber (*skyhook*). Every design keeps the "
+           "car's bump and rebound stops and the unilateral tyre.", "",
+           f"### On the paper's road, linear design model (exact, H2; class C, {limits['V']:g} m/s)", "",
+           "J of eq. (12) with the paper's active-absorber weights per unit road intensity; the semi-active "
+           "designs by their ideal two-sided linear law (clipped optimal is then the LQR).", ""]
+    out += _table(limits["designs"], "paper_road_linear", _LINEAR_COLUMNS)
+    for road, title in (("iso_class_C", f"Nonlinear run on an ISO 8608 class C realisation (seed {s['iso_seed']})"),
+                        ("pothole", f"Nonlinear run over a pothole ({100 * s['pothole']['depth']:g} cm deep, "
+                                    f"{s['pothole']['length']:g} m long, sharp edges)")):
+        out += [f"### {title}", "",
+                f"{s['duration']:g} s at {limits['V']:g} m/s sampled every {1e3 * s['dt']:g} ms (a_w of so short a "
+                "record is a short-time value); force and power are the actuator's u and u v (of a semi-active "
+                "damper: its controllable part beside cd).", ""]
+        out += _table(limits["designs"], road, _RUN_COLUMNS)
+    semi = {n: d["iso_class_C"]["max_damper_power"] for n, d in limits["designs"].items()
+            if "max_damper_power" in d["iso_class_C"]}
+    if semi:
+        out += ["Largest power of the semi-active damper (-cd v + u) v over both runs [W], never positive for a "
+                "dissipative damper: " + ", ".join(
+                    f"{n.replace('_', ' ')} {max(v, limits['designs'][n]['pothole']['max_damper_power']):.3g}"
+                    for n, v in semi.items()) + ".", ""]
+    return out
 
 
 def write_report(r, out: Path, figures: list) -> dict:

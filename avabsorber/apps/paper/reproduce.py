@@ -12,7 +12,10 @@ report need into a :class:`Reproduction`:
    never in its place;
 4. :func:`.beyond.beyond_the_paper`: what the paper does not report (ISO
    2631-1 weighted comfort a_w, dynamic tyre load, lift-off), in its own
-   labelled section, never mixed with the claims.
+   labelled section, never mixed with the claims;
+5. :func:`.limits.limits_and_semi_active`: the absorbers behind the paper's
+   own 8 cm stroke and a force limit, and semi-active absorbers (nonlinear
+   runs on the paper's road and over a pothole), also labelled beyond the paper.
 """
 
 from __future__ import annotations
@@ -26,6 +29,7 @@ from .alternatives import alternatives as _alternatives
 from .beyond import beyond_the_paper
 from .compute import DT, REALISATIONS, SEED, Computation, compute
 from .judge import judge
+from .limits import LimitsStudy, limits_and_semi_active
 
 __all__ = ["Reproduction", "reproduce"]
 
@@ -50,6 +54,7 @@ class Reproduction:
     alternatives: dict
     assumptions: list
     beyond_the_paper: dict = field(default_factory=dict)  # labelled, not claims (see .beyond)
+    limits: LimitsStudy | None = None  # labelled, not claims (see .limits): stroke, force limits, semi-active
     timings: dict = field(default_factory=dict)
 
 
@@ -102,10 +107,15 @@ def reproduce(progress=None, realisations: int = REALISATIONS, alternatives: boo
     say("beyond the paper: ISO 2631-1 a_w, tyre load, the H2-optimal passive absorber")
     beyond = beyond_the_paper(r.designs, r.W, parameters=r.parameters, weights=r.weights["passive"],
                               xi_opt=r.xi_opt["passive"])
+    say("beyond the paper: the 8 cm stroke, the force limit and semi-active absorbers (nonlinear runs)")
+    t4 = time.perf_counter()
+    limits = limits_and_semi_active(r.designs, r.W, weights=r.weights)
+    timings["limits and semi-active"] = time.perf_counter() - t4
     timings["total"] = time.perf_counter() - t0
     return Reproduction(
         parameters=r.parameters, weights=r.weights, W=r.W, xi=r.xi, sweeps=r.sweeps, xi_opt=r.xi_opt, J=r.J,
         designs=r.designs, omega=r.omega, responses=r.responses, simulation=r.simulation,
         statistics={"rms_on_the_road": r.rms_road, "peak_gain_per_unit_road_velocity": r.peak}, claims=claims,
-        alternatives=readings, assumptions=_assumptions(r), beyond_the_paper=beyond, timings=timings,
+        alternatives=readings, assumptions=_assumptions(r), beyond_the_paper=beyond, limits=limits,
+        timings=timings,
     )
