@@ -50,7 +50,7 @@ FIRST = (
     "tests/test_codegen.py::test_generated_folder_is_up_to_date",  # the catalogue render, 6 s, shared
     "tests/test_packaging.py::",  # group "wheel": build, install, derive --check of the copy, 11 s
     "tests/test_notebooks.py::test_notebook_executes_and_shows_its_figures",  # group "notebooks", 10 s
-    "tests/test_cli.py::",  # group "reproduction" (with test_reproduce.py), 8 s
+    "tests/test_cli.py::",  # group "reproduction" (with test_reproduce*.py), 17 s: 9 s the nonlinear runs
     "tests/test_layout_fuzz.py::test_random_valid_layouts_derive_and_agree",  # 6 s
     "tests/test_design_sweep.py::test_sweep_on_a_local_dask_cluster",  # 3 s
     "tests/test_user_layout.py::test_readme_example_runs",  # 3 s

@@ -205,7 +205,9 @@ def _limits_markdown(limits: dict | None) -> list:
         out += [f"### {title}", "",
                 f"{s['duration']:g} s at {limits['V']:g} m/s sampled every {1e3 * s['dt']:g} ms (a_w of so short a "
                 "record is a short-time value); force and power are the actuator's u and u v (of a semi-active "
-                "damper: its controllable part beside cd).", ""]
+                "damper: its controllable part beside cd); time at limit is the time the controller's command "
+                "lay beyond the force limit (saturated; behind the lag the applied force may stay below it) or, "
+                "for a semi-active damper, outside what the damper can give (clipped).", ""]
         out += _table(limits["designs"], road, _RUN_COLUMNS)
     semi = {n: d["iso_class_C"]["max_damper_power"] for n, d in limits["designs"].items()
             if "max_damper_power" in d["iso_class_C"]}
