@@ -166,6 +166,8 @@ CASES = [
                  id="reproduce-realisations-str"),
     pytest.param(lambda: _reproduce(alternatives="yes"), TypeError, "alternatives must be True or False; got 'yes'",
                  id="reproduce-alternatives-not-bool"),
+    pytest.param(lambda: _reproduce(limits="yes"), TypeError, "limits must be True or False; got 'yes'",
+                 id="reproduce-limits-not-bool"),
     pytest.param(lambda: _compare([]), ValueError, "xi must be a non-empty 1-D", id="compare-xi-empty"),
     pytest.param(lambda: _compare([[0.2, 0.3]]), ValueError, r"xi must be a non-empty 1-D.*\(1, 2\)",
                  id="compare-xi-2d"),

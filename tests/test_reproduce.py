@@ -340,11 +340,13 @@ def test_weights_grid_of_the_passive_absorber_is_the_oracles(monkeypatch):
 
 
 def test_fewer_realisations_change_only_the_time_domain_statistics(reproduction):
-    """What notebook 02 relies on: 5 roads and no alternative readings give the same C1-C9, C11-C13."""
+    """What notebook 02 relies on: 5 roads, no alternative readings and no limits section give the same C1-C9,
+    C11-C13."""
     from avabsorber.apps.paper.reproduce import reproduce
 
-    quick = reproduce(realisations=5, alternatives=False)
+    quick = reproduce(realisations=5, alternatives=False, limits=False)
     assert quick.alternatives == {} and quick.simulation["active_absorber"].d.shape[1] == 5
+    assert quick.limits is None and reproduction.limits is not None
     for key, c in reproduction.claims.items():
         if key != "C10":
             assert quick.claims[key]["computed"] == c["computed"], key

@@ -175,7 +175,8 @@ def _write_figures(r, out: Path) -> list:
     ax.legend()
     save(fig, FIGURES[6])
 
-    save(_limits_figure(r.limits), FIGURES[7])
+    if r.limits is not None:  # computed unless reproduce(limits=False)
+        save(_limits_figure(r.limits), FIGURES[7])
     return paths
 
 

@@ -74,7 +74,8 @@ def _assumptions(r: Computation) -> list:
     ]
 
 
-def reproduce(progress=None, realisations: int = REALISATIONS, alternatives: bool = True) -> Reproduction:
+def reproduce(progress=None, realisations: int = REALISATIONS, alternatives: bool = True,
+              limits: bool = True) -> Reproduction:
     """Run Section 4 of the paper; ``progress(message)`` is told of each step.
 
     Parameters
@@ -90,9 +91,15 @@ def reproduce(progress=None, realisations: int = REALISATIONS, alternatives: boo
         Also compute the alternative readings (:mod:`.alternatives`, a search
         over the weights: most of the run time).  Without them
         ``Reproduction.alternatives`` is empty; the claims are the same.
+    limits : bool
+        Also compute the stroke, force-limit and semi-active section
+        (:mod:`.limits`, nonlinear simulations: about 10 s).  Without it
+        ``Reproduction.limits`` is None and figure 10 is not drawn.
     """
     if not isinstance(alternatives, bool):
         raise TypeError(f"alternatives must be True or False; got {alternatives!r}")
+    if not isinstance(limits, bool):
+        raise TypeError(f"limits must be True or False; got {limits!r}")
     say = progress or (lambda message: None)
     t0 = time.perf_counter()
     r = compute(progress=say, realisations=realisations)
@@ -107,15 +114,17 @@ def reproduce(progress=None, realisations: int = REALISATIONS, alternatives: boo
     say("beyond the paper: ISO 2631-1 a_w, tyre load, the H2-optimal passive absorber")
     beyond = beyond_the_paper(r.designs, r.W, parameters=r.parameters, weights=r.weights["passive"],
                               xi_opt=r.xi_opt["passive"])
-    say("beyond the paper: the 8 cm stroke, the force limit and semi-active absorbers (nonlinear runs)")
-    t4 = time.perf_counter()
-    limits = limits_and_semi_active(r.designs, r.W, weights=r.weights)
-    timings["limits and semi-active"] = time.perf_counter() - t4
+    study = None
+    if limits:
+        say("beyond the paper: the 8 cm stroke, the force limit and semi-active absorbers (nonlinear runs)")
+        t4 = time.perf_counter()
+        study = limits_and_semi_active(r.designs, r.W, weights=r.weights)
+        timings["limits and semi-active"] = time.perf_counter() - t4
     timings["total"] = time.perf_counter() - t0
     return Reproduction(
         parameters=r.parameters, weights=r.weights, W=r.W, xi=r.xi, sweeps=r.sweeps, xi_opt=r.xi_opt, J=r.J,
         designs=r.designs, omega=r.omega, responses=r.responses, simulation=r.simulation,
         statistics={"rms_on_the_road": r.rms_road, "peak_gain_per_unit_road_velocity": r.peak}, claims=claims,
-        alternatives=readings, assumptions=_assumptions(r), beyond_the_paper=beyond, limits=limits,
+        alternatives=readings, assumptions=_assumptions(r), beyond_the_paper=beyond, limits=study,
         timings=timings,
     )
