@@ -61,12 +61,12 @@ DESIGNS = ("passive_absorber", "active_unlimited", "active_limited", "budget_lim
 ROADS = ("iso_class_C", "pothole")
 STROKE = 0.08  # m: the absorber stroke of the paper's C10, the absorber stops' gap and the budget's peak
 SIGMA = 3.0  # the budget's peak in r.m.s.
-POTHOLE = {"depth": 0.05, "length": 1.0, "start": 0.3}  # m, m, s: sharp edges, at the paper's speed
+POTHOLE = {"depth": 0.05, "length": 1.0, "start": 0.1}  # m, m, s: sharp edges, at the paper's speed
 # The nonlinear runs' grid and tolerances, chosen cheap (the reproduction runs in the tests; the integrator's
-# steps end at the samples): a 1.5 s record (37.5 m of road; the pothole's transient has died out by its end),
+# steps end at the samples): a 1 s record (25 m of road; the pothole at 0.1 s, its transient mostly over by the end),
 # samples at 250 Hz (ten a wheel-hop period, the ISO band resolved at 25 m/s), tolerances below the digits
 # reported.  Over so short a record the run's a_w is a short-time value, not the stationary one.
-DT, DURATION = 4e-3, 1.5
+DT, DURATION = 4e-3, 1.0
 RTOL, ATOL = 1e-5, 1e-9
 UNLIMITED_ELEMENTS = ("bump_stop", "rebound_stop", "kp")  # the car's stops and its tyre, no absorber stops
 SEMI_ACTIVE = ("clipped_optimal", "skyhook")
