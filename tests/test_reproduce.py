@@ -340,11 +340,13 @@ def test_weights_grid_of_the_passive_absorber_is_the_oracles(monkeypatch):
 
 
 def test_fewer_realisations_change_only_the_time_domain_statistics(reproduction):
-    """What notebook 02 relies on: 5 roads and no alternative readings give the same C1-C9, C11-C13."""
+    """What notebook 02 relies on: 5 roads, no alternative readings and no limits section give the same C1-C9,
+    C11-C13."""
     from avabsorber.apps.paper.reproduce import reproduce
 
-    quick = reproduce(realisations=5, alternatives=False)
+    quick = reproduce(realisations=5, alternatives=False, limits=False)
     assert quick.alternatives == {} and quick.simulation["active_absorber"].d.shape[1] == 5
+    assert quick.limits is None and reproduction.limits is not None
     for key, c in reproduction.claims.items():
         if key != "C10":
             assert quick.claims[key]["computed"] == c["computed"], key
@@ -374,7 +376,7 @@ def test_command_writes_figures_and_report(reproduction_run, reproduction):
     expected = json.loads(json.dumps(report_dict(reproduction)))
     assert data["claims"] == expected["claims"] and data["alternatives"] == expected["alternatives"]
     assert "C13" in (out / "report.md").read_text()
-    assert "C10" in reproduction_run.stdout and "wrote 7 figures" in reproduction_run.stdout
+    assert "C10" in reproduction_run.stdout and f"wrote {len(FIGURES)} figures" in reproduction_run.stdout
     assert not [p for p in out.parent.iterdir() if p.name != out.name]  # no staging folder left behind
 
 
