@@ -147,7 +147,9 @@ class NonlinearRun(Transient):
         return out
 
     def time_at_limit(self) -> dict:
-        """{actuator: time [s] its force was at its limit (saturated or clipped)}, each of shape S."""
+        """{actuator: time [s] it was saturated}, each of shape S: its command beyond the force limit (with a
+        lag, the lag's input clipped there; the force itself follows it with the lag) or, for a semi-active
+        damper, beyond the forces the damper can give (clipped)."""
         return {a: self._engaged_time(f"{a}_limit")[0] for a in self.actuators if f"{a}_limit" in self.events}
 
     def power(self) -> np.ndarray:
@@ -162,7 +164,7 @@ class NonlinearRun(Transient):
         of every travel output, per contact ``min_load_<c>``,
         ``lift_off_time_<c>`` and ``lift_offs_<c>``, per stop
         ``stop_contacts_<s>`` and ``peak_stop_force_<s>``, per actuator
-        ``time_at_limit_<u>``, ``peak_power_<u>``, ``mean_power_<u>``
+        ``time_at_limit_<u>`` (the time it was saturated: :meth:`time_at_limit`), ``peak_power_<u>``, ``mean_power_<u>``
         (the mean of u v) and ``energy_<u>`` (the integral of |u v|, the
         energy an actuator that cannot recover it spends).
         """
