@@ -415,14 +415,31 @@ def _nonlinear_parameter_info(layout: Layout, nl: NonlinearModel) -> list:
     return info
 
 
-def _laws(nl: NonlinearModel, printer: BatchPrinter) -> dict:
-    """The element laws: phi, dphi/de, dphi/dv of each element after one CSE, the events after another."""
+def _laws(nl: NonlinearModel, printer: BatchPrinter, names: list) -> dict:
+    """The element laws: phi, dphi/de, dphi/dv of each element after one CSE, the events after another.
+
+    Also phi alone after its own CSE (a simulation's right-hand side needs no derivatives), and for each
+    of the three the parameters it uses as (name, position in ``names``), so that a bound law gathers
+    only those per member.
+    """
     J = len(nl.laws)
     forces = _printed_cse([(k, law[k]) for k in range(3) for law in nl.laws], printer, "_w")
+    phi_only = _printed_cse([(0, law[0]) for law in nl.laws], printer, "_w")
     events = _printed_cse([(3, law[3]) for law in nl.laws], printer, "_w")
     printed = [e for _, e in forces[1]]
+
+    def used(expressions) -> dict:
+        free = {str(s) for e in expressions for s in sp.sympify(e).free_symbols}
+        at = [(name, i) for i, name in enumerate(names) if name in free]
+        return {"names": [name for name, _ in at], "all": ", ".join(f"_flat[{i}]" for _, i in at),
+                "some": ", ".join(f"_flat[{i}][_members]" for _, i in at)}
+
     return {"temporaries": forces[0], "phi": printed[:J], "de": printed[J:2 * J], "dv": printed[2 * J:],
-            "event_temporaries": events[0], "events": [e for _, e in events[1]]}
+            "phi_temporaries": phi_only[0], "phi_only": [e for _, e in phi_only[1]],
+            "event_temporaries": events[0], "events": [e for _, e in events[1]],
+            "force_parameters": used(law[k] for law in nl.laws for k in range(3)),
+            "phi_parameters": used(law[0] for law in nl.laws),
+            "event_parameters": used(law[3] for law in nl.laws)}
 
 
 def _nonlinear_context(model: SymbolicModel, printer: BatchPrinter) -> dict:
@@ -449,7 +466,7 @@ def _nonlinear_context(model: SymbolicModel, printer: BatchPrinter) -> dict:
                                               "actuator_rates", "_PARAMETERS"),
         "law_unpack": [(str(s), array, j) for array, symbols in (("_e", nl.e), ("_v", nl.v), ("_e_static", nl.e_static))
                        for j, s in enumerate(symbols)],
-        "laws": _laws(nl, printer),
+        "laws": _laws(nl, printer, [str(p) for p in model.parameters] + list(nl.parameters)),
     }
 
 
