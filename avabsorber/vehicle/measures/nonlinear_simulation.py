@@ -53,7 +53,7 @@ import numpy as np
 
 from ...numerics._checks import _array, _real_option
 from ...numerics.ode import integrate
-from ..models.actuator_forces import actuator_rate, saturate, semi_active_force
+from ..models.actuator_forces import _actuator_rate, _saturate, _semi_active_force
 from ..roads.profiles import RoadInput
 from .iso2631 import signal_rms
 from .limits import G, static_equilibrium
@@ -252,13 +252,12 @@ def _sensor_force_rows(loop, Bf, Df) -> np.ndarray:
 class _Members:
     """Everything a right-hand side needs, one row per member (design x road), flattened.
 
-    The linear maps are stacked so that an evaluation is three batched products:
-    [e; v; v_u] = L [x; d] and z' = R [z; d; u - u_c; phi], u_c = -G z.
+    The linear maps are stacked so that an evaluation is two batched products:
+    [e; v; v_u; u_c] = L [z; d] and z' = R [z; d; u - u_c; phi], u_c = -G z.
     """
 
-    L: np.ndarray      # (M, 2J + m, n + r): [Ce 0; Cv Dv; Ca Da]
+    L: np.ndarray      # (M, 2J + 2m, N + r): [Ce 0 0; Cv 0 Dv; Ca 0 Da; -G 0] (plant states, controller states, d)
     R: np.ndarray      # (M, N, N + r + m + J): [A, B1, B_u, B_phi]
-    G: np.ndarray      # (M, m, N)
     e_static: np.ndarray  # (M, J)
     design: np.ndarray    # (M,) the design (flat index into S) of each member
     F_max: np.ndarray  # (M, m), inf where unlimited
@@ -281,23 +280,63 @@ class _Members:
     lag: bool
 
 
-_PART = ("L", "R", "G", "e_static", "design", "F_max", "tau", "rate", "c_nom", "c_min", "c_max", "delay",
-         "which_road")
+# the per-member arrays, gathered for a subset of the members
+_PART = ("e_static", "design", "F_max", "tau", "rate", "c_nom", "c_min", "c_max", "delay", "which_road")
 
 
-def _road_at(mb: _Members, t: np.ndarray, delay: np.ndarray, which: np.ndarray) -> np.ndarray:
-    """d (M_a, r): each column's track at t - tau, linear between samples, zero before the start."""
-    s = t[:, None] - delay                      # (M_a, r)
+def _road_at(mb: _Members, table: np.ndarray, t: np.ndarray, part: dict) -> np.ndarray:
+    """d (M_a, r): each column's track at t - tau, linear between samples, zero before the start.
+
+    ``table`` (R T q, 2) holds each sample and the step to the next one (one gather for both);
+    ``part`` the rows' flat index of their track's first sample (``base``) and their delays.
+    """
+    s = t[:, None] - part["delay"] if part["delayed"] else t[:, None]  # (M_a, r)
     f = s / mb.dt
-    k = np.clip(np.floor(f).astype(np.intp), 0, mb.T - 2)
-    w = np.clip(f - k, 0.0, 1.0)
-    at = (which[:, None] * mb.T + k) * mb.q + mb.track  # flat index of sample k of the column's track
-    lo, hi = mb.road[at], mb.road[at + mb.q]
-    return np.where(s < 0, 0.0, lo + w * (hi - lo))
+    k = np.floor(f).astype(np.intp)
+    np.clip(k, 0, mb.T - 2, out=k)
+    w = f - k
+    np.clip(w, 0.0, 1.0, out=w)
+    at = k * mb.q
+    at += part["base"]  # flat index of sample k of the column's track
+    lo_step = table[at]  # (M_a, r, 2)
+    d = w * lo_step[..., 1]
+    d += lo_step[..., 0]
+    return np.where(s < 0, 0.0, d) if part["delayed"] else d
 
 
-def _mv(M: np.ndarray, x: np.ndarray) -> np.ndarray:
-    return np.matmul(M, x[..., None])[..., 0]
+class _MatVec:
+    """y = M x for a stack of small matrices M (M, p, k), one per member, split by what the members share.
+
+    Columns zero in every member are dropped; rows the same in every member are one product with the
+    shared block (x @ M_shared^T), the others one einsum over the members' own rows (a batched matmul of
+    tiny matrices costs more than either).
+    """
+
+    def __init__(self, M: np.ndarray) -> None:
+        p = M.shape[1]
+        self.p = p
+        self.cols = np.flatnonzero((M != 0).any(axis=(0, 1)))
+        Mc = M[:, :, self.cols]
+        shared = (Mc == Mc[:1]).all(axis=(0, 2))
+        self.shared_rows, self.own_rows = np.flatnonzero(shared), np.flatnonzero(~shared)
+        self.dense_cols = self.cols.size == M.shape[2] and np.array_equal(self.cols, np.arange(M.shape[2]))
+        self.shared = np.ascontiguousarray(Mc[0, self.shared_rows].T)      # (k', p_s)
+        self.own = np.ascontiguousarray(Mc[:, self.own_rows])               # (M, p_o, k')
+        self.order = np.argsort(np.r_[self.shared_rows, self.own_rows])   # back to the rows' order
+
+    def part(self, mem: np.ndarray | None) -> np.ndarray:
+        """The members' own rows, for a subset of the members (None: all)."""
+        return self.own if mem is None else self.own[mem]
+
+    def __call__(self, x: np.ndarray, own: np.ndarray) -> np.ndarray:
+        if not self.dense_cols:
+            x = x[:, self.cols]
+        if not self.own_rows.size:
+            return x @ self.shared
+        y_own = np.einsum("mij,mj->mi", own, x, optimize=False)
+        if not self.shared_rows.size:
+            return y_own
+        return np.concatenate([x @ self.shared, y_own], axis=1)[:, self.order]
 
 
 class _System:
@@ -306,43 +345,82 @@ class _System:
     def __init__(self, laws: tuple, members: _Members, surfaces: tuple) -> None:
         self.forces, self.switches = laws
         self.members, self.surfaces = members, surfaces
-        self.M = members.L.shape[0]
+        mb = members
+        self.M = mb.L.shape[0]
+        self.Lmv, self.Rmv = _MatVec(mb.L), _MatVec(mb.R)
+        # the laws' parameters are per design: the members are the designs in order when there is one road
+        self.identity = np.array_equal(mb.design, np.arange(self.M))
+        self.delayed = bool((mb.delay != 0).any())
+        table = np.zeros((mb.road.size, 2))
+        table[:, 0] = mb.road
+        table[:-mb.q, 1] = mb.road[mb.q:] - mb.road[:-mb.q]
+        self.table = table
+        self.base = mb.which_road[:, None] * (mb.T * mb.q) + mb.track  # (M, r)
+        self.limited = bool(np.isfinite(mb.F_max).any())
+        self.rate_limited = bool(np.isfinite(mb.rate).any())
+        self.any_semi = bool(mb.semi.any())
+        self._mem = self._part_of = None
+        self._last = None  # (t, X, mem, result) of the last evaluation
 
     def _part(self, mem: np.ndarray) -> dict:
-        if mem.size == self.M and mem[0] == 0 and mem[-1] == self.M - 1:
-            return {k: getattr(self.members, k) for k in _PART}
-        return {k: getattr(self.members, k)[mem] for k in _PART}
+        """The members' data for the rows ``mem`` (the integrator passes one array while its active set
+        stays the same: gathered once per active set)."""
+        if mem is self._mem:
+            return self._part_of
+        mb = self.members
+        full = mem.size == self.M and mem[0] == 0 and mem[-1] == self.M - 1
+        rows = None if full else mem
+        part = {k: getattr(mb, k) if full else getattr(mb, k)[mem] for k in _PART}
+        part["L_own"], part["R_own"] = self.Lmv.part(rows), self.Rmv.part(rows)
+        part["base"] = self.base if full else self.base[mem]
+        part["delayed"] = self.delayed
+        part["law_members"] = None if full and self.identity else part["design"]
+        part["neg_F_max"] = -part["F_max"]
+        self._mem, self._part_of = mem, part
+        return part
 
     def _evaluate(self, t, X, mem) -> tuple:
+        # the integrator evaluates the events at the point of the step's last stage: the same arrays,
+        # not modified in between, so that evaluation is reused
+        last = self._last
+        if last is not None and last[0] is t and last[1] is X and last[2] is mem:
+            return last[3]
         mb = self.members
         part = self._part(mem)
-        N, J, n = mb.N, mb.J, mb.n
+        N, J, m = mb.N, mb.J, mb.semi.size
         z, F = X[:, :N], X[:, N:]
-        d = _road_at(mb, t, part["delay"], part["which_road"])
-        xd = np.concatenate([z[:, :n], d], axis=-1)
-        ev = _mv(part["L"], xd)
-        e, v, v_a = ev[:, :J], ev[:, J:2 * J], ev[:, 2 * J:]
-        phi = self.forces(e, v, part["e_static"], part["design"])[0] if J else e
-        u_c = -_mv(part["G"], z)
-        u = saturate(u_c, part["F_max"]) if not mb.lag else F
-        if mb.semi.any():
-            u = np.where(mb.semi, semi_active_force(u_c, v_a, part["c_nom"], part["c_min"], part["c_max"]), u)
-        return part, z, F, d, e, v, phi, u_c, u, v_a
+        d = _road_at(mb, self.table, t, part)
+        ev = self.Lmv(np.concatenate([z, d], axis=-1), part["L_own"])
+        e, v, v_a, u_c = ev[:, :J], ev[:, J:2 * J], ev[:, 2 * J:2 * J + m], ev[:, 2 * J + m:]
+        phi = self.forces(e, v, part["e_static"], part["law_members"], False)[0] if J else e
+        if mb.lag:
+            u = F
+        elif self.limited:
+            u = _saturate(u_c, part["F_max"])
+        else:
+            u = u_c
+        if self.any_semi:
+            u = np.where(mb.semi, _semi_active_force(u_c, v_a, part["c_nom"], part["c_min"], part["c_max"]), u)
+        out = part, z, F, d, e, v, phi, u_c, u, v_a
+        self._last = (t, X, mem, out)
+        return out
 
     def rhs(self, t, X, mem) -> np.ndarray:
         part, z, F, d, _, _, phi, u_c, u, _ = self._evaluate(t, X, mem)
-        dz = _mv(part["R"], np.concatenate([z, d, u - u_c, phi], axis=-1))
+        dz = self.Rmv(np.concatenate([z, d, u - u_c, phi], axis=-1), part["R_own"])
         if not self.members.lag:
             return dz
-        dF = np.where(self.members.semi, 0.0,
-                      actuator_rate(F, saturate(u_c, part["F_max"]), part["tau"], part["rate"]))
+        target = _saturate(u_c, part["F_max"]) if self.limited else u_c
+        dF = _actuator_rate(F, target, part["tau"], part["rate"] if self.rate_limited else None)
+        if self.any_semi:
+            dF = np.where(self.members.semi, 0.0, dF)
         return np.concatenate([dz, dF], axis=-1)
 
     def events(self, t, X, mem) -> np.ndarray:
         part, z, F, d, e, v, phi, u_c, u, v_a = self._evaluate(t, X, mem)
         columns = []
         if e.shape[-1]:
-            columns.append(self.switches(e, v, part["e_static"], part["design"]))
+            columns.append(self.switches(e, v, part["e_static"], part["law_members"]))
         for kind, i in self.surfaces:
             if kind == "limit":
                 columns.append((np.abs(u_c[:, i]) - part["F_max"][:, i])[:, None])
@@ -501,13 +579,14 @@ def simulate_nonlinear(closed_loop, road, *, elements=True, limits: bool = True,
                                R, axis=0)
     wide = lambda X: np.broadcast_to(X, S + np.shape(X)[-2:])
     J, r = Ce.shape[-2], loop.B1.shape[-1]
-    L = np.zeros(S + (2 * J + m, n + r))
-    L[..., :J, :n], L[..., J:2 * J, :n], L[..., J:2 * J, n:] = wide(Ce), wide(Cv), wide(Dv)
-    L[..., 2 * J:, :n], L[..., 2 * J:, n:] = wide(Ca), wide(Da)
+    L = np.zeros(S + (2 * J + 2 * m, N + r))
+    L[..., :J, :n], L[..., J:2 * J, :n], L[..., J:2 * J, N:] = wide(Ce), wide(Cv), wide(Dv)
+    L[..., 2 * J:2 * J + m, :n], L[..., 2 * J:2 * J + m, N:] = wide(Ca), wide(Da)
+    L[..., 2 * J + m:, :N] = -np.broadcast_to(loop.G, S + (m, N))
     Rmat = np.concatenate([wide(loop.A), wide(loop.B1), wide(B_u), wide(B_phi)], axis=-1)
     road_samples = np.stack([np.stack([rd.track(c)[1] for c in chosen], axis=-1) for rd in roads])  # (R, T, q)
     members = _Members(
-        L=flat(L), R=flat(Rmat), G=flat(loop.G), e_static=flat(np.broadcast_to(e_static, S + (J,))),
+        L=flat(L), R=flat(Rmat), e_static=flat(np.broadcast_to(e_static, S + (J,))),
         design=np.repeat(np.arange(D_count), R), F_max=flat(F_max), tau=flat(np.where(tau > 0, tau, 1.0)),
         rate=flat(rate), semi=semi, c_nom=flat(c_nom), c_min=flat(c_min), c_max=flat(c_max),
         road=road_samples.reshape(-1), T=road_samples.shape[1], q=road_samples.shape[2],
@@ -526,13 +605,14 @@ def simulate_nonlinear(closed_loop, road, *, elements=True, limits: bool = True,
                 labels.append(f"{a}_rate_limit")
     values = {k: np.broadcast_to(np.asarray(v, dtype=float), S) for k, v in loop.params.items()} | dict(nl)
     forces, switches = model.element_laws(**values)
-    pick = lambda f: (lambda e_, v_, s_, mem_: f(_widen_elements(e_, keep, info.J),
-                                                  _widen_elements(v_, keep, info.J),
-                                                  _widen_elements(s_, keep, info.J), mem_)[..., keep]
-                      if len(keep) < info.J else f(e_, v_, s_, mem_))
-    laws = (lambda e_, v_, s_, mem_: tuple(x[..., keep] for x in forces(*(_widen_elements(a_, keep, info.J)
-                                                                           for a_ in (e_, v_, s_)), mem_)),
-            pick(switches))
+    if len(keep) == info.J:  # every element: the laws as bound
+        laws = (forces, switches)
+    else:
+        laws = (lambda e_, v_, s_, mem_, *more: tuple(
+                    x if x is None else x[..., keep]
+                    for x in forces(*(_widen_elements(a_, keep, info.J) for a_ in (e_, v_, s_)), mem_, *more)),
+                lambda e_, v_, s_, mem_: switches(*(_widen_elements(a_, keep, info.J) for a_ in (e_, v_, s_)),
+                                                  mem_)[..., keep])
     system = _System(laws, members, tuple(surfaces))
     N_aug = N + (m if lag else 0)
     X0 = np.zeros((M, N_aug))

@@ -57,6 +57,11 @@ def semi_active_force(u_cmd, v, c_nom, c_min, c_max) -> np.ndarray:
     if np.isnan(c_max).any() or (c_max < c_min).any():
         raise ValueError(f"c_max must be at least c_min (a damping range, N*s/m; inf allowed); got c_max "
                          f"{np.min(c_max):g} (its smallest) against c_min {np.max(c_min):g} (its largest)")
+    return _semi_active_force(u_cmd, v, c_nom, c_min, c_max)
+
+
+def _semi_active_force(u_cmd, v, c_nom, c_min, c_max) -> np.ndarray:
+    """:func:`semi_active_force` on arrays already checked (a simulation's inner loop)."""
     weak, strong = _bound(c_min, v), _bound(c_max, v)
     F = np.clip(-c_nom * v + u_cmd, np.minimum(weak, strong), np.maximum(weak, strong))
     return F + c_nom * v
@@ -69,7 +74,12 @@ def saturate(u, F_max) -> np.ndarray:
     if np.isnan(F_max).any() or (F_max <= 0).any():
         raise ValueError(f"F_max must be positive (a force limit, N; inf for none); got {np.min(F_max):g} "
                          "(its smallest)")
-    return np.clip(u, -F_max, F_max)
+    return _saturate(u, F_max)
+
+
+def _saturate(u: np.ndarray, F_max: np.ndarray) -> np.ndarray:
+    """:func:`saturate` on arrays already checked: min(max(u, -F_max), F_max), np.clip's result, cheaper."""
+    return np.minimum(np.maximum(u, -F_max), F_max)
 
 
 def actuator_rate(F, u_cmd, tau, rate=np.inf) -> np.ndarray:
@@ -91,4 +101,10 @@ def actuator_rate(F, u_cmd, tau, rate=np.inf) -> np.ndarray:
     rate = _array("rate (the rate limit, N/s)", rate, 0, finite=False)
     if np.isnan(rate).any() or (rate <= 0).any():
         raise ValueError(f"rate must be positive (a rate limit, N/s; inf for none); got {np.min(rate):g}")
-    return np.clip((u_cmd - F) / tau, -rate, rate)
+    return _actuator_rate(F, u_cmd, tau, rate)
+
+
+def _actuator_rate(F: np.ndarray, u_cmd: np.ndarray, tau: np.ndarray, rate: np.ndarray | None) -> np.ndarray:
+    """:func:`actuator_rate` on arrays already checked; ``rate`` None: no rate limit (every rate inf)."""
+    lag = (u_cmd - F) / tau
+    return lag if rate is None else _saturate(lag, rate)
