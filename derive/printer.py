@@ -52,6 +52,9 @@ class BatchPrinter(NumPyPrinter):
                 return f"1/{b}"
             if exp < 0:
                 return f"1/{b}**{-int(exp)}"
+            if exp in (3, 4) and base.is_Symbol:
+                # numpy's power has fast paths for 2 and 0.5 only: a cube is ~80x a product of three
+                return "(" + "*".join([b] * int(exp)) + ")"
             return f"{b}**{int(exp)}"
         if exp == sp.S.Half:
             return f"{self._module_format('numpy.sqrt')}({self._print(base)})"
