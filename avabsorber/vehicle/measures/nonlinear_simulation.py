@@ -307,22 +307,21 @@ def _road_at(mb: _Members, table: np.ndarray, t: np.ndarray, part: dict) -> np.n
 class _MatVec:
     """y = M x for a stack of small matrices M (M, p, k), one per member, split by what the members share.
 
-    Columns zero in every member are dropped; rows the same in every member are one product with the
-    shared block (x @ M_shared^T), the others one einsum over the members' own rows (a batched matmul of
-    tiny matrices costs more than either).
+    Columns zero in every member are dropped; the rows the same in every member are one product with the
+    shared block (x @ M_shared^T, the members' own rows zero there), the others one einsum over the
+    members' own rows, written into their places (a batched matmul of tiny matrices, or a concatenation
+    and a permutation of the columns, costs more than either).
     """
 
     def __init__(self, M: np.ndarray) -> None:
-        p = M.shape[1]
-        self.p = p
         self.cols = np.flatnonzero((M != 0).any(axis=(0, 1)))
         Mc = M[:, :, self.cols]
         shared = (Mc == Mc[:1]).all(axis=(0, 2))
-        self.shared_rows, self.own_rows = np.flatnonzero(shared), np.flatnonzero(~shared)
-        self.dense_cols = self.cols.size == M.shape[2] and np.array_equal(self.cols, np.arange(M.shape[2]))
-        self.shared = np.ascontiguousarray(Mc[0, self.shared_rows].T)      # (k', p_s)
-        self.own = np.ascontiguousarray(Mc[:, self.own_rows])               # (M, p_o, k')
-        self.order = np.argsort(np.r_[self.shared_rows, self.own_rows])   # back to the rows' order
+        self.own_rows = [int(i) for i in np.flatnonzero(~shared)]
+        self.any_shared = bool(shared.any())
+        self.dense_cols = np.array_equal(self.cols, np.arange(M.shape[2]))
+        self.shared = np.ascontiguousarray(np.where(shared[:, None], Mc[0], 0.0).T)  # (k', p)
+        self.own = np.ascontiguousarray(Mc[:, self.own_rows])                        # (M, p_o, k')
 
     def part(self, mem: np.ndarray | None) -> np.ndarray:
         """The members' own rows, for a subset of the members (None: all)."""
@@ -331,12 +330,15 @@ class _MatVec:
     def __call__(self, x: np.ndarray, own: np.ndarray) -> np.ndarray:
         if not self.dense_cols:
             x = x[:, self.cols]
-        if not self.own_rows.size:
+        if not self.own_rows:
             return x @ self.shared
         y_own = np.einsum("mij,mj->mi", own, x, optimize=False)
-        if not self.shared_rows.size:
+        if not self.any_shared:
             return y_own
-        return np.concatenate([x @ self.shared, y_own], axis=1)[:, self.order]
+        y = x @ self.shared
+        for j, i in enumerate(self.own_rows):
+            y[:, i] = y_own[:, j]
+        return y
 
 
 class _System:
@@ -371,7 +373,7 @@ class _System:
         full = mem.size == self.M and mem[0] == 0 and mem[-1] == self.M - 1
         rows = None if full else mem
         part = {k: getattr(mb, k) if full else getattr(mb, k)[mem] for k in _PART}
-        part["L_own"], part["R_own"] = self.Lmv.part(rows), self.Rmv.part(rows)
+        part["rows"], part["L_own"] = rows, self.Lmv.part(rows)  # R_own when the rhs first needs it
         part["base"] = self.base if full else self.base[mem]
         part["delayed"] = self.delayed
         part["law_members"] = None if full and self.identity else part["design"]
@@ -405,9 +407,28 @@ class _System:
         self._last = (t, X, mem, out)
         return out
 
+    def at_samples(self, t: np.ndarray, X: np.ndarray) -> tuple:
+        """:meth:`_evaluate` of every member at every sample, rows member-major (M T, .): one evaluation of
+        all the members per sample (their data gathered once), not one of M T rows (a gather per row).
+
+        F, d and v (which the run does not report) are None; z is read off X.
+        """
+        M, Tn, N = X.shape[0], X.shape[1], self.members.N
+        every = np.arange(M)
+        wanted = (4, 6, 7, 8, 9)  # e, phi, u_c, u, v_a of _evaluate's tuple
+        columns = [[r[k] for k in wanted] for r in (self._evaluate(np.full(M, t[j]), X[:, j], every)
+                                                     for j in range(Tn))]
+        e, phi, u_c, u, v_a = (np.stack(c, axis=1).reshape((M * Tn,) + c[0].shape[1:]) for c in zip(*columns))
+        part = self._part(every)
+        rows = {k: np.repeat(part[k], Tn, axis=0) for k in ("e_static", "design")}
+        return rows, X[:, :, :N].reshape(M * Tn, N), None, None, e, None, phi, u_c, u, v_a
+
     def rhs(self, t, X, mem) -> np.ndarray:
         part, z, F, d, _, _, phi, u_c, u, _ = self._evaluate(t, X, mem)
-        dz = self.Rmv(np.concatenate([z, d, u - u_c, phi], axis=-1), part["R_own"])
+        own = part.get("R_own")
+        if own is None:
+            own = part["R_own"] = self.Rmv.part(part["rows"])
+        dz = self.Rmv(np.concatenate([z, d, u - u_c, phi], axis=-1), own)
         if not self.members.lag:
             return dz
         target = _saturate(u_c, part["F_max"]) if self.limited else u_c
@@ -622,15 +643,13 @@ def simulate_nonlinear(closed_loop, road, *, elements=True, limits: bool = True,
     X = result.x  # (M, T, N_aug)
     # the outputs, forces and element loads at the samples, from the states (exact: algebraic in them)
     Tn = t.shape[0]
-    mem = np.repeat(np.arange(M), Tn)
-    tt = np.tile(t, M)
-    part, z, F, d, e, v, phi, u_c, u, v_a = system._evaluate(tt, X.reshape(M * Tn, N_aug), mem)
+    part, z, F, d, e, v, phi, u_c, u, v_a = system.at_samples(t, X)
     rows = [loop.output_index(nm) for nm in names]
-    y = (np.einsum("mij,mj->mi", np.repeat(flat(loop.C[..., rows, :]), Tn, axis=0), z)
-         + np.einsum("mij,mj->mi", np.repeat(flat(np.broadcast_to(D_u, S + D_u.shape[-2:])[..., rows, :]), Tn,
-                                             axis=0), u - u_c)
-         + np.einsum("mij,mj->mi", np.repeat(flat(np.broadcast_to(D_phi, S + D_phi.shape[-2:])[..., rows, :]), Tn,
-                                             axis=0), phi))
+    # per member over its samples: the matrices are not repeated per sample
+    per = lambda Mx, a: np.matmul(a.reshape(M, Tn, -1),
+                                  np.swapaxes(flat(np.broadcast_to(Mx, S + Mx.shape[-2:])[..., rows, :]), -1, -2)
+                                  ).reshape(M * Tn, -1)
+    y = per(loop.C, z) + per(D_u, u - u_c) + per(D_phi, phi)
     shape = S + ((R,) if not isinstance(road, RoadInput) else ())
     back = lambda Y: Y.reshape(shape + Y.shape[1:])
     kinds = tuple(info.kinds[j] for j in keep)
