@@ -292,10 +292,17 @@ def _road_at(mb: _Members, table: np.ndarray, t: np.ndarray, part: dict) -> np.n
     """
     s = t[:, None] - part["delay"] if part["delayed"] else t[:, None]  # (M_a, r)
     f = s / mb.dt
-    k = np.floor(f).astype(np.intp)
-    np.clip(k, 0, mb.T - 2, out=k)
+    # truncation is the floor where s >= 0 (no delay: t >= t[0] = 0); where s < 0 the result is zeroed
+    k = f.astype(np.intp)
+    if part["delayed"]:
+        np.clip(k, 0, mb.T - 2, out=k)
+    else:
+        np.minimum(k, mb.T - 2, out=k)
     w = f - k
-    np.clip(w, 0.0, 1.0, out=w)
+    if part["delayed"]:
+        np.clip(w, 0.0, 1.0, out=w)
+    else:
+        np.minimum(w, 1.0, out=w)
     at = k * mb.q
     at += part["base"]  # flat index of sample k of the column's track
     lo_step = table[at]  # (M_a, r, 2)
