@@ -29,9 +29,12 @@ at every road sample on the bump (where the road velocity kinks) and at every
 switching surface (terminal events).  The error of a run is the largest over
 the states of max |x - reference| / max |reference| (each state relative to
 its peak: they are in m, m/s and N).  Ours runs at its defaults (rtol 1e-8);
-every SciPy method (RK45, DOP853, LSODA, Radau, ``t_eval`` on the road's grid)
-at the loosest rtol in 1e-5 .. 1e-11 (atol = rtol times each state's scale)
-whose error is no more than ours: its best setting at matching accuracy.
+every SciPy method (RK45, DOP853, LSODA, Radau, ``t_eval`` on the road's grid,
+restarted at the kinks and surfaces as the reference: without the restarts none
+comes near) at the loosest rtol in 1e-6 .. 1e-11 (atol = rtol times each
+state's scale) whose error is no more than ours, or than the reference's own
+floor (its difference from Radau at rtol 1e-12) where that is larger: its best
+setting at matching accuracy.
 The loops are timed once, on ``--loop`` designs spread over the batch, and
 scaled to ``--designs``; the fastest is the baseline.  Ours: the best of
 ``--repeat`` runs.  BLAS threads pinned to 1.
@@ -205,7 +208,12 @@ def main() -> None:
         t_ours = best(lambda: ours(loop, road), args.repeat)
         mine = np.concatenate([run.state, run.force], axis=-1)  # (designs, T, 7): the states and F
         ref = np.array([reference(loop, road, i) for i in check])
+        # a second reference by another method: how far the reference itself can be trusted
+        floor = _error(np.array([piecewise(loop, road, i, "Radau", 1e-12, 1e-15) for i in check]), ref)
         err_ours = _error(mine[check], ref)
+        target = max(err_ours, floor)
+        print(f"reference: DOP853 rtol 1e-12, piecewise; Radau rtol 1e-12 differs from it by {floor:.2e} (its "
+              f"floor); a method matches ours when its error is at most {target:.2e} (ours' or the floor)")
         m = run.measures()
         lifted = int((m["lift_offs_kp"] > 0).sum())
         stopped = int(sum((m[f"stop_contacts_{s}"] > 0) for s in ("d_stroke_bump", "d_stroke_rebound")).astype(bool).sum())
@@ -216,13 +224,13 @@ def main() -> None:
         rows = []
         for method in ("RK45", "DOP853", "LSODA", "Radau"):
             chosen = None
-            for rtol in (1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10, 1e-11):
+            for rtol in (1e-6, 1e-7, 1e-8, 1e-9, 1e-10, 1e-11):
                 t0 = time.perf_counter()
                 xs = np.array([piecewise(loop, road, i, method, rtol) for i in check])
                 t_loop = time.perf_counter() - t0
                 err = _error(xs, ref)
                 scaled = t_loop * args.designs / check.size
-                if err <= err_ours:
+                if err <= target:
                     chosen = rtol
                     break
                 if rows and scaled > min(rows)[0]:

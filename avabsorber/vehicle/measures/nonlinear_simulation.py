@@ -317,7 +317,8 @@ class _MatVec:
     Columns zero in every member are dropped; the rows the same in every member are one product with the
     shared block (x @ M_shared^T, the members' own rows zero there), the others one einsum over the
     members' own rows, written into their places (a batched matmul of tiny matrices, or a concatenation
-    and a permutation of the columns, costs more than either).
+    and a permutation of the columns, costs more than either).  The shared product is BLAS's: a member's
+    result may differ in its last bits with its place in the batch (an einsum that would not costs 12x).
     """
 
     def __init__(self, M: np.ndarray) -> None:
@@ -384,7 +385,6 @@ class _System:
         part["base"] = self.base if full else self.base[mem]
         part["delayed"] = self.delayed
         part["law_members"] = None if full and self.identity else part["design"]
-        part["neg_F_max"] = -part["F_max"]
         self._mem, self._part_of = mem, part
         return part
 
