@@ -219,3 +219,30 @@ def test_a_module_generated_before_the_nonlinear_model_has_no_elements():
 def test_rendering_a_layout_with_limits_is_deterministic(asymmetric):
     _, first, layout = asymmetric
     assert render_model(layout, b"asymmetric").text == first.text
+
+
+def test_bound_element_laws_without_members_or_derivatives_are_the_element_functions(asymmetric):
+    # members=None is every design of the batch in order, derivatives=False phi alone: both the same
+    # numbers as the checked element_forces / element_events, per design and in the laws' own order
+    model, _, _ = asymmetric
+    rng = np.random.default_rng(7)
+    p = base_values("absorber")
+    nl = model.nonlinear
+    S = 6
+    values = {k: np.full(S, v) for k, v in p.items()} | dict(nl.defaults)
+    values["gap_bump"] = np.linspace(0.02, 0.08, S)
+    values["c_c"] = np.linspace(1000.0, 2500.0, S)
+    forces, events = model.element_laws(**values)
+    es = np.tile(static_deflections(model, **p), (S, 1))
+    e, v = rng.normal(size=(S, nl.J)) * 0.06, rng.normal(size=(S, nl.J)) * 0.5
+    phi, de, dv = model.element_forces(e, v, es, **values)
+    lone = forces(e, v, es, None, False)
+    assert lone[1] is None and lone[2] is None
+    np.testing.assert_allclose(lone[0], phi, rtol=1e-14, atol=1e-9)
+    for got, want in zip(forces(e, v, es, np.arange(S)), (phi, de, dv)):
+        np.testing.assert_allclose(got, want, rtol=1e-14, atol=1e-9)
+    back = np.arange(S)[::-1].copy()  # rows of other designs: the members' parameters are gathered
+    np.testing.assert_allclose(forces(e[back], v[back], es[back], back, False)[0], phi[back], rtol=1e-14, atol=1e-9)
+    np.testing.assert_allclose(events(e, v, es, None), model.element_events(e, v, es, **values), rtol=1e-14)
+    np.testing.assert_allclose(events(e[back], v[back], es[back], back), model.element_events(e, v, es, **values)[back],
+                               rtol=1e-14)
