@@ -32,9 +32,10 @@ its peak: they are in m, m/s and N).  Ours runs at its defaults (rtol 1e-8);
 every SciPy method (RK45, DOP853, LSODA, Radau, ``t_eval`` on the road's grid,
 restarted at the kinks and surfaces as the reference: without the restarts none
 comes near) at the loosest rtol in 1e-6 .. 1e-11 (atol = rtol times each
-state's scale) whose error is no more than ours, or than the reference's own
-floor (its difference from Radau at rtol 1e-12) where that is larger: its best
-setting at matching accuracy.
+state's scale) whose error is no more than ours plus the reference's own floor
+(its difference from Radau at rtol 1e-12; a method exactly as accurate as ours
+may differ from the reference by that much): its best setting at matching
+accuracy.
 The loops are timed once, on ``--loop`` designs spread over the batch, and
 scaled to ``--designs``; the fastest is the baseline.  Ours: the best of
 ``--repeat`` runs.  BLAS threads pinned to 1.
@@ -211,9 +212,11 @@ def main() -> None:
         # a second reference by another method: how far the reference itself can be trusted
         floor = _error(np.array([piecewise(loop, road, i, "Radau", 1e-12, 1e-15) for i in check]), ref)
         err_ours = _error(mine[check], ref)
-        target = max(err_ours, floor)
+        # |x - ref| <= |x - truth| + |truth - ref|: a method as accurate as ours may show ours' error plus the
+        # reference's own; no comparison against this reference can tell such a method from ours
+        target = err_ours + floor
         print(f"reference: DOP853 rtol 1e-12, piecewise; Radau rtol 1e-12 differs from it by {floor:.2e} (its "
-              f"floor); a method matches ours when its error is at most {target:.2e} (ours' or the floor)")
+              f"floor); a method matches ours when its error is at most ours plus the floor, {target:.2e}")
         m = run.measures()
         lifted = int((m["lift_offs_kp"] > 0).sum())
         stopped = int(sum((m[f"stop_contacts_{s}"] > 0) for s in ("d_stroke_bump", "d_stroke_rebound")).astype(bool).sum())
