@@ -213,12 +213,9 @@ def test_road_simulation_of_every_design_is_the_shifted_road_through_dlsim(loops
         np.testing.assert_allclose(sim.outputs[name][0], ref, rtol=1e-8, atol=1e-10 * np.abs(ref).max())
 
 
-@pytest.mark.parametrize("key", CASES, ids=lambda k: "-".join(k))
-def test_profile_simulation_of_every_design_matches_lsim_with_the_road_shifted_here(loops, key):
-    loop = loops[key]
-    bump = av.profiles.bump(0.05, 0.5, SPEED, DT, 1.2)
-    assert loop.tracks.q == len(bump.tracks) == 1  # the half car's contacts are one track, the rear one late
-    run = av.simulate_profile(loop, bump, hold="foh")
+def _lsim_first_output(loop, bump) -> tuple:
+    """(name, samples) of the loop's first output over ``bump`` by scipy's lsim, each column fed the
+    track late by its own delay (shifted here, a whole number of steps)."""
     _, d = bump.track(bump.tracks[0])
     t = np.arange(d.size) * DT
     cols = np.zeros((t.size, loop.B1.shape[1]))
@@ -228,6 +225,16 @@ def test_profile_simulation_of_every_design_matches_lsim_with_the_road_shifted_h
     name = loop.outputs[0]
     row = loop.output_index(name)
     _, y, _ = sig.lsim((loop.A, loop.B1, loop.C[row:row + 1], np.zeros((1, loop.B1.shape[1]))), cols, t)
+    return name, y
+
+
+@pytest.mark.parametrize("key", CASES, ids=lambda k: "-".join(k))
+def test_profile_simulation_of_every_design_matches_lsim_with_the_road_shifted_here(loops, key):
+    loop = loops[key]
+    bump = av.profiles.bump(0.05, 0.5, SPEED, DT, 1.2)
+    assert loop.tracks.q == len(bump.tracks) == 1  # the half car's contacts are one track, the rear one late
+    run = av.simulate_profile(loop, bump, hold="foh")
+    name, y = _lsim_first_output(loop, bump)
     np.testing.assert_allclose(run.outputs[name], y, rtol=1e-7, atol=1e-9 * np.abs(y).max())
 
 
@@ -237,15 +244,7 @@ def test_nonlinear_simulation_of_every_design_with_its_elements_off_is_lsim(loop
     loop = loops[key]
     bump = av.profiles.bump(0.05, 0.5, SPEED, DT, 0.24)
     run = av.simulate_nonlinear(loop, bump, elements=False, limits=False, rtol=1e-10, atol=1e-13)
-    _, d = bump.track(bump.tracks[0])
-    t = np.arange(d.size) * DT
-    cols = np.zeros((t.size, loop.B1.shape[1]))
-    for j, (k, tau) in enumerate(zip(loop.tracks.track, np.atleast_1d(loop.tracks.delay))):
-        m = int(round(tau / DT))
-        cols[m:, j] = d[: t.size - m]
-    name = loop.outputs[0]
-    row = loop.output_index(name)
-    _, y, _ = sig.lsim((loop.A, loop.B1, loop.C[row:row + 1], np.zeros((1, loop.B1.shape[1]))), cols, t)
+    name, y = _lsim_first_output(loop, bump)
     np.testing.assert_allclose(run.outputs[name], y, rtol=1e-6, atol=1e-7 * np.abs(y).max())
 
 

@@ -407,6 +407,16 @@ def tyre_load(closed_loop, W, *, tyre=None, g: float = G):
     return TyreLoad(ratio, lift, rms, np.broadcast_to(xs, np.shape(rms)))
 
 
+def _limits_or_stops(cl, limits: dict | None) -> dict:
+    """``limits`` checked, or the layout's stop gaps (refused where it has none across a travel)."""
+    if limits is None:
+        limits = stop_gaps(cl.model)
+        if not limits:
+            raise ValueError(f"{cl.model.name}: its layout has no stops across a travel output; give limits=")
+    _travel_limits(cl, limits)
+    return limits
+
+
 def travel_exceedance(closed_loop, W, limits: dict | None = None) -> dict:
     """P(|travel| > limit) for each output in ``limits`` ({output: limit [m]}), {output: array of shape S}.
 
@@ -416,11 +426,7 @@ def travel_exceedance(closed_loop, W, limits: dict | None = None) -> dict:
     """
     cl = _closed(closed_loop)
     _required_W(W)
-    if limits is None:
-        limits = stop_gaps(cl.model)
-        if not limits:
-            raise ValueError(f"{cl.model.name}: its layout has no stops across a travel output; give limits=")
-    _travel_limits(cl, limits)
+    limits = _limits_or_stops(cl, limits)
     rms = _stationary_rms(cl, W)
     # NaN where a member of an errors="nan" loop failed (its rms is NaN, warned once)
     return {name: np.where(np.isnan(rms[name]), np.nan, exceedance_probability(np.nan_to_num(rms[name]), limit))
@@ -502,11 +508,7 @@ def check_travel(closed_loop, W, limits: dict | None = None, sigma: float = 3.0)
 
     cl = _closed(closed_loop)
     _required_W(W)
-    if limits is None:
-        limits = stop_gaps(cl.model)
-        if not limits:
-            raise ValueError(f"{cl.model.name}: its layout has no stops across a travel output; give limits=")
-    _travel_limits(cl, limits)
+    limits = _limits_or_stops(cl, limits)
     for name, limit in limits.items():
         L = _array(f"limits[{name!r}]", limit, 0)
         if (L <= 0).any():
