@@ -665,7 +665,7 @@ def simulate_nonlinear(closed_loop, road, *, elements=True, limits: bool = True,
     shape = S + ((R,) if not isinstance(road, RoadInput) else ())
     back = lambda Y: Y.reshape(shape + Y.shape[1:])
     kinds = tuple(info.kinds[j] for j in keep)
-    loads = _element_loads(info, keep, e, phi, part, laws[0])
+    loads = _element_loads(info, keep, e, phi, members, laws[0], Tn)
     events, start = _event_log(result, labels, shape, system, t, X0)
     roles = getattr(model, "output_roles", {})
     return NonlinearRun(
@@ -686,19 +686,22 @@ def _widen_elements(a: np.ndarray, keep: list, J: int) -> np.ndarray:
     return out
 
 
-def _element_loads(info, keep, e, phi, part, forces) -> np.ndarray:
+def _element_loads(info, keep, e, phi, members: _Members, forces, samples: int) -> np.ndarray:
     """The force each element reports: a contact's total load (>= 0), a stop's force, a damper's correction.
 
     A contact's load is k max(-(e_s + e), 0) = phi - k (e_s + e), k its spring's stiffness: the slope of
-    its law off the road (the generated dphi/de where it is lifted off).
+    its law off the road (the generated dphi/de where it is lifted off), once per member.  Rows of
+    ``e`` and ``phi``: every member's ``samples`` samples, member by member.
     """
     loads = np.array(phi)
     contacts = [k for k, j in enumerate(keep) if info.kinds[j] == "contact"]
     if contacts:
-        off = np.where(np.isin(np.arange(e.shape[-1]), contacts), 1.0 - part["e_static"], 0.0)
-        stiffness = forces(off, np.zeros_like(off), part["e_static"], part["design"])[1]
+        e_static = members.e_static
+        off = np.where(np.isin(np.arange(e.shape[-1]), contacts), 1.0 - e_static, 0.0)
+        stiffness = np.repeat(forces(off, np.zeros_like(off), e_static, members.design)[1], samples, axis=0)
+        e_static = np.repeat(e_static, samples, axis=0)
         for k in contacts:
-            loads[:, k] = phi[:, k] - stiffness[:, k] * (part["e_static"][:, k] + e[:, k])
+            loads[:, k] = phi[:, k] - stiffness[:, k] * (e_static[:, k] + e[:, k])
     return loads
 
 
