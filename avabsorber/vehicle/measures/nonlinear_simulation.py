@@ -53,6 +53,7 @@ import numpy as np
 
 from ...numerics._checks import _array, _real_option
 from ...numerics.ode import integrate
+from ..models.nonlinear import nonlinear_values
 from ..models.actuator_forces import _actuator_rate, _saturate, _semi_active_force
 from ..roads.profiles import RoadInput
 from .iso2631 import signal_rms
@@ -486,8 +487,8 @@ def _nonlinear_values(model, values, shape: tuple) -> dict:
         raise KeyError(f"values: {model.name} has no nonlinear parameter {', '.join(map(repr, unknown))}; "
                        f"its nonlinear parameters are {known}")
     out = {}
-    for name in info.parameters:
-        value = _array(f"values[{name!r}]", values.get(name, info.defaults[name]), 0)
+    for name, given in nonlinear_values(info, values).items():
+        value = _array(f"values[{name!r}]", given, 0)
         if not np.isfinite(value).all():
             raise ValueError(f"values[{name!r}] must be finite; got {value!r}")
         try:
