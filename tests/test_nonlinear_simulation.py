@@ -255,6 +255,7 @@ def test_elements_left_out_are_the_linear_plant(loops):
     ({"values": {"gap_bump": [0.1, 0.2]}}, ValueError, "does not broadcast"),
     ({"values": [("gap_bump", 0.1)]}, TypeError, "values must be a mapping"),
     ({"elements": ("tyre",)}, ValueError, "no nonlinear element 'tyre'"),
+    ({"limits": "no"}, TypeError, "limits must be True"),
 ])
 def test_bad_options_are_refused_by_name(loops, kwargs, error, match):
     with pytest.raises(error, match=match):
@@ -281,3 +282,35 @@ def test_stop_gaps_are_the_layouts_and_limit_the_travel_checks(loops):
     assert np.isclose(peaks["absorber_stroke"], 3 * rms)
     p = loops["lqr"].travel_exceedance(W)["absorber_stroke"]
     assert np.isclose(p, av.exceedance_probability(rms, gaps["absorber_stroke"]))
+
+
+def test_a_half_car_on_two_independent_tracks_is_its_linear_simulation():
+    from avabsorber.vehicle import cars
+
+    half = dict(cars.HALF_CAR, **cars.ABSORBERS)
+    loop = av.design("half_car_absorbers", "passive", **half)
+    road = profiles.bump(0.001, 0.5, 14.0, 2e-3, 0.3, start=0.02, wheelbase=half["a"] + half["b"])
+    run, linear = loop.simulate_nonlinear(road, rtol=1e-10, atol=1e-13), loop.simulate_profile(road)
+    for name, y in linear.outputs.items():
+        assert np.max(np.abs(run.outputs[name] - y)) <= 1e-8 * max(np.max(np.abs(y)), 1e-300), name
+
+
+def test_no_lag_and_refusals_of_speed_range_and_start(loops):
+    small = SMALL_ROAD
+    lqr = loops["lqr"]
+    # a time constant of 0 is no lag: with the force limit far away the run is the linear one
+    run = lqr.simulate_nonlinear(small, values={"tau_u": 0.0}, rtol=1e-11, atol=1e-14)
+    y = lqr.simulate_profile(small).outputs["sprung_acceleration"]
+    assert np.max(np.abs(run.outputs["sprung_acceleration"] - y)) <= 1e-9 * np.max(np.abs(y))
+    with pytest.raises(ValueError, match="time constant must be nonnegative"):
+        lqr.simulate_nonlinear(small, values={"tau_u": -1.0})
+    with pytest.raises(ValueError, match="needs 0 <= cd_min <= cd_max"):
+        loops["clipped_optimal"].simulate_nonlinear(small, values={"cd_min": 300.0, "cd_max": 20.0})
+    with pytest.raises(ValueError, match="x0 must give the loop's 6 states"):
+        lqr.simulate_nonlinear(small, x0=np.zeros(7))
+    from avabsorber.vehicle import cars
+
+    half = dict(cars.HALF_CAR, **cars.ABSORBERS)
+    delayed = av.design("half_car_absorbers", "passive", speed=14.0, **half)
+    with pytest.raises(ValueError, match="wheelbase delays are for 14 m/s"):
+        delayed.simulate_nonlinear(profiles.bump(0.01, 0.5, 28.0, 2e-3, 0.3))

@@ -306,8 +306,7 @@ def _road_at(mb: _Members, table: np.ndarray, t: np.ndarray, part: dict) -> np.n
         np.clip(w, 0.0, 1.0, out=w)
     else:
         np.minimum(w, 1.0, out=w)
-    at = k * mb.q
-    at += part["base"]  # flat index of sample k of the column's track
+    at = k * mb.q + part["base"]  # flat index of sample k of each column's track (r columns, one s without delay)
     lo_step = table[at]  # (M_a, r, 2)
     d = w * lo_step[..., 1]
     d += lo_step[..., 0]
@@ -559,6 +558,16 @@ def simulate_nonlinear(closed_loop, road, *, elements=True, limits: bool = True,
     if loop.params is None:
         raise ValueError("closed_loop: the loop does not record the parameters it was designed at; make it with "
                          "design()")
+    if loop.delayed and loop.speed is not None:
+        speed = np.asarray(loop.speed, dtype=float)
+        for rd in roads:  # the wheelbase delays are the loop's: a road driven faster would see them wrong
+            if np.any(np.abs(rd.speed - speed) > 1e-9 * speed):
+                raise ValueError(f"road: made at {rd.speed:g} m/s, but the loop's wheelbase delays are for "
+                                 f"{float(np.max(speed)):g} m/s; make the road at the loop's speed (or design at "
+                                 "the road's)")
+    if not isinstance(limits, (bool, np.bool_)):
+        raise TypeError(f"limits must be True (the layout's actuator limits) or False (ideal actuators); "
+                        f"got {limits!r}")
     g = _real_option("g", g)
     rtol, atol = _real_option("rtol", rtol), _real_option("atol", atol)
     names = _output_names(loop, outputs)
@@ -591,6 +600,10 @@ def simulate_nonlinear(closed_loop, road, *, elements=True, limits: bool = True,
             c_nom[..., i] = np.broadcast_to(np.asarray(loop.params[unit.damper], dtype=float), S)
             lo, hi = ranges[unit.actuator]
             c_min[..., i], c_max[..., i] = nl[lo], nl[hi]
+            if np.any(nl[lo] < 0) or np.any(nl[hi] < nl[lo]):
+                raise ValueError(f"values: the semi-active damper of {unit.actuator!r} needs 0 <= {lo} <= {hi} (its "
+                                 f"damping range, N*s/m); got {lo} = {float(np.min(nl[lo])):g}, "
+                                 f"{hi} = {float(np.min(nl[hi])):g}")
     elif control not in SEMI_ACTIVE_CONTROLS and control != "passive" and limits:
         for actuator, force, time_constant, rate_limit in info.actuator_limits:
             i = model.controls.index(actuator)
@@ -600,6 +613,9 @@ def simulate_nonlinear(closed_loop, road, *, elements=True, limits: bool = True,
                 tau[..., i] = nl[time_constant]
             if rate_limit:
                 rate[..., i] = nl[rate_limit]
+    if (tau < 0).any() or (rate <= 0).any():
+        raise ValueError("values: an actuator's time constant must be nonnegative (0: no lag) and its rate limit "
+                         "positive")
     lag = bool((tau > 0).any())
     if lag and not ((tau > 0) | semi).all():
         raise ValueError("values: a lag must be given to every active actuator or none (a time constant of 0 "
@@ -637,7 +653,10 @@ def simulate_nonlinear(closed_loop, road, *, elements=True, limits: bool = True,
             if lag and np.isfinite(rate[..., i]).any():
                 surfaces.append(("rate", i))
                 labels.append(f"{a}_rate_limit")
-    values = {k: np.broadcast_to(np.asarray(v, dtype=float), S) for k, v in loop.params.items()} | dict(nl)
+    # the element laws do not read the actuators' limits: a lag of 0 (none) reaches them as its default
+    lags = {lim[2] for lim in info.actuator_limits if lim[2]}
+    laws_values = {k: (info.defaults[k] if k in lags and not np.all(v > 0) else v) for k, v in nl.items()}
+    values = {k: np.broadcast_to(np.asarray(v, dtype=float), S) for k, v in loop.params.items()} | laws_values
     forces, switches = model.element_laws(**values)
     if len(keep) == info.J:  # every element: the laws as bound
         laws = (forces, switches)
@@ -651,7 +670,11 @@ def simulate_nonlinear(closed_loop, road, *, elements=True, limits: bool = True,
     N_aug = N + (m if lag else 0)
     X0 = np.zeros((M, N_aug))
     if x0 is not None:
-        X0[:, :N] = flat(_array("x0", x0, 1))
+        start = _array("x0", x0, 1)
+        if start.shape[-1] != N:
+            raise ValueError(f"x0 must give the loop's {N} states ({', '.join(loop.state_names)}) last; got shape "
+                             f"{start.shape}")
+        X0[:, :N] = flat(start)
     result = integrate(system.rhs, t, X0, events=system.events if labels else None, rtol=rtol, atol=atol)
     X = result.x  # (M, T, N_aug)
     # the outputs, forces and element loads at the samples, from the states (exact: algebraic in them)
