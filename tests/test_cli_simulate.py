@@ -53,3 +53,20 @@ def test_simulate_writes_the_library_run_as_csv_and_a_figure(pothole_run):
 def test_bad_simulate_requests_exit_2(tmp_path, args, fragment):
     code, _, err = call_main("simulate", "absorber", *args, *ARGS, "--out", tmp_path / "out")
     assert code == cli.EXIT_USAGE and fragment in err, err
+
+
+def test_simulate_drives_a_half_car_rear_contact_the_wheelbase_later(tmp_path):
+    from avabsorber.vehicle import cars
+
+    code, stdout, stderr = call_main("simulate", "half_car_absorbers", "--profile", "pothole", "--duration", "0.8",
+                                     "--dt", "0.0015", "--speed", "10", "--out", tmp_path)
+    assert code == cli.EXIT_OK, stderr
+    _, _, events = (tmp_path / name for name in simulation_file_names("half_car_absorbers", "passive", "pothole"))
+    with open(events) as f:
+        rows = list(csv.DictReader(f))
+    first = {}
+    for row in rows:
+        if row["direction"] == "enter":
+            first.setdefault(row["surface"], float(row["t [s]"]))
+    delay = (cars.HALF_CAR["a"] + cars.HALF_CAR["b"]) / 10.0
+    assert abs(first["ktrear"] - first["ktfront"] - delay) < 0.02  # the same pothole, a wheelbase later

@@ -603,7 +603,9 @@ def _run_simulate(args: argparse.Namespace) -> int:
     if args.control == "passive":
         values = {k: v for k, v in values.items() if k in model.parameters}
     road = profile_road(args.profile, args.speed, args.dt, args.duration, height=args.height,
-                        length=args.length, road_class=args.road, seed=args.seed)
+                        length=args.length, road_class=args.road, seed=args.seed,
+                        # two contacts at one position along the car are its left and right wheels
+                        left_right=len(set(model.road_positions)) < len(model.road_positions))
     case = simulate_case(model, args.control, road, values, design_options=options, nonlinear_values=nonlinear,
                          limits=not args.no_limits)
     names = simulation_file_names(model.name, args.control, args.profile)

@@ -41,24 +41,38 @@ class SimulationCase:
 
 
 def profile_road(profile: str, V: float, dt: float, duration: float, *, height: float = 0.05,
-                 length: float = 0.5, road_class: str = "C", seed: int = 0, start: float = 0.2):
+                 length: float = 0.5, road_class: str = "C", seed: int = 0, start: float = 0.2,
+                 left_right: bool = False):
     """The road of ``profile``: a cosine bump (``height`` high, ``length`` long), a pothole (``height``
     deep, ``length`` long, half-cosine edges of a quarter of its length each), both starting at ``start``
-    seconds, or an ISO 8608 profile of ``road_class`` (seeded)."""
+    seconds, or an ISO 8608 profile of ``road_class`` (seeded; independent left and right tracks with
+    ``left_right``)."""
     if profile == "bump":
         return profiles.bump(height, length, V, dt, duration, start=start)
     if profile == "pothole":
         return profiles.pothole(height, length, V, dt, duration, edge=length / 4, start=start)
     if profile == "iso":
-        return profiles.iso8608_profile(road_class, V, dt, duration, rng=np.random.default_rng(seed))
+        return profiles.iso8608_profile(road_class, V, dt, duration, left_right=left_right,
+                                        rng=np.random.default_rng(seed))
     raise ValueError(f"profile must be one of {', '.join(PROFILES)}; got {profile!r}")
 
 
 def simulate_case(model, control: str, road, values: dict, *, design_options: dict | None = None,
                   nonlinear_values: dict | None = None, limits: bool = True) -> SimulationCase:
-    """Design ``control`` on the linear model at ``values`` and simulate it nonlinearly over ``road``."""
-    loop = design(model, control, **(design_options or {}), **values)
-    run = simulate_nonlinear(loop, road, limits=limits, values=nonlinear_values)
+    """Design ``control`` on the linear model at ``values`` and simulate it nonlinearly over ``road``.
+
+    A model whose road contacts have recorded positions (a half or full car) is designed at the road's
+    speed, its rear contacts fed the front track late by the wheelbase delay; a road of one track drives
+    every track of such a loop (a bump across the whole width).
+    """
+    options = dict(design_options or {})
+    if len(model.disturbances) > 1 and any(model.road_positions):
+        options.setdefault("speed", road.speed)
+    loop = design(model, control, **options, **values)
+    tracks = None
+    if len(road.tracks) == 1 and loop.tracks.q > 1:
+        tracks = road.tracks * loop.tracks.q
+    run = simulate_nonlinear(loop, road, limits=limits, values=nonlinear_values, tracks=tracks)
     return SimulationCase(loop.model.name, control, road.description, dict(values), run)
 
 
