@@ -49,6 +49,7 @@ def test_simulate_writes_the_library_run_as_csv_and_a_figure(pothole_run):
     (("--set", "gap_bumpp=0.1"), "'gap_bumpp' not a parameter"),
     (("--set", "k=1", "--set", "k=2"), "names a value twice"),
     (("--profile", "cobbles"), "invalid choice"),
+    (("--sensor", "sprung_acceleration=1e-4"), "--sensor is for --control lqg"),
 ])
 def test_bad_simulate_requests_exit_2(tmp_path, args, fragment):
     code, _, err = call_main("simulate", "absorber", *args, *ARGS, "--out", tmp_path / "out")
@@ -70,3 +71,11 @@ def test_simulate_drives_a_half_car_rear_contact_the_wheelbase_later(tmp_path):
             first.setdefault(row["surface"], float(row["t [s]"]))
     delay = (cars.HALF_CAR["a"] + cars.HALF_CAR["b"]) / 10.0
     assert abs(first["ktrear"] - first["ktfront"] - delay) < 0.02  # the same pothole, a wheelbase later
+
+
+def test_simulate_designs_lqg_from_its_sensors(tmp_path):
+    code, _, stderr = call_main("simulate", "absorber", "--control", "lqg", "--sensor", "sprung_acceleration=1e-4",
+                                "--sensor", "suspension_stroke=1e-8", "--duration", "0.2", "--dt", "0.002",
+                                "--out", tmp_path)
+    assert code == cli.EXIT_OK, stderr
+    assert (tmp_path / simulation_file_names("absorber", "lqg", "bump")[1]).stat().st_size > 0

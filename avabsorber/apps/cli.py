@@ -567,6 +567,11 @@ def _add_simulate(sub) -> None:
     p.add_argument("--set", dest="assignments", type=_assignment, action="append", default=[],
                    metavar="NAME=VALUE", help="a parameter, weight, nonlinear parameter or law gain (repeatable)")
     p.add_argument("--no-limits", action="store_true", help="an ideal actuator (no force limit or lag)")
+    p.add_argument("--sensor", dest="sensors", type=_assignment, action="append", default=[],
+                   metavar="NAME=INTENSITY", help="--control lqg: a measured output or state and its noise "
+                   "intensity (repeatable); the filter is designed for the ISO road of --road at --speed")
+    p.add_argument("--order", type=int, default=None, metavar="N",
+                   help="the Pade order of the delay inside a preview (or delayed LQG) synthesis, e.g. 4")
 
 
 _LAW_GAINS = ("c_sky", "c_ground", "alpha", "c_passive")
@@ -600,6 +605,15 @@ def _run_simulate(args: argparse.Namespace) -> int:
     values = {k: v for k, v in (base | sets).items() if k in set(model.parameters) | set(model.weights)}
     nonlinear = {k: v for k, v in sets.items() if k in model.nonlinear.parameters}
     options = {k: v for k, v in sets.items() if k in _LAW_GAINS}
+    if args.sensors:
+        from ..vehicle.roads.road import iso_intensity
+
+        if args.control != "lqg":
+            raise ValuesError("--sensor is for --control lqg")
+        options["sensors"] = dict(args.sensors)
+        options["W"] = float(iso_intensity(args.road, args.speed))
+    if args.order is not None:
+        options["order"] = args.order
     if args.control == "passive":
         values = {k: v for k, v in values.items() if k in model.parameters}
     road = profile_road(args.profile, args.speed, args.dt, args.duration, height=args.height,
