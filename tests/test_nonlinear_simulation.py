@@ -312,5 +312,9 @@ def test_no_lag_and_refusals_of_speed_range_and_start(loops):
 
     half = dict(cars.HALF_CAR, **cars.ABSORBERS)
     delayed = av.design("half_car_absorbers", "passive", speed=14.0, **half)
-    with pytest.raises(ValueError, match="wheelbase delays are for 14 m/s"):
-        delayed.simulate_nonlinear(profiles.bump(0.01, 0.5, 28.0, 2e-3, 0.3))
+    faster = profiles.bump(0.01, 0.5, 28.0, 2e-3, 0.3)
+    for simulate in (delayed.simulate_nonlinear, delayed.simulate_profile):
+        with pytest.raises(ValueError, match="wheelbase delays are for 14 m/s"):
+            simulate(faster)
+    with pytest.raises(KeyError, match="no nonlinear parameter 'gap_nope'"):
+        av.limits.stop_gaps("absorber", gap_nope=0.1)

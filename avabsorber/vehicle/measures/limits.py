@@ -463,6 +463,10 @@ def stop_gaps(model, **params) -> dict:
     info = model.nonlinear
     if not info.J:
         return {}
+    unknown = sorted(set(params) - set(info.parameters))
+    if unknown:
+        raise KeyError(f"stop_gaps: {model.name} has no nonlinear parameter {', '.join(map(repr, unknown))}; "
+                       f"its nonlinear parameters are {', '.join(info.parameters)}")
     rest = np.zeros(info.J)
     values = {p: 1.0 for p in model.parameters} | dict(info.defaults) | params  # a stop's gap needs no mass
     at_rest = model.element_events(rest, rest, rest, **values)

@@ -58,7 +58,7 @@ from ..models.actuator_forces import _actuator_rate, _saturate, _semi_active_for
 from ..roads.profiles import RoadInput
 from .iso2631 import signal_rms
 from .limits import G, static_equilibrium
-from .transient import Transient, _closed_loop, _loop_track_names, _output_names, _tracks, vdv
+from .transient import Transient, _check_road_speed, _closed_loop, _loop_track_names, _output_names, _tracks, vdv
 
 __all__ = ["SEMI_ACTIVE_CONTROLS", "NonlinearRun", "simulate_nonlinear"]
 
@@ -558,13 +558,8 @@ def simulate_nonlinear(closed_loop, road, *, elements=True, limits: bool = True,
     if loop.params is None:
         raise ValueError("closed_loop: the loop does not record the parameters it was designed at; make it with "
                          "design()")
-    if loop.delayed and loop.speed is not None:
-        speed = np.asarray(loop.speed, dtype=float)
-        for rd in roads:  # the wheelbase delays are the loop's: a road driven faster would see them wrong
-            if np.any(np.abs(rd.speed - speed) > 1e-9 * speed):
-                raise ValueError(f"road: made at {rd.speed:g} m/s, but the loop's wheelbase delays are for "
-                                 f"{float(np.max(speed)):g} m/s; make the road at the loop's speed (or design at "
-                                 "the road's)")
+    for rd in roads:
+        _check_road_speed(loop, rd)
     if not isinstance(limits, (bool, np.bool_)):
         raise TypeError(f"limits must be True (the layout's actuator limits) or False (ideal actuators); "
                         f"got {limits!r}")

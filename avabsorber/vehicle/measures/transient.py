@@ -265,6 +265,16 @@ def _closed_loop(system):
     return loop
 
 
+def _check_road_speed(loop, road: RoadInput) -> None:
+    """Refuse a road made at another speed than the one a loop's wheelbase delays are for."""
+    if loop.delayed and loop.speed is not None:
+        speed = np.asarray(loop.speed, dtype=float)
+        if np.any(np.abs(road.speed - speed) > 1e-9 * speed):
+            raise ValueError(f"road: made at {road.speed:g} m/s, but the loop's wheelbase delays are for "
+                             f"{float(np.max(speed)):g} m/s; make the road at the loop's speed (or design at the "
+                             "road's)")
+
+
 def _tracks(road: RoadInput, disturbances: tuple, tracks) -> tuple:
     q = len(disturbances)
     if tracks is None:
@@ -339,6 +349,7 @@ def simulate_profile(closed_loop, road: RoadInput, *, hold: str = "foh", outputs
         raise TypeError(f"road must be a RoadInput (from avabsorber.vehicle.profiles); got {type(road).__name__}")
     if hold not in ("foh", "zoh"):
         raise ValueError(f'hold must be "foh" or "zoh"; got {hold!r}')
+    _check_road_speed(loop, road)
     names = _output_names(loop, outputs)
     chosen = _tracks(road, _loop_track_names(loop), tracks)
     d = np.stack([road.track(name)[1] for name in chosen], axis=-1)  # (T, q)
