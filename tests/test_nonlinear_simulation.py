@@ -188,10 +188,11 @@ def test_events_with_lift_off_and_stop_contact_equal_solve_ivp(loops, case):
         assert m["time_at_limit_u"] > 0
 
 
-def test_energy_balance_of_a_passive_run_closes(loops):
-    # work of the road = stored energy (kinetic, springs, stops, gravity) + dissipated, on a fine grid
-    road = profiles.bump(0.05, 0.5, 10.0, 2.5e-4, 0.4, start=0.05)
-    run = loops["passive"].simulate_nonlinear(road, values=TIGHT, rtol=1e-11, atol=1e-13)
+def _energy_closure(loop, dt: float) -> tuple:
+    """(largest |road work - stored - dissipated| [J], largest |road work| [J], lift-offs) of a passive run
+    over a bump sampled every ``dt``, the integrals by the trapezoid on the samples."""
+    road = profiles.bump(0.05, 0.5, 10.0, dt, 0.4, start=0.05)
+    run = loop.simulate_nonlinear(road, values=TIGHT, rtol=1e-11, atol=1e-13)
     x = run.state
     ms, mn, md, k, c, kp, kd, cd = (P[s] for s in ("ms", "mn", "md", "k", "c", "kp", "kd", "cd"))
     nl = dict(DEFAULTS, **TIGHT)
@@ -211,9 +212,18 @@ def test_energy_balance_of_a_passive_run_closes(loops):
     trapezoid = lambda y: np.concatenate([[0.0], np.cumsum((y[1:] + y[:-1]) / 2) * road.dt])  # noqa: E731
     road_work = trapezoid(tyre * road.velocity[:, 0])
     dissipated = trapezoid(c * (x[:, 1] - x[:, 3]) ** 2 + cd * (x[:, 5] - x[:, 1]) ** 2)
-    assert run.measures()["lift_offs_kp"] >= 1
-    # the trapezoid's error on the 0.25 ms grid (second order; the run itself is exact to 1e-11) bounds it
-    assert np.max(np.abs(road_work - (stored - stored[0]) - dissipated)) <= 2e-4 * np.max(np.abs(road_work))
+    gap = np.max(np.abs(road_work - (stored - stored[0]) - dissipated))
+    return gap, np.max(np.abs(road_work)), run.measures()["lift_offs_kp"]
+
+
+def test_energy_balance_of_a_passive_run_closes(loops):
+    # work of the road = stored energy (kinetic, springs, stops, gravity) + dissipated; what is left is
+    # the trapezoid's error on the samples (the run is exact to 1e-11): second order, so halving dt
+    # divides it by about 4
+    fine, work, lift_offs = _energy_closure(loops["passive"], 2.5e-4)
+    coarse, _, _ = _energy_closure(loops["passive"], 5e-4)
+    assert lift_offs >= 1
+    assert fine <= 2e-4 * work and coarse / fine >= 3.0
 
 
 def test_a_semi_active_damper_never_adds_energy(loops):
