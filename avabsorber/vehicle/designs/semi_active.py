@@ -72,12 +72,12 @@ from typing import Mapping
 import numpy as np
 
 from ...numerics._checks import _array, _nonnegative
-from ..loop.closed_loop import ClosedLoop, Controller
+from ..loop.closed_loop import SEMI_ACTIVE_LAWS, ClosedLoop, Controller
 from ..models.actuator_forces import actuator_rate, saturate, semi_active_force
 
 __all__ = ["LAWS", "SemiActiveDamper", "semi_active_force", "saturate", "actuator_rate"]
 
-LAWS = ("skyhook", "groundhook", "hybrid", "clipped_optimal")
+LAWS = SEMI_ACTIVE_LAWS
 _KEYS = ("actuator", "damper", "target", "c_sky", "c_ground", "alpha", "c_passive")
 _GAINS = {"skyhook": ("c_sky",), "groundhook": ("c_ground",), "hybrid": ("c_sky", "c_ground", "alpha"),
           "clipped_optimal": ()}

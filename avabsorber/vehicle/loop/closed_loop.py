@@ -52,7 +52,9 @@ from ..roads.tracks import RoadTracks, _trivial, independent_tracks
 
 __all__ = ["CONTROLS", "GRADIENTS", "MEASURES", "Controller", "ClosedLoop", "state_covariance", "output_covariance", "rms", "J", "J_of_gain"]
 
-CONTROLS = ("passive", "lqr", "lqg", "shaped", "preview", "skyhook", "groundhook", "hybrid", "clipped_optimal")
+# The controls whose force a semi-active damper gives (the designs' laws; the nonlinear simulation clips them)
+SEMI_ACTIVE_LAWS = ("skyhook", "groundhook", "hybrid", "clipped_optimal")
+CONTROLS = ("passive", "lqr", "lqg", "shaped", "preview") + SEMI_ACTIVE_LAWS
 
 # Every measure a closed loop answers, each one public function of (loop, ...) that works on every
 # loop of every control: the tests hold one check per entry and fail when one is added without it.

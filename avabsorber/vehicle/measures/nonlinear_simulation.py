@@ -54,7 +54,8 @@ import numpy as np
 from ...numerics._checks import _array, _real_option
 from ...numerics.ode import integrate
 from ..models.nonlinear import nonlinear_values
-from ..models.actuator_forces import _actuator_rate, _saturate, _semi_active_force
+from ..models.actuator_forces import _actuator_rate, _saturate, _semi_active_force, _semi_active_range
+from ..loop.closed_loop import SEMI_ACTIVE_LAWS
 from ..roads.profiles import RoadInput
 from .iso2631 import signal_rms
 from .limits import G, static_equilibrium
@@ -64,7 +65,7 @@ __all__ = ["SEMI_ACTIVE_CONTROLS", "NonlinearRun", "simulate_nonlinear"]
 
 # The designs whose force a semi-active damper gives (clipped to its quadrants); any other active design
 # drives a force actuator with the layout's limits.
-SEMI_ACTIVE_CONTROLS = ("skyhook", "groundhook", "hybrid", "clipped_optimal")
+SEMI_ACTIVE_CONTROLS = SEMI_ACTIVE_LAWS
 
 
 @dataclass(frozen=True)
@@ -460,15 +461,9 @@ class _System:
             elif kind == "direction":
                 columns.append(v_a[:, i:i + 1])
             else:  # "clip": positive where the command lies outside what the damper can give
-                lo, hi = _semi_bounds({k: part[k][:, i] for k in ("c_nom", "c_min", "c_max")}, v_a[:, i])
+                lo, hi = _semi_active_range(v_a[:, i], part["c_nom"][:, i], part["c_min"][:, i], part["c_max"][:, i])
                 columns.append(np.maximum(u_c[:, i] - hi, lo - u_c[:, i])[:, None])
         return np.concatenate(columns, axis=-1) if columns else np.zeros((X.shape[0], 0))
-
-
-def _semi_bounds(part: dict, v: np.ndarray) -> tuple:
-    """The actuator forces a semi-active damper can add to -c_nom v: (c_nom - c) v for c in [c_min, c_max]."""
-    a, b = (part["c_nom"] - part["c_max"]) * v, (part["c_nom"] - part["c_min"]) * v
-    return np.minimum(a, b), np.maximum(a, b)
 
 
 # --------------------------------------------------------------------------- the simulation

@@ -60,11 +60,17 @@ def semi_active_force(u_cmd, v, c_nom, c_min, c_max) -> np.ndarray:
     return _semi_active_force(u_cmd, v, c_nom, c_min, c_max)
 
 
+def _semi_active_range(v, c_nom, c_min, c_max) -> tuple:
+    """(lo, hi): the actuator parts u a semi-active damper can give at rate v, its total force -c_nom v + u
+    between -c_max v and -c_min v (arrays already checked)."""
+    weak, strong = _bound(c_min, v), _bound(c_max, v)
+    return np.minimum(weak, strong) + c_nom * v, np.maximum(weak, strong) + c_nom * v
+
+
 def _semi_active_force(u_cmd, v, c_nom, c_min, c_max) -> np.ndarray:
     """:func:`semi_active_force` on arrays already checked (a simulation's inner loop)."""
-    weak, strong = _bound(c_min, v), _bound(c_max, v)
-    F = np.clip(-c_nom * v + u_cmd, np.minimum(weak, strong), np.maximum(weak, strong))
-    return F + c_nom * v
+    lo, hi = _semi_active_range(v, c_nom, c_min, c_max)
+    return np.clip(u_cmd, lo, hi)
 
 
 def saturate(u, F_max) -> np.ndarray:
