@@ -87,7 +87,7 @@ def _directions(run: _Run, i: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> Non
     free = ~held
     diag = np.diagonal(B, axis1=-2, axis2=-1)
     M = np.where(free[:, :, None] & free[:, None, :], B, 0.0) + np.eye(z.shape[1]) * (held * diag)[:, None, :]
-    d = -np.linalg.solve(M, g[..., None])[..., 0]
+    d = _newton_steps(M, g)
     run.d[i], run.held[i] = d, held
     run.slope[i] = np.where(free, g * d, 0.0).sum(axis=-1)
     # The first trial moves no free coordinate by more than _MAX_STEP: where F is not convex (a
@@ -97,6 +97,17 @@ def _directions(run: _Run, i: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> Non
     longest = np.abs(np.where(free, d, 0.0)).max(axis=-1)
     run.alpha[i] = np.minimum(1.0, _MAX_STEP / np.where(longest > 0, longest, 1.0))
     run.trials[i] = 0
+
+
+def _newton_steps(M: np.ndarray, g: np.ndarray) -> np.ndarray:
+    """-M^-1 g per row; NaN in the rows whose M is numerically singular (their B is then reset)."""
+    try:
+        return -np.linalg.solve(M, g[..., None])[..., 0]
+    except np.linalg.LinAlgError:  # rounding made a free block of B singular in some rows
+        singular = ~(np.linalg.cond(M) < 1 / np.finfo(float).eps)
+        d = -np.linalg.solve(np.where(singular[:, None, None], np.eye(M.shape[-1]), M), g[..., None])[..., 0]
+        d[singular] = np.nan
+        return d
 
 
 def _reset(run: _Run, i: np.ndarray) -> None:
@@ -230,11 +241,11 @@ def _advance(run: _Run, i, zt, ft, gt, armijo, lo, hi, gtol, ftol, maxiter) -> N
     going = i[stop == _RUNNING]
     _directions(run, going, lo, hi)
     # B too ill-conditioned to give a descent direction along a nonzero free gradient (the cosine of
-    # the angle between d_F and -g_F below _ANGLE): start again from the scaled identity
+    # the angle between d_F and -g_F below _ANGLE), or singular: start again from the scaled identity
     free_g = np.where(run.held[going], 0.0, run.g[going])
     free_d = np.where(run.held[going], 0.0, run.d[going])
     scale = np.linalg.norm(free_g, axis=-1) * np.linalg.norm(free_d, axis=-1)
-    broken = going[~(run.slope[going] < -_ANGLE * scale) & (scale > 0)]
+    broken = going[(~(run.slope[going] < -_ANGLE * scale) & (scale > 0)) | ~np.isfinite(run.slope[going])]
     _reset(run, broken)
     _directions(run, broken, lo, hi)
 
