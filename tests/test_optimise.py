@@ -716,3 +716,15 @@ def test_a_travel_constraint_under_a_white_force_holds_where_scipys_lyapunov_rea
     assert held.x[0, 0] == pytest.approx(root, rel=1e-6) and held.converged[0]
     assert held.active_constraints[0] == (held.constraints[0],) and held.constraint_values[0, 0] == pytest.approx(bound)
     assert held.fun[0] > free.fun[0]
+
+
+def test_a_numerically_singular_quasi_newton_block_marks_its_row_for_a_reset():
+    """A free block of B that rounding made singular gives NaN steps in its row only (the driver then resets
+    that row's B to the scaled identity); the other rows keep their exact Newton steps."""
+    from avabsorber.numerics.bfgs import _newton_steps
+
+    M = np.stack([2 * np.eye(2), np.ones((2, 2)), np.array([[4.0, 1.0], [1.0, 3.0]])])
+    g = np.array([[1.0, 2.0], [3.0, 4.0], [1.0, -1.0]])
+    d = _newton_steps(M, g)
+    assert np.isnan(d[1]).all()
+    np.testing.assert_allclose(d[[0, 2]], -np.linalg.solve(M[[0, 2]], g[[0, 2], :, None])[..., 0], rtol=1e-14)
