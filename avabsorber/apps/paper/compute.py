@@ -12,19 +12,21 @@ measures against the paper is :mod:`.judge`'s work.
 
 from __future__ import annotations
 
+import math
 import operator
 import time
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from ...vehicle import road
 from ...vehicle.designs.design import design as _loop_of
 from ...vehicle.measures.frequency import frequency_response
-from ...vehicle.measures.simulate import simulate_road
+from ...vehicle.measures.simulate import Simulation, simulate_lti, simulate_road
+from ...vehicle.roads.road import white_noise
 from ...vehicle.studies.sweep import sweep
 from ...vehicle.designs.tuning import damping_from_ratio
 from . import data as paper
+from .readings import DT, STATED, Reading, intensity, parameters, road_hold
 
 __all__ = ["Computation", "compute", "PER_UNIT_W", "SEED", "OMEGA", "DT", "REALISATIONS", "absorber_values",
            "quarter_car_values", "optimal_xi", "improvement", "figure_2", "c2_c6", "frequency_responses", "peak_gains",
@@ -35,7 +37,6 @@ PER_UNIT_W = 1.0
 
 SEED = 20160121
 OMEGA = 2 * np.pi * np.logspace(-1, 2, 600)  # 0.1 to 100 Hz
-DT = 1e-3  # s, simulation step
 REALISATIONS = 200  # road realisations for the statistics of C9 and C10
 
 
@@ -54,25 +55,40 @@ def road_steps() -> int:
     return int(round(paper.ROAD["length"] / paper.ROAD["V"] / DT))
 
 
-def optimal_xi(p: dict, weights: dict, active: bool, grid=paper.XI_GRID) -> tuple:
-    """xi minimising J (eq. 12): the grid minimum refined by a bounded scalar search.
-
-    Returns ``(xi_opt, J(xi_opt), sweep over the grid)``.
-    """
-    c = damping_from_ratio(grid, p["ms"], p["k"])
-    res = sweep("absorber", control="lqr" if active else "passive", W=PER_UNIT_W, **absorber_values(p, c), **weights)
-    i = int(np.argmin(res.J))
-    lo, hi = grid[max(i - 1, 0)], grid[min(i + 1, grid.size - 1)]
-
-    def J(xi: float) -> float:
-        cl = _loop_of(
-            "absorber", "lqr" if active else "passive", **absorber_values(p, damping_from_ratio(xi, p["ms"], p["k"])), **weights)
-        return float(cl.J(W=PER_UNIT_W))
-
+def _least_J(J_of, grid: np.ndarray, J_grid: np.ndarray) -> tuple:
+    """The grid minimum of J refined by a bounded scalar search between its neighbours: (x, J(x))."""
     from scipy.optimize import minimize_scalar  # here: `avabsorber derive` imports this module (its names)
 
-    best = minimize_scalar(J, bounds=(lo, hi), method="bounded", options={"xatol": 1e-6})
-    return float(best.x), float(best.fun), res
+    i = int(np.argmin(J_grid))
+    lo, hi = grid[max(i - 1, 0)], grid[min(i + 1, grid.size - 1)]
+    best = minimize_scalar(J_of, bounds=(lo, hi), method="bounded", options={"xatol": 1e-6})
+    return float(best.x), float(best.fun)
+
+
+def optimal_xi(p: dict, weights: dict, active: bool, grid=paper.XI_GRID, model: str = "absorber") -> tuple:
+    """xi minimising J (eq. 12): the grid minimum refined by a bounded scalar search.
+
+    ``model`` is "absorber" or "conventional" (the quarter car without the
+    absorber, passive).  Returns ``(xi_opt, J(xi_opt), sweep over the grid)``.
+    """
+    values = absorber_values if model == "absorber" else quarter_car_values
+    control = "lqr" if active else "passive"
+    # errors="nan": with rho3 = 0 a lightly damped design may have no stabilising LQR; it is no optimum
+    res = sweep(model, control=control, W=PER_UNIT_W, **values(p, damping_from_ratio(grid, p["ms"], p["k"])),
+                **_model_weights(model, weights), errors="nan")
+
+    def J(xi: float) -> float:
+        cl = _loop_of(model, control, **values(p, damping_from_ratio(xi, p["ms"], p["k"])),
+                      **_model_weights(model, weights))
+        return float(cl.J(W=PER_UNIT_W))
+
+    xi, Jmin = _least_J(J, grid, np.where(np.isfinite(res.J), res.J, np.inf))
+    return xi, Jmin, res
+
+
+def _model_weights(model: str, weights: dict) -> dict:
+    """The weights a model takes: the quarter car without an actuator has no rho3."""
+    return weights if model != "conventional" else {k: weights[k] for k in ("rho1", "rho2")}
 
 
 def improvement(J_new, J_ref) -> float:
@@ -135,14 +151,32 @@ def dominated_fraction(px, py, ax, ay) -> float:
     return float(dom.any(axis=1).mean())
 
 
-def time_domain(designs: dict, W: float, steps: int, realisations: int, seed: int) -> dict:
-    """Seeded road realisations; the same seed gives every design the same roads."""
+def time_domain(designs: dict, W: float, steps: int, realisations: int, seed: int, hold: int = 1) -> dict:
+    """Seeded road realisations at steps of DT; the same seed gives every design the same roads.
+
+    ``hold > 1`` holds each road sample over ``hold`` steps (a road known at
+    coarser spacing, e.g. one sample per metre): the loop is still advanced
+    exactly at DT (:func:`~avabsorber.vehicle.measures.simulate.simulate_lti`),
+    but the road lacks the content above 1/(2 hold DT), an artefact that
+    :func:`~avabsorber.vehicle.measures.simulate.simulate_road` refuses for white
+    noise and this reading asks for on purpose.
+    """
     keep = ("sprung_acceleration", "tyre_deflection")
+    extra = ("absorber_stroke", "actuator_force", "actuator_velocity")
     sims = {}
+    if hold > 1:
+        rng = np.random.default_rng(seed)
+        samples = white_noise(W, hold * DT, -(-steps // hold), (realisations, 1), rng)
+        d = np.repeat(samples, hold, axis=0)[:steps]
     for name in ("conventional", "active_absorber"):
-        outs = keep + (("absorber_stroke", "actuator_force", "actuator_velocity")
-                       if name == "active_absorber" else ())
-        sims[name] = simulate_road(designs[name], W, DT, steps, realisations=realisations, outputs=outs, rng=seed)
+        outs = keep + (extra if name == "active_absorber" else ())
+        loop = designs[name]
+        if hold == 1:
+            sims[name] = simulate_road(loop, W, DT, steps, realisations=realisations, outputs=outs, rng=seed)
+            continue
+        rows = [loop.outputs.index(o) for o in outs]
+        y, _ = simulate_lti(loop.A, loop.B1, loop.C[rows], d, DT)
+        sims[name] = Simulation(np.arange(steps) * DT, {o: y[..., i] for i, o in enumerate(outs)}, d, W, DT)
     return sims
 
 
@@ -158,6 +192,8 @@ class Computation:
     weights: dict
     W: float
     steps: int
+    hold: int
+    reading: Reading
     realisations: int
     xi: np.ndarray
     sweeps: dict
@@ -174,35 +210,68 @@ class Computation:
     timings: dict = field(default_factory=dict)
 
 
-def figure_2(p: dict, wp: dict, wa: dict) -> tuple:
+def _active_suspension(p: dict, wa: dict, kind: str):
+    """The standard active suspension of Figures 7-9 (c = copt) under the reading ``kind``."""
+    values = quarter_car_values(p, p["copt"])
+    if kind == "absorber_weights":
+        return _loop_of("active_suspension", "lqr", **values, **wa)
+    if kind == "own_cost":
+        return _loop_of("active_suspension", "lqr", **values, **(wa | {"rho3": 0.0}))
+    # skyhook: the sky damper c_sky of least J, from a log grid refined by a scalar search in log c_sky
+    grid = np.linspace(1.0, 5.0, 41)  # log10 c_sky [N s/m]
+    J_grid = _loop_of("active_suspension", "skyhook", **values, **wa, c_sky=10 ** grid).J(W=PER_UNIT_W)
+
+    def J(x: float) -> float:
+        return float(_loop_of("active_suspension", "skyhook", **values, **wa, c_sky=10 ** x).J(W=PER_UNIT_W))
+
+    x, _ = _least_J(J, grid, np.where(np.isfinite(J_grid), J_grid, np.inf))
+    return _loop_of("active_suspension", "skyhook", **values, **wa, c_sky=10 ** x)
+
+
+def figure_2(p: dict, wp: dict, wa: dict, reading: Reading = STATED) -> tuple:
     """The designs of Figure 2 for the weights ``wp`` (passive) and ``wa`` (active).
 
     Returns ``(xi_opt, J, sweeps, designs)``: each absorber's least-J damping
-    ratio, J per unit W of the conventional car and both absorbers, the xi
-    sweeps, and the closed loops (the conventional car at copt, both absorbers
-    at their xi_opt, the active suspension).
+    ratio (and the conventional car's), J per unit W of the conventional car
+    and both absorbers (``"active_absorber_performance"``: without the
+    control term rho3 E[u^2]), the xi sweeps, and the closed loops (the
+    conventional car at copt or, under the reading, at its own least J, both
+    absorbers at their xi_opt, the active suspension).
     """
+    xi_opt, J, sweeps, designs = _absorbers(p, wp, wa, reading)
+    return xi_opt, J, sweeps, designs | {"active_suspension": _active_suspension(p, wa, reading.active_suspension)}
+
+
+def _absorbers(p: dict, wp: dict, wa: dict, reading: Reading) -> tuple:
+    """:func:`figure_2` without the active suspension."""
     xp, Jp, sp = optimal_xi(p, wp, active=False)
     xa, Ja, sa = optimal_xi(p, wa, active=True)
-    conventional = _loop_of("conventional", "passive", **quarter_car_values(p, p["copt"]), rho1=wp["rho1"],
+    xc, Jc, _ = optimal_xi(p, wp, active=False, model="conventional")
+    c_conv = p["copt"] if reading.conventional == "copt" else float(damping_from_ratio(xc, p["ms"], p["k"]))
+    conventional = _loop_of("conventional", "passive", **quarter_car_values(p, c_conv), rho1=wp["rho1"],
                             rho2=wp["rho2"])
+    active = _loop_of("absorber", "lqr", **absorber_values(p, damping_from_ratio(xa, p["ms"], p["k"])), **wa)
     designs = {
         "conventional": conventional,
         "passive_absorber": _loop_of("absorber", "passive", **absorber_values(
             p, damping_from_ratio(xp, p["ms"], p["k"])), **wp),
-        "active_absorber": _loop_of("absorber", "lqr", **absorber_values(
-            p, damping_from_ratio(xa, p["ms"], p["k"])), **wa),
-        "active_suspension": _loop_of("active_suspension", "lqr", **quarter_car_values(p, p["copt"]), **wa),
+        "active_absorber": active,
     }
-    J = {"conventional": float(conventional.J(W=PER_UNIT_W)), "passive_absorber": Jp, "active_absorber": Ja}
-    return {"passive": xp, "active": xa}, J, {"passive": sp, "active": sa}, designs
+    control_term = wa["rho3"] * float(active.rms(PER_UNIT_W)["actuator_force"]) ** 2
+    J = {"conventional": float(conventional.J(W=PER_UNIT_W)), "passive_absorber": Jp, "active_absorber": Ja,
+         "active_absorber_performance": Ja - control_term}
+    return {"passive": xp, "active": xa, "conventional": xc}, J, {"passive": sp, "active": sa}, designs
 
 
-def c2_c6(xi_opt: dict, J: dict) -> dict:
-    """C2, C3 (the least-J damping ratios) and C4-C6 (the improvements in J) of Figure 2's designs."""
+def c2_c6(xi_opt: dict, J: dict, comparison: str = "whole") -> dict:
+    """C2, C3 (the least-J damping ratios) and C4-C6 (the improvements in J) of Figure 2's designs.
+
+    ``comparison="performance"`` compares the active absorber's J without its control term.
+    """
+    Ja = J["active_absorber"] if comparison == "whole" else J["active_absorber_performance"]
     return {"C2": xi_opt["passive"], "C3": xi_opt["active"],
-            "C4": improvement(J["active_absorber"], J["conventional"]),
-            "C5": improvement(J["active_absorber"], J["passive_absorber"]),
+            "C4": improvement(Ja, J["conventional"]),
+            "C5": improvement(Ja, J["passive_absorber"]),
             "C6": improvement(J["passive_absorber"], J["conventional"])}
 
 
@@ -223,12 +292,15 @@ def _figure_4(sweeps: dict, xi_opt: dict, xi: np.ndarray) -> dict:
     return c8
 
 
-def _figures_5_6(simulation: dict, rms_road: dict) -> tuple:
-    """C9 (stationary and per realisation) and C10 (median maxima) with their spreads."""
+def _figures_5_6(simulation: dict, rms_road: dict, statistic: str = "stationary") -> tuple:
+    """C9 (stationary, or the median over the records, with the records' spread) and C10 (median maxima)."""
     conv_sim, act_sim = simulation["conventional"], simulation["active_absorber"]
     std_red = {o: 100 * (1 - act_sim.outputs[o].std(axis=-1) / conv_sim.outputs[o].std(axis=-1))
                for o in ("sprung_acceleration", "tyre_deflection")}
-    stationary = reductions(rms_road["active_absorber"], rms_road["conventional"])
+    if statistic == "stationary":
+        stationary = reductions(rms_road["active_absorber"], rms_road["conventional"])
+    else:
+        stationary = {o: float(np.median(v)) for o, v in std_red.items()}
     stroke_max, power_max, P = peaks(act_sim)
     c10 = {"absorber_stroke": float(np.median(stroke_max)), "power": float(np.median(power_max))}
     details = {"C9_realisations": std_red, "C10_stroke_max": stroke_max, "C10_power_max": power_max,
@@ -264,6 +336,12 @@ def _figures_7_9(responses: dict, peak: dict, rms_road: dict, omega: np.ndarray)
     return c11, c12
 
 
+def _scaled(sim: Simulation, W: float) -> Simulation:
+    """A unit-intensity simulation at intensity W: the same roads, every signal times sqrt(W)."""
+    r = math.sqrt(W / PER_UNIT_W)
+    return Simulation(sim.t, {o: y * r for o, y in sim.outputs.items()}, sim.d * r, W, sim.dt)
+
+
 def _check_realisations(realisations) -> int:
     try:
         n = operator.index(realisations)
@@ -274,27 +352,47 @@ def _check_realisations(realisations) -> int:
     return n
 
 
-def compute(progress=None, realisations: int = REALISATIONS) -> Computation:
-    """Run Section 4 with the stated parameters; ``progress(message)`` is told of each step.
+def _cached(cache, key, make):
+    if cache is None:
+        return make()
+    if key not in cache:
+        cache[key] = make()
+    return cache[key]
+
+
+def compute(progress=None, realisations: int = REALISATIONS, reading: Reading = STATED,
+            cache: dict | None = None) -> Computation:
+    """Run Section 4 under ``reading`` (by default the stated one); ``progress(message)`` is told of each step.
 
     ``realisations`` is the number of seeded 250 m roads behind C9's spread and
-    C10's medians (the paper shows one; 200 by default).
+    C10's medians (the paper shows one; 200 by default).  ``cache``, a dict
+    kept by the caller, shares the designs and the (unit-intensity) road
+    simulations between readings that differ only in what does not change
+    them: the search over readings passes one.
     """
     realisations = _check_realisations(realisations)
+    if not isinstance(reading, Reading):
+        raise TypeError(f"reading must be an avabsorber.apps.paper.readings.Reading; got {type(reading).__name__}")
     say = progress or (lambda message: None)
     timings = {}
     t0 = time.perf_counter()
-    p = paper.reference_parameters()
-    wp, wa = dict(paper.WEIGHTS_PASSIVE), dict(paper.WEIGHTS_ACTIVE)
-    W = float(road.paper_intensity(paper.ROAD["road_class"], paper.ROAD["V"]))
+    p = parameters(reading)
+    wp, wa = reading.weights()
+    W, hold = intensity(reading), road_hold(reading)
     steps = road_steps()
     xi = paper.XI_GRID
     say("C1: copt of Table 1")
     measures = {"C1": p["copt"]}
 
     say("Figure 2: J(xi) of the passive and the active absorber")
-    xi_opt, J, sweeps, designs = figure_2(p, wp, wa)
-    measures.update(c2_c6(xi_opt, J))
+    o = reading.options()
+    key = (reading.rho1, reading.rho2, reading.rho3, o["mapping"], o["tuning"], o["absorber_mass"],
+           o["conventional"])
+    xi_opt, J, sweeps, designs = _cached(cache, ("absorbers",) + key, lambda: _absorbers(p, wp, wa, reading))
+    designs = designs | {"active_suspension": _cached(
+        cache, ("active suspension", o["active_suspension"]) + key,
+        lambda: _active_suspension(p, wa, o["active_suspension"]))}
+    measures.update(c2_c6(xi_opt, J, reading.comparison))
     timings["figure 2"] = time.perf_counter() - t0
 
     say("Figure 3: frequency responses")
@@ -310,15 +408,21 @@ def compute(progress=None, realisations: int = REALISATIONS) -> Computation:
 
     say(f"Figures 5-6: time domain, {realisations} roads x {steps} steps")
     t2 = time.perf_counter()
-    simulation = time_domain(designs, W, steps, realisations, SEED)
-    measures["C9"], measures["C10"], details = _figures_5_6(simulation, rms_road)
+    if cache is None:
+        simulation = time_domain(designs, W, steps, realisations, SEED, hold)
+    else:  # readings that differ only in W share one unit-intensity simulation
+        unit = _cached(cache, ("roads", hold, realisations) + key,
+                       lambda: time_domain(designs, PER_UNIT_W, steps, realisations, SEED, hold))
+        simulation = {n: _scaled(sim, W) for n, sim in unit.items()}
+    measures["C9"], measures["C10"], details = _figures_5_6(simulation, rms_road, reading.time_domain)
     timings["figures 5-6"] = time.perf_counter() - t2
 
     say("Figures 7-9: standard active suspension")
     measures["C11"], measures["C12"] = _figures_7_9(responses, peak, rms_road, OMEGA)
     measures["C13"] = 100 * p["md"] / p["ms"]
     return Computation(
-        parameters=p, weights={"passive": wp, "active": wa}, W=W, steps=steps, realisations=realisations,
+        parameters=p, weights={"passive": wp, "active": wa}, W=W, steps=steps, hold=hold, reading=reading,
+        realisations=realisations,
         xi=xi, sweeps=sweeps, xi_opt=xi_opt, J=J, designs=designs, omega=OMEGA, responses=responses,
         simulation=simulation, rms_road=rms_road, peak=peak, measures=measures, details=details,
         timings=timings,

@@ -29,7 +29,8 @@ import numpy as np
 from avabsorber.citations import PAPER
 
 __all__ = ["CITATION", "TABLE_1", "WEIGHTS_PASSIVE", "WEIGHTS_ACTIVE", "ABSORBER_MASS_RATIO",
-           "ROAD", "XI_GRID", "Threshold", "Claim", "CLAIMS", "claim", "reference_parameters"]
+           "ROAD", "XI_GRID", "Threshold", "Claim", "CLAIMS", "claim", "reference_parameters", "Option",
+           "READING_OPTIONS", "option", "C9_BOUND"]
 
 # The citation's one record is shared with the symbolic side (avabsorber.derive.paper).
 CITATION = PAPER
@@ -201,3 +202,123 @@ def reference_parameters() -> dict:
     kd, cd = den_hartog(ms, md, k)
     return {"ms": ms, "mn": t["mn"], "md": md, "k": k, "kp": kp, "kd": float(kd), "cd": float(cd),
             "copt": float(c_opt(ms, k, kp))}
+
+
+@dataclass(frozen=True)
+class Option:
+    """One way of reading one open point of the paper.
+
+    ``justification`` is the sentence of the paper (quoted, with its section)
+    or the convention of the cited literature behind the option;
+    ``contradicts`` names the stated fact the option contradicts (empty when
+    none): such a reading is computed and shown, and never the best reading.
+    """
+
+    key: str
+    label: str
+    justification: str
+    contradicts: str = ""
+
+
+_EQ12 = "eq. (12): J = int [zs''^2 + rho1 (zs - zn)^2 + rho2 (zn - h)^2 + rho3 u^2] dt"
+_EQ14 = "eq. (14): Q has k^2/ms^2 + rho1 at (1, 1), the state x1 = zs - zn, and rho2 at (3, 3), x3 = zn - h"
+_WEIGHTS_41 = ("Section 4.1: 'considering typical ride characteristics corresponding to the following weights in "
+               "the performance index: rho1 = 5.0 x 10^4, rho2 = 5.0 x 10^3, rho3 = 1.0 x 10^-5'")
+_DEN_HARTOG = ("Section 4.1, eq. (17): 'a classical design method, proposed by Den Hartog (1947) for broadband "
+               "applications of inertial dampers and known as the equal-peak method, is used'")
+_MASS_41 = "Section 4.1: 'The mass of the passive vibration absorber, md, is chosen as 1/20 of the sprung mass.'"
+_COPT_41 = ("Section 4.1: 'the optimum value of damping in terms of acceleration, c = copt = ..., is adopted as "
+            "suggested in Genta and Morello (2009)'")
+_SIGMA_42 = "Section 4.2: 'Excitation variance is typically assumed as sigma_d = 2 pi Gr V'"
+
+# The open points of the paper and the ways the systematic search reads each (the first option of each
+# dimension is the stated reading).  Numbers of the weights are searched on a grid (see .search).
+_OPTIONS = {
+    "mapping": (
+        Option("stated", "rho1 on the suspension stroke x1, rho2 on the tyre deflection x3", f"{_EQ12}; {_EQ14}"),
+        Option("swapped", "rho1 on the tyre deflection x3, rho2 on the suspension stroke x1",
+               "the printed weights read as those of a cost that lists the tyre deflection first; nothing in the "
+               "paper supports it", contradicts=f"{_EQ12} and {_EQ14}"),
+    ),
+    "comparison": (
+        Option("whole", "C4-C6 compare the whole J of eq. (12), the control term included",
+               "Section 4.1: 'When comparing the three systems in terms of performance index J'"),
+        Option("performance", "C4-C6 compare J without the control term rho3 u^2 (the suspension performance)",
+               "Section 5: 'active vibration absorbers could be effective in improving suspension performance of "
+               "about 7% and 20%'"),
+    ),
+    "conventional": (
+        Option("copt", "the conventional car at c = copt (Table 1)", _COPT_41),
+        Option("own_optimum", "the conventional car at its own least-J damping ratio",
+               "Section 4.1: 'a reference suspension, which is modelled as a passive, optimally damped QC system'",
+               contradicts=_COPT_41),
+    ),
+    "tuning": (
+        Option("eq17", "Den Hartog's equal-peak tuning as printed, cd = md/(ms+md) sqrt(3/2 kd ms^2/(ms+md))",
+               _DEN_HARTOG),
+        Option("sqrt3_over_2", "cd with the radical read as sqrt(3)/2: cd = md/(ms+md) (sqrt(3)/2) "
+               "sqrt(kd ms^2/(ms+md))", "the typeset eq. (17) '√3 / 2 kd ms^2 / (ms + md)' leaves the extent of "
+               "the radical open"),
+        Option("warburton", "Warburton's optimum for broadband (white-noise) excitation of the primary mass: "
+               "kd = md (omega_s sqrt(1 + mu/2)/(1 + mu))^2, zeta_d = sqrt(mu (1 + 3 mu/4) / (4 (1 + mu) (1 + mu/2)))",
+               "Warburton (1982), the classical optimum of an absorber for random excitation, which the paper's "
+               "'broadband applications' (Section 4.1) call for", contradicts="eq. (17) as printed"),
+    ),
+    "absorber_mass": (
+        Option("sprung", "md = ms/20", _MASS_41),
+        Option("quarter_car", "md = (ms + mn)/20, 5 % of the quarter car's mass",
+               "Section 5: 'the total weight of the vehicle will be increased by about 5%'", contradicts=_MASS_41),
+    ),
+    "active_suspension": (
+        Option("absorber_weights", "LQR of eq. (12) with the active absorber's weights, c = copt",
+               "Section 4.3: 'Butsuen (1989), who also developed the LQR formulation adopted in this study'"),
+        Option("own_cost", "the classical quarter-car LQR of eq. (12) with its control weight rho3 -> 0 (Hrovat "
+               "1997)", "Section 4.3: 'Using similar system parameters'; the LQR of the cited literature "
+               "weighs the control only through the acceleration"),
+        Option("skyhook", "Karnopp's skyhook, u = -c_sky zs', c_sky of least J (eq. 12), c = copt",
+               "Section 4.3: 'a standard active suspension configuration is considered, where an actuator is "
+               "placed in parallel with the passive elements' (the standard law of such an actuator)"),
+    ),
+    "time_domain": (
+        Option("stationary", "C9 the stationary std (exact covariance); C10 the median over seeded 250 m records "
+               "at 1 ms of their maxima", "Section 4.2: 'modelled as a purely random variable (i.e., white-noise)'"),
+        Option("records", "C9 and C10 the medians over seeded 250 m records at 1 ms (std and maxima of each)",
+               "Section 4.2: 'Representative results for a 250 m-long road segment are shown in Figure 5'"),
+        Option("per_metre", "the same medians over records whose road velocity is one sample per metre, held "
+               "(dt = 1/V = 40 ms; a numerical artefact of a coarse road file)",
+               "a road profile stored at 1 m spacing, as road data commonly are; never the headline (the step "
+               "moves the numbers)"),
+    ),
+    "intensity": (
+        Option("2piGrV", "W = 2 pi Gr V, the two-sided intensity of the road velocity", _SIGMA_42),
+        Option("GrV", "W = Gr V", "the one-sided spatial density Gr times V without the 2 pi of the paper",
+               contradicts=_SIGMA_42),
+        Option("iso", "W = 2 pi^2 n0^2 Gd(n0) V of ISO 8608 class C",
+               "Section 4.2: 'The International Standard Organization (ISO) defines a road classification scheme "
+               "based on the value of Gr (International Organization for Standardization, 1995)'"),
+        Option("sample_variance", "sigma_d = 2 pi Gr V as the variance of each road sample: W = sigma_d dt",
+               f"{_SIGMA_42}: a variance, as of the samples of a simulated white noise"),
+    ),
+}
+READING_OPTIONS: Mapping[str, tuple] = MappingProxyType(_OPTIONS)
+
+
+def option(dimension: str, key: str) -> Option:
+    """The option ``key`` of the reading dimension ``dimension``."""
+    if dimension not in READING_OPTIONS:
+        raise KeyError(f"dimension must be one of {', '.join(READING_OPTIONS)}; got {dimension!r}")
+    for o in READING_OPTIONS[dimension]:
+        if o.key == key:
+            return o
+    raise KeyError(f"{dimension} must be one of {', '.join(o.key for o in READING_OPTIONS[dimension])}; "
+                   f"got {key!r}")
+
+
+# The bound of C9: the largest stationary tyre-deflection reduction an active absorber (md = ms/20, any kd, cd,
+# c, any weights of eq. 12) reaches while it cuts the sprung-mass acceleration by the printed 21.1 %, over
+# these bounds (wide enough that the optimum's active bounds are the limits kd, cd, rho1, rho3 -> 0).
+C9_BOUND = MappingProxyType({
+    "acceleration_reduction": 21.1,
+    "bounds": MappingProxyType({"kd": (1.0, 1.0e6), "cd": (0.0, 1.0e5), "c": (0.0, 3.0e4), "rho1": (1.0e-4, 1.0e9),
+                                "rho2": (1.0e-2, 1.0e11), "rho3": (1.0e-14, 1.0e2)}),
+})
