@@ -18,107 +18,19 @@ import numpy as np
 import pytest
 import scipy.linalg as sl
 import scipy.signal as ss
-from scipy.optimize import minimize_scalar
 
 from avabsorber.apps.paper import data as paper
 from helpers import TABLE_1, WEIGHTS_ACTIVE, WEIGHTS_PASSIVE
+from paper_oracle import ROWS, XI, absorber, car, conventional, gains, xi_opt
 
 # One worker computes the session's reproduction for both files (pytest-xdist --dist loadgroup).
 pytestmark = pytest.mark.xdist_group("reproduction")
-
-XI = np.linspace(0.05, 1.5, 291)  # Figure 2's abscissa
-
-
-def car(xi=None):
-    """Table 1, md = ms/20, eq. (17); the suspension damping from xi (c = 2 xi sqrt(ms k)) or copt."""
-    ms, mn, k, kp = (TABLE_1[key] for key in ("ms", "mn", "k", "kp"))
-    md = ms / 20
-    kd = k * ms * md / (ms + md) ** 2
-    cd = md / (ms + md) * np.sqrt(1.5 * kd * ms ** 2 / (ms + md))
-    copt = np.sqrt(k * ms / 2) * np.sqrt((kp + 2 * k) / kp)
-    c = copt if xi is None else 2 * xi * np.sqrt(ms * k)
-    return dict(ms=ms, mn=mn, md=md, k=k, kp=kp, kd=kd, cd=cd, c=c)
-
-
-def absorber_plant(p):
-    """Eq. (7): states x1 = zs - zn, x2 = zs', x3 = zn - h, x4 = zn', x5 = zd - zs, x6 = zd'."""
-    ms, mn, md, k, c, kp, kd, cd = (p[key] for key in ("ms", "mn", "md", "k", "c", "kp", "kd", "cd"))
-    A = np.array([[0, 1, 0, -1, 0, 0],
-                  [-k / ms, -(c + cd) / ms, 0, c / ms, kd / ms, cd / ms],
-                  [0, 0, 0, 1, 0, 0],
-                  [k / mn, c / mn, -kp / mn, -c / mn, 0, 0],
-                  [0, -1, 0, 0, 0, 1],
-                  [0, cd / md, 0, 0, -kd / md, -cd / md]])
-    B1 = np.array([[0.0], [0], [-1], [0], [0], [0]])
-    B2 = np.array([[0.0], [-1 / ms], [0], [0], [0], [1 / md]])
-    # outputs: sprung acceleration (without u), stroke x1, tyre x3, absorber stroke x5, actuator velocity x6 - x2
-    C = np.vstack([A[1], np.eye(6)[0], np.eye(6)[2], np.eye(6)[4], np.eye(6)[5] - np.eye(6)[1]])
-    return A, B1, B2, C
-
-
-def conventional_plant(p):
-    """The quarter car of eq. (7) without the absorber (x1-x4)."""
-    ms, mn, k, c, kp = (p[key] for key in ("ms", "mn", "k", "c", "kp"))
-    A = np.array([[0, 1, 0, -1], [-k / ms, -c / ms, 0, c / ms], [0, 0, 0, 1], [k / mn, c / mn, -kp / mn, -c / mn]])
-    B1 = np.array([[0.0], [0], [-1], [0]])
-    B2 = np.array([[0.0], [1 / ms], [0], [-1 / mn]])  # actuator in parallel with k and c
-    C = np.vstack([A[1], np.eye(4)[0], np.eye(4)[2]])
-    return A, B1, B2, C
-
-
-ROWS = {"sprung_acceleration": 0, "suspension_stroke": 1, "tyre_deflection": 2}
-
-
-def design(plant, p, weights, active):
-    """Closed loop (A, B1, C with the force as last row, u = -G x) and J per unit W by SciPy directly."""
-    A, B1, B2, C = plant(p)
-    n = A.shape[0]
-    D = np.zeros((C.shape[0], 1))
-    D[0, 0] = B2[1, 0]  # zs'' = A[1] x + B2[1] u
-    a, b = A[1][:, None], B2[1, 0]
-    Q = a @ a.T
-    Q[0, 0] += weights["rho1"]
-    Q[2, 2] += weights["rho2"]
-    G = np.zeros((1, n))
-    if active:
-        N, R = a * b, np.array([[b * b + weights["rho3"]]])
-        P = sl.solve_continuous_are(A, B2, Q, R, s=N)
-        G = np.linalg.solve(R, (P @ B2 + N).T)
-    Acl, Ccl = A - B2 @ G, np.vstack([C - D @ G, -G])
-    X = sl.solve_continuous_lyapunov(Acl, -B1 @ B1.T)
-    N, R = a * b, b * b + weights.get("rho3", 0.0)
-    Qcl = Q - N @ G - G.T @ N.T + R * G.T @ G  # the integrand of eq. (12) under u = -G x
-    return Acl, B1, Ccl, float(np.trace(Qcl @ X)), np.sqrt(np.diag(Ccl @ X @ Ccl.T))
-
-
-def absorber(xi, weights, active):
-    return design(absorber_plant, car(xi), weights, active)
-
-
-def conventional(weights=WEIGHTS_PASSIVE, active=False):
-    return design(conventional_plant, car(), weights, active)
-
-
-def gains(closed_loop, omega):
-    """|C (j w I - A)^-1 B1| for every w: (F, outputs)."""
-    A, B1, C = closed_loop[:3]
-    M = 1j * omega[:, None, None] * np.eye(A.shape[0]) - A
-    return np.abs(C @ np.linalg.solve(M, np.broadcast_to(B1, (omega.size,) + B1.shape)))[..., 0]
-
-
-def xi_opt(weights, active):
-    J = lambda x: absorber(x, weights, active)[3]
-    grid = np.linspace(0.05, 1.5, 59)
-    i = int(np.argmin([J(x) for x in grid]))
-    return minimize_scalar(J, bounds=(grid[max(i - 1, 0)], grid[min(i + 1, 58)]), method="bounded",
-                           options={"xatol": 1e-7}).x
-
 
 @pytest.fixture(scope="module")
 def oracle(reproduction):
     """The designs at the reproduction's xi_opt (themselves checked in test_optimal_damping_c2_c3)."""
     xp, xa = reproduction.claims["C2"]["computed"], reproduction.claims["C3"]["computed"]
-    return {"conventional": conventional(), "passive_absorber": absorber(xp, WEIGHTS_PASSIVE, False),
+    return {"conventional": conventional(WEIGHTS_PASSIVE), "passive_absorber": absorber(xp, WEIGHTS_PASSIVE, False),
             "active_absorber": absorber(xa, WEIGHTS_ACTIVE, True),
             "active_suspension": conventional(WEIGHTS_ACTIVE, active=True)}
 
@@ -304,41 +216,6 @@ def test_control_force_claim_c12(reproduction, oracle):
     assert reproduction.claims["C12"]["status"] == ("holds" if holds else "fails")
 
 
-def test_alternative_reading_is_labelled_and_independent(reproduction):
-    alt = reproduction.alternatives["rho1_5e3"]
-    assert alt["label"].startswith("ALTERNATIVE READING")
-    weights = {"rho1": 5e3, "rho2": 5e3, "rho3": 0.0}
-    assert alt["C2"] == pytest.approx(xi_opt(weights, False), abs=2e-4)
-    # the stated-parameter results are untouched by the alternatives
-    assert reproduction.claims["C2"]["computed"] != pytest.approx(alt["C2"], abs=1e-3)
-
-
-def test_best_fit_score_counts_each_claim_in_its_printed_precision(reproduction):
-    alt = reproduction.alternatives["best_fit_weights"]
-    c = reproduction.claims
-    expected = sum(((c[k]["computed"] - paper.claim(k).paper) / paper.claim(k).fit_scale) ** 2
-                   for k in ("C2", "C3", "C4", "C5", "C6"))
-    assert alt["score_at_stated_weights"] == pytest.approx(expected, rel=1e-12)
-    assert alt["score"] <= alt["score_at_stated_weights"]
-
-
-def test_weights_grid_of_the_passive_absorber_is_the_oracles(monkeypatch):
-    """The best-fit search's passive J over (xi, rho1, rho2), formed from one sweep over xi (J is linear in
-    the weights of a passive design), against SciPy's J at each point: C2 (the optimal xi on the grid) and
-    C6 (passive absorber against the conventional suspension) at a 2 x 2 grid of weights."""
-    from avabsorber.apps.paper import alternatives
-
-    rho = np.array([3e2, 5e4])
-    monkeypatch.setattr(alternatives, "RHO_GRID", rho)
-    grid = alternatives._weights_grid(paper.reference_parameters())
-    xi = XI[::2]
-    for i, j in np.ndindex(2, 2):
-        weights = {"rho1": rho[i], "rho2": rho[j], "rho3": 0.0}
-        J = np.array([absorber(x, weights, False)[3] for x in xi])
-        assert grid["C2"][i, j] == xi[np.argmin(J)]
-        assert grid["C6"][i, j] == pytest.approx(100 * (1 - J.min() / conventional(weights)[3]), rel=1e-9)
-
-
 def test_fewer_realisations_change_only_the_time_domain_statistics(reproduction):
     """What notebook 02 relies on: 5 roads, no alternative readings and no limits section give the same C1-C9,
     C11-C13."""
@@ -369,12 +246,12 @@ def test_command_writes_figures_and_report(reproduction_run, reproduction):
     for name in FIGURES:
         assert (out / name).stat().st_size > 10_000, name
     data = json.loads((out / "report.json").read_text())
-    assert set(data) >= {"claims", "parameters", "versions", "alternatives", "assumptions"}
+    assert set(data) >= {"claims", "parameters", "versions", "readings", "assumptions"}
     assert list(data["claims"]) == [f"C{i}" for i in range(1, 14)]
     for c in data["claims"].values():
         assert set(c) >= {"paper", "computed", "status", "note"}
     expected = json.loads(json.dumps(report_dict(reproduction)))
-    assert data["claims"] == expected["claims"] and data["alternatives"] == expected["alternatives"]
+    assert data["claims"] == expected["claims"] and data["readings"] == expected["readings"]
     assert "C13" in (out / "report.md").read_text()
     assert "C10" in reproduction_run.stdout and f"wrote {len(FIGURES)} figures" in reproduction_run.stdout
     assert not [p for p in out.parent.iterdir() if p.name != out.name]  # no staging folder left behind
@@ -486,34 +363,3 @@ def test_beyond_the_paper_is_a_section_of_its_own_in_the_report(reproduction_run
     for name, m in beyond["designs"].items():
         assert f"| {name.replace('_', ' ')} | {m['a_w_Wk']:.3f} |" in section
     assert md.index("## Beyond the paper") > md.index("## Notes")
-
-
-# --- the alternative readings' weight grid against designs evaluated one weight pair at a time
-
-
-def test_weights_grid_is_C2_to_C6_of_direct_designs_at_every_weight_pair(monkeypatch):
-    from avabsorber.apps.paper import alternatives
-    from avabsorber.apps.paper import data as paper
-    from avabsorber.apps.paper.compute import (
-        PER_UNIT_W,
-        absorber_values,
-        quarter_car_values,
-    )
-    from avabsorber.vehicle.design import lqr_design, passive_design
-    from avabsorber.vehicle.tuning import damping_from_ratio
-
-    rho = np.array([2e2, 3e5])
-    monkeypatch.setattr(alternatives, "RHO_GRID", rho)
-    p = paper.reference_parameters()
-    grid = alternatives._weights_grid(p)
-    xi = paper.XI_GRID[::2]
-    c = damping_from_ratio(xi, p["ms"], p["k"])
-    rho3 = paper.WEIGHTS_ACTIVE["rho3"]
-    for i, j in np.ndindex(2, 2):
-        w = {"rho1": rho[i], "rho2": rho[j]}
-        Jp = passive_design("absorber", **absorber_values(p, c), **w, rho3=0.0).J(PER_UNIT_W)
-        Ja = lqr_design("absorber", **absorber_values(p, c), **w, rho3=rho3).J(PER_UNIT_W)
-        Jc = passive_design("conventional", **quarter_car_values(p, p["copt"]), **w).J(PER_UNIT_W)
-        assert grid["C2"][i, j] == xi[np.argmin(Jp)] and grid["C3"][i, j] == xi[np.argmin(Ja)]
-        for key, value in (("C4", 1 - Ja.min() / Jc), ("C5", 1 - Ja.min() / Jp.min()), ("C6", 1 - Jp.min() / Jc)):
-            assert grid[key][i, j] == pytest.approx(100 * value, rel=1e-9, abs=1e-9), key

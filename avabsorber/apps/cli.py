@@ -31,7 +31,7 @@ EXIT_USAGE = 2
 EXIT_INTERRUPTED = 130  # 128 + SIGINT, as shells report it
 
 # Commands whose results are staged and moved into --out only when complete (see .results).
-_STAGED = ("reproduce", "compare", "plot", "simulate")
+_STAGED = ("reproduce", "readings", "compare", "plot", "simulate")
 _EPILOG = "exit status: 0 success, 1 failure, 2 usage error, 130 interrupted (Ctrl-C)"
 
 
@@ -50,6 +50,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
     _add_reproduce(sub)
+    _add_readings(sub)
     _add_compare(sub)
     _add_plot(sub)
     _add_optimise(sub)
@@ -143,6 +144,40 @@ def _run_reproduce(args: argparse.Namespace) -> int:
     print()
     print(f"wrote {len(figures)} figures, report.md and report.json to {args.out} "
           f"in {time.perf_counter() - start:.1f} s")
+    return EXIT_OK
+
+
+def _add_readings(sub) -> None:
+    p = _add_results_command(
+        sub, "readings",
+        help="search the readings of the paper systematically (minutes): readings.json and readings.md",
+        description="Read the paper in every way avabsorber/apps/paper/data.py lists (which output each weight "
+                    "multiplies, how J is compared, the conventional damping, the absorber's tuning and mass, the "
+                    "active suspension's controller, the time-domain statistic and step, the road intensity) and "
+                    "over a grid of the three weights; judge C1-C13 under each; bound C9 by constrained "
+                    "optimisation.  Writes readings.json (the file `avabsorber reproduce` reads from the "
+                    "package: `avabsorber readings --out avabsorber/apps/paper --force` renews it) and "
+                    "readings.md.",
+        func=_run_readings,
+    )
+    p.add_argument("--realisations", type=_positive_int, default=50, metavar="N",
+                   help="seeded 250 m roads behind the time-domain claims (default 50)")
+
+
+def _run_readings(args: argparse.Namespace) -> int:
+    from .paper.search import search
+    from .paper.search_report import write_readings
+    from .results import results_folder
+
+    start = time.perf_counter()
+
+    def say(message: str) -> None:
+        print(f"[{time.perf_counter() - start:6.1f} s] {message}", flush=True)
+
+    with results_folder(args.out, ["readings.json", "readings.md"], force=args.force) as staging:
+        data = write_readings(search(progress=say, realisations=args.realisations), staging)
+    print(f"best reading: {data['best']} ({data['rows_by_name'][data['best']]['passes']} of 13 claims hold); "
+          f"wrote readings.json and readings.md to {args.out} in {time.perf_counter() - start:.1f} s")
     return EXIT_OK
 
 

@@ -17,6 +17,7 @@ from pathlib import Path
 
 from ..strict_json import dumps, plain
 from . import data as paper
+from .search_report import cell, ordered_rows, readings_markdown
 
 __all__ = ["report_dict", "write_report", "summary_table"]
 
@@ -49,8 +50,14 @@ def report_dict(r) -> dict:
     parameters = dict(r.parameters)
     parameters.update({"weights_passive": r.weights["passive"], "weights_active": r.weights["active"],
                        "W": r.W, "road": dict(paper.ROAD), "xi_grid": [float(r.xi[0]), float(r.xi[-1]), int(r.xi.size)]})
+    readings = {}
+    if r.alternatives:
+        a = r.alternatives
+        readings = {"stated": a["stated"], "best": a["best"], "stated_passes": a["stated_passes"],
+                    "best_passes": a["best_passes"],
+                    "search": {k: v for k, v in a["search"].items() if k != "rows_by_name"}}
     return plain({"source": paper.CITATION, "claims": claims, "parameters": parameters,
-                  "alternatives": r.alternatives, "assumptions": r.assumptions,
+                  "readings": readings, "assumptions": r.assumptions,
                   "beyond_the_paper": r.beyond_the_paper,
                   "limits_and_semi_active": r.limits.summary if r.limits is not None else {}, "timings_s": r.timings, "versions": _versions()})
 
@@ -74,13 +81,22 @@ def _brief(value) -> str:
 
 
 def summary_table(data: dict) -> str:
-    """A fixed-width table of the claims for the terminal."""
-    lines = [f"{'claim':5s}  {'status':10s}  {'unit':17s}  {'paper':>24s}  {'computed':>28s}"]
+    """A fixed-width table of the claims for the terminal: the stated result, and the best reading beside it."""
+    best = data.get("readings", {}).get("best")
+    head = f"{'claim':5s}  {'status':10s}  {'paper':>24s}  {'stated parameters':>28s}"
+    lines = [head + (f"  {'best reading':>26s}" if best else "")]
     for key, c in data["claims"].items():
         qualitative = isinstance(c["paper"], str)
         paper_value = "(qualitative)" if qualitative else _brief(c["paper"])
-        computed = "see report.md" if qualitative else _brief(c["computed"])
-        lines.append(f"{key:5s}  {c['status']:10s}  {c['unit'][:17]:17s}  {paper_value:>24s}  {computed:>28s}")
+        computed = "fails" if qualitative and c["status"] == "fails" else "holds" if qualitative else _brief(c["computed"])
+        line = f"{key:5s}  {c['status']:10s}  {paper_value:>24s}  {computed:>28s}"
+        if best:
+            line += f"  {cell(best['claims'][key], key):>26s}"
+        lines.append(line)
+    if best:
+        lines += ["", f"best reading ({data['readings']['best_passes']} of {len(data['claims'])} hold, stated "
+                      f"{data['readings']['stated_passes']}): {best['name']} ({best['describe']}); ✓ reproduced "
+                      "or holds, ✗ differs or fails"]
     return "\n".join(lines)
 
 
@@ -98,16 +114,13 @@ def _markdown(data: dict, figures: list) -> str:
     out += ["", "## Notes", ""]
     for key, c in data["claims"].items():
         out.append(f"- **{key}** ({c['claim']}): {c['note']}")
-    out += ["", "## Alternative readings (labelled; they do not replace the results above)", ""]
-    for name, alt in data["alternatives"].items():
-        out.append(f"### {name}")
-        out.append("")
-        out.append(alt["label"])
-        out.append("")
-        for k, v in alt.items():
-            if k != "label":
-                out.append(f"- {k}: {_fmt(v)}")
-        out.append("")
+    out += [""]
+    if data["readings"]:
+        rd = data["readings"]
+        search = dict(rd["search"], rows_by_name={r["name"]: r for r in rd["search"]["rows"]})
+        out += readings_markdown(search, ordered_rows(search, stated=rd["stated"], best=rd["best"]))
+        out += ["The first two rows are computed in this run; the others come from the shipped search "
+                "(`avabsorber/apps/paper/readings.json`, `avabsorber readings`).", ""]
     out += _beyond_markdown(data["beyond_the_paper"])
     out += _limits_markdown(data.get("limits_and_semi_active"))
     out += ["## Assumptions the paper leaves open", ""] + [f"- {a}" for a in data["assumptions"]]

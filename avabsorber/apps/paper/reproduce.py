@@ -7,9 +7,11 @@ report need into a :class:`Reproduction`:
    claim's measures, with the paper's stated parameters (:mod:`.data`);
 2. :func:`.judge.judge`: each claim C1-C13 with the computed value, a status
    and a note;
-3. :func:`.alternatives.alternatives`: clearly labelled alternative readings
-   (other weights, the ISO road intensity) beside the stated-parameter result,
-   never in its place;
+3. the readings of the paper (:mod:`.readings`, :mod:`.search`): the
+   shipped result of the systematic search (``readings.json``, made by
+   ``avabsorber readings``) and, computed afresh, the admissible reading under
+   which most claims hold at once, beside the stated-parameter result, never
+   in its place;
 4. :func:`.beyond.beyond_the_paper`: what the paper does not report (ISO
    2631-1 weighted comfort a_w, dynamic tyre load, lift-off), in its own
    labelled section, never mixed with the claims;
@@ -25,11 +27,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .alternatives import alternatives as _alternatives
 from .beyond import beyond_the_paper
 from .compute import DT, REALISATIONS, SEED, Computation, compute
 from .judge import judge
 from .limits import LimitsStudy, limits_and_semi_active
+from .readings import Reading
+from .search import passes, reading_row
+from .search_report import cached_readings
 
 __all__ = ["Reproduction", "reproduce"]
 
@@ -74,6 +78,20 @@ def _assumptions(r: Computation) -> list:
     ]
 
 
+def _live_row(name: str, reading: Reading, claims: dict) -> dict:
+    return reading_row(name, reading, claims, "computed afresh")
+
+
+def _readings(r: Computation, claims: dict, realisations: int) -> dict:
+    """The shipped search, with the stated and the best reading's rows computed in this run."""
+    data = cached_readings()
+    best = Reading(**data["rows_by_name"][data["best"]]["reading"])
+    best_claims = judge(compute(realisations=realisations, reading=best))
+    return {"search": data, "stated": _live_row("stated", r.reading, claims),
+            "best": _live_row(data["best"], best, best_claims), "best_passes": passes(best_claims),
+            "stated_passes": passes(claims)}
+
+
 def reproduce(progress=None, realisations: int = REALISATIONS, alternatives: bool = True,
               limits: bool = True) -> Reproduction:
     """Run Section 4 of the paper; ``progress(message)`` is told of each step.
@@ -88,8 +106,8 @@ def reproduce(progress=None, realisations: int = REALISATIONS, alternatives: boo
         ``avabsorber reproduce`` reports; fewer give the same designs, responses
         and stationary values, and noisier C10 medians.
     alternatives : bool
-        Also compute the alternative readings (:mod:`.alternatives`, a search
-        over the weights: most of the run time).  Without them
+        Also give the readings of the paper: the shipped search result and
+        the best reading computed afresh (about 2 s).  Without them
         ``Reproduction.alternatives`` is empty; the claims are the same.
     limits : bool
         Also compute the stroke, force-limit and semi-active section
@@ -107,10 +125,10 @@ def reproduce(progress=None, realisations: int = REALISATIONS, alternatives: boo
     timings = dict(r.timings)
     readings = {}
     if alternatives:
-        say("alternative readings")
+        say("the readings of the paper: the best reading computed afresh beside the shipped search")
         t3 = time.perf_counter()
-        readings = _alternatives(r, claims)
-        timings["alternatives"] = time.perf_counter() - t3
+        readings = _readings(r, claims, realisations)
+        timings["readings"] = time.perf_counter() - t3
     say("beyond the paper: ISO 2631-1 a_w, tyre load, the H2-optimal passive absorber")
     beyond = beyond_the_paper(r.designs, r.W, parameters=r.parameters, weights=r.weights["passive"],
                               xi_opt=r.xi_opt["passive"])
