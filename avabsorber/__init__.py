@@ -24,6 +24,7 @@ from .vehicle import *  # noqa: F401,F403
 # comparison (and scipy.optimize) only when asked for.
 _LAZY = {
     "compare_layouts": ("avabsorber.apps.compare", "compare_layouts"),
+    "explore": ("avabsorber.apps.explore", "explore"),
     "paper": ("avabsorber.apps.paper.data", None),
 }
 
