@@ -29,7 +29,7 @@ def test_the_notebooks_exist():
     assert [p.name for p in NOTEBOOKS] == [
         "01_derivation.ipynb", "02_reproduce_the_paper.ipynb", "03_change_the_layout.ipynb",
         "04_half_and_full_car.ipynb", "05_lqg_from_sensors.ipynb", "06_gradients_and_optimisation.ipynb",
-        "07_limits_and_semi_active.ipynb"]
+        "07_limits_and_semi_active.ipynb", "08_explore.ipynb"]
 
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.stem)
