@@ -740,7 +740,7 @@ class ExplorerApp:
             widget.observe(lambda change, name=name: self._changed(name, change["new"]), names="value")
         self.box = w.VBox([w.HBox([w.VBox(list(self.widgets.values())), w.VBox([self.table, self.status])]),
                            self.image])
-        self._show(explorer.data, 0.0)
+        self._show(explorer.data, None)
 
     def _changed(self, name: str, value) -> None:
         t0 = self._time()
@@ -751,15 +751,15 @@ class ExplorerApp:
             return
         self._show(data, self._time() - t0)
 
-    def _show(self, data: ExplorerData, seconds: float) -> None:
+    def _show(self, data: ExplorerData, seconds: float | None) -> None:
         self.figure.update(data)
         self.image.value = self.figure.png()
         self.table.value = _table_html(table_rows(data, self.explorer.start, self.units))
         if data.failed:
             self.status.value = f"<span style='color:#b00'>the design failed: {data.failed}</span>"
         else:
-            self.status.value = (f"computed in {1e3 * seconds:.0f} ms; least J of the sweep at "
-                                 f"{data.axis} = {data.best:.3g}")
+            took = "the start" if seconds is None else f"computed in {1e3 * seconds:.0f} ms"
+            self.status.value = f"{took}; least J of the sweep at {data.axis} = {data.best:.3g}"
 
     def _repr_mimebundle_(self, **kwargs):
         return self.box._repr_mimebundle_(**kwargs)
