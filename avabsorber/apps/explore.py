@@ -39,6 +39,7 @@ from typing import Mapping
 
 import numpy as np
 
+from ..numerics._checks import _real_option
 from ..numerics.outcome import _quiet_members
 from ..vehicle.designs.design import design as _loop_of
 from ..vehicle.designs.tuning import damping_from_ratio, damping_ratio
@@ -389,8 +390,7 @@ class Explorer:
         return tuning + ((XI,) if self.uses_xi else ()) + tuple(self.model.weights) + (SPEED,)
 
     def _label(self, name: str) -> str:
-        units = {XI: "", SPEED: "m/s", "kd": "N/m", "cd": "N s/m", "c": "N s/m", "k": "N/m", "kp": "N/m",
-                 "ms": "kg", "mn": "kg", "md": "kg"}
+        units = dict(zip(self.model.parameters, self.model.parameter_units)) | {SPEED: "m/s"}
         unit = units.get(name, "")
         return f"{name} [{unit}]" if unit else name
 
@@ -467,20 +467,16 @@ def _paper_absorber_values() -> dict:
 
 
 def _real(name: str, value) -> float:
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
-        given = "None" if value is None else f"{type(value).__name__} {value!r:.40}"
-        raise TypeError(f"explore: {name} must be a real number; got {given}")
-    value = float(value)
-    if not math.isfinite(value):
-        raise ValueError(f"explore: {name} must be finite; got {value!r}")
-    return value
+    return _real_option(f"explore: {name}", value, positive=False)
 
 
 def _positive(name: str, value) -> float:
-    value = _real(name, value)
-    if value <= 0:
-        raise ValueError(f"explore: {name} must be finite and positive; got {value!r}")
-    return value
+    return _real_option(f"explore: {name}", value)
+
+
+def _units(model) -> dict:
+    """{output: unit} of a model ("" where it records none)."""
+    return dict(zip(model.outputs, model.output_units or ("",) * len(model.outputs)))
 
 
 def _range(name: str, given) -> tuple:
@@ -593,7 +589,7 @@ class ExplorerFigure:
             ax_J.set_xscale("log")
         ax_J.legend(fontsize=7)
         _plain_log_ticks(ax_J)
-        units = dict(zip(explorer.model.outputs, explorer.model.output_units or ("",) * len(explorer.model.outputs)))
+        units = _units(explorer.model)
         for i, name in enumerate(explorer.outputs):
             color = _OUTPUT_COLORS[i % len(_OUTPUT_COLORS)]
             lines[f"H_start:{name}"] = ax_H.plot(start.frequency, start.response[name], color=color, linewidth=1.0,
@@ -712,7 +708,7 @@ class ExplorerApp:
         self._time = time.perf_counter
         self.explorer = explorer
         self.figure = ExplorerFigure(explorer)
-        self.units = dict(zip(explorer.model.outputs, explorer.model.output_units or ("",) * len(explorer.model.outputs)))
+        self.units = _units(explorer.model)
         state = explorer.state
         self.widgets = {}
         style = {"description_width": "90px"}
