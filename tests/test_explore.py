@@ -142,3 +142,17 @@ def test_without_ipywidgets_explore_names_the_extra(monkeypatch):
 
 def test_explore_is_a_lazy_name_of_the_package():
     assert av.explore is explore and "explore" in av.__all__
+
+
+def test_a_half_car_swept_over_speed_is_exact_in_the_wheelbase_delay_like_av_sweep():
+    from avabsorber.vehicle.models import cars
+
+    model = av.load_model("half_car")
+    values = {k: cars.HALF_CAR[k] for k in model.parameters} | dict(rho0=1e4, rho1=5e4, rho2=5e3)
+    e = Explorer("half_car", sliders={"V": (10.0, 30.0), "cf": None}, axis="V", points=3, frequencies=[1.0],
+                 **values)
+    assert e.delayed and tuple(e.controls) == ("passive",)
+    ref = av.sweep("half_car", control="passive", road=("iso", "C"), V=e.grid, **values)
+    np.testing.assert_allclose(e.data.J_grid, ref.J, rtol=1e-10)
+    here = av.design("half_car", "passive", speed=25.0, **values)
+    assert e.data.J == pytest.approx(float(av.J(here, road=("iso", "C"))), rel=1e-10)

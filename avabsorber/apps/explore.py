@@ -698,7 +698,8 @@ class ExplorerApp:
     calls :meth:`Explorer.update` and redraws.  ``image`` shows
     :class:`ExplorerFigure` as a PNG, ``table`` the r.m.s./a_w/J table,
     ``status`` the time of the last update or why it failed.  Displayed in
-    Jupyter as ``box``.
+    Jupyter as ``box``.  Change the state through the widgets: a call of
+    ``app.explorer.update`` leaves the widgets and the figure as they were.
     """
 
     def __init__(self, explorer: Explorer) -> None:
