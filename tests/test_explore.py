@@ -98,7 +98,6 @@ def test_the_design_selector_switches_the_kind(app):
     loop, W = _direct(app, "passive", xi=app.explorer.grid)
     np.testing.assert_allclose(app.figure.lines["J"].get_ydata(), loop.J(W=W), rtol=1e-10)
     assert "passive" in app.figure.axes[0].get_title()
-    _set(app, control="lqr")
 
 
 def test_J_scales_with_the_road_intensity_of_the_class_and_the_speed(app):
@@ -156,3 +155,20 @@ def test_a_half_car_swept_over_speed_is_exact_in_the_wheelbase_delay_like_av_swe
     np.testing.assert_allclose(e.data.J_grid, ref.J, rtol=1e-10)
     here = av.design("half_car", "passive", speed=25.0, **values)
     assert e.data.J == pytest.approx(float(av.J(here, road=("iso", "C"))), rel=1e-10)
+
+
+def test_a_design_that_fails_at_the_state_is_reported_not_raised():
+    # skyhook on the absorber's actuator leaves the low-damping loops unstable: no steady state there
+    e = Explorer(control="passive", controls={"passive": {}, "skyhook": {"c_sky": 2000.0}}, points=5,
+                 frequencies=[1.0])
+    data = e.update(control="skyhook")
+    assert "Hurwitz" in data.failed and math.isnan(data.J) and math.isnan(data.a_w)
+    values = dict(e.state.values)
+    c = 2 * e.grid * math.sqrt(values["ms"] * values["k"])
+    W = av.road_intensity(("iso", "C"), values.pop("V"))
+    values.pop("xi")
+    loop = av.design("absorber", "skyhook", c_sky=2000.0, errors="nan", **(values | {"c": c}))
+    with pytest.warns(av.BatchMemberWarning):
+        np.testing.assert_allclose(data.J_grid, loop.J(W=W, errors="nan"), rtol=1e-10)
+    assert np.isnan(data.J_grid).any() and not np.isnan(data.J_grid).all()
+    assert e.update(control="passive").failed == ""
