@@ -51,23 +51,26 @@ def main(argv=None) -> None:
     figure = ExplorerFigure(explorer)
     print(f"paper's absorber, {explorer.points} xi points, {explorer.frequency.size} frequencies, "
           f"{args.updates} updates per kind; load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
-    print(f"{'kind':<10} {'update median':>14} {'update max':>11} {'redraw median':>14}   target 100 ms (update)")
+    print(f"{'kind':<10} {'update median':>14} {'update max':>11} {'update CPU':>11} {'redraw median':>14}   "
+          "target 100 ms (update)")
     with threadpool_limits(limits=1):
         for kind in explorer.controls:
             explorer.update(control=kind)  # warms the caches of this kind
-            updates, redraws = [], []
+            updates, cpu, redraws = [], [], []
             for name, value in moves(args.updates):
-                t0 = time.perf_counter()
+                t0, c0 = time.perf_counter(), time.process_time()
                 data = explorer.update(**{name: value})
-                t1 = time.perf_counter()
+                t1, c1 = time.perf_counter(), time.process_time()
                 figure.update(data)
                 figure.png()
                 t2 = time.perf_counter()
                 updates.append(t1 - t0)
+                cpu.append(c1 - c0)
                 redraws.append(t2 - t1)
-            u, r = 1e3 * np.array(updates), 1e3 * np.array(redraws)
+            u, c, r = (1e3 * np.array(x) for x in (updates, cpu, redraws))
             verdict = "met" if np.median(u) <= 100 else "NOT met"
-            print(f"{kind:<10} {np.median(u):11.1f} ms {u.max():8.1f} ms {np.median(r):11.1f} ms   {verdict}")
+            print(f"{kind:<10} {np.median(u):11.1f} ms {u.max():8.1f} ms {np.median(c):8.1f} ms {np.median(r):11.1f} ms"
+                  f"   {verdict}")
     print(f"load average afterwards {os.getloadavg()[0]:.1f}")
 
 

@@ -558,7 +558,7 @@ _OUTPUT_COLORS = ("black", "tab:blue", "tab:red", "tab:green", "tab:purple", "ta
 class ExplorerFigure:
     """The explorer's three panels on one matplotlib ``Figure`` (outside pyplot), redrawn in place.
 
-    J against the swept slider (the current design marked, the start
+    J against the swept slider (the current design marked red, the start
     dashed); the frequency responses per unit road displacement (now solid,
     start dashed); comfort against road holding over the sweep (its
     non-dominated points dark, the current design red, the start a cross).
@@ -587,7 +587,6 @@ class ExplorerFigure:
         ax_J.set_ylabel("J (eq. 12)")
         if slider.log:
             ax_J.set_xscale("log")
-        ax_J.legend(fontsize=7)
         _plain_log_ticks(ax_J)
         units = _units(explorer.model)
         for i, name in enumerate(explorer.outputs):
@@ -601,6 +600,7 @@ class ExplorerFigure:
         ax_H.set_xlabel("frequency [Hz]")
         ax_H.set_ylabel("|H| per unit road displacement")
         ax_H.legend(fontsize=7)
+        ax_H.set_title("now (solid), start (dashed)", fontsize=8)
         _plain_log_ticks(ax_H)
         if data.comfort and data.road_holding:
             x, y = data.road_holding, data.comfort
@@ -614,7 +614,7 @@ class ExplorerFigure:
                                            label="current design")[0]
             ax_P.set_xlabel(f"r.m.s. {x.replace('_', ' ')} [{units.get(x, '')}]")
             ax_P.set_ylabel(f"r.m.s. {y.replace('_', ' ')} [{units.get(y, '')}]")
-            ax_P.legend(fontsize=7)
+            ax_P.set_title(f"over the {data.axis} sweep (dark: not dominated); red: now, x: start", fontsize=8)
         else:
             ax_P.set_axis_off()
             ax_P.text(0.5, 0.5, f"{explorer.model.name} has no comfort and road-holding outputs", ha="center",
@@ -636,8 +636,8 @@ class ExplorerFigure:
             lines["P_current"].set_data([data.rms[data.road_holding]], [data.rms[data.comfort]])
         state = data.state
         self.axes[0].set_title(f"{state.control}, {self.explorer.source.upper()} class {state.road_class}, "
-                               f"V = {state.values[SPEED]:.3g} m/s" + (" (failed)" if data.failed else ""),
-                               fontsize=9)
+                               f"V = {state.values[SPEED]:.3g} m/s" + (" (failed)" if data.failed else "")
+                               + "; red: now, dashed: start", fontsize=8)
         for ax in self.axes:
             ax.relim()
             ax.autoscale_view()
@@ -652,14 +652,15 @@ class ExplorerFigure:
 
 
 def _plain_log_ticks(ax) -> None:
-    """Tick labels of log axes as plain numbers, no minor labels: mathtext labels cost most of a redraw."""
-    from matplotlib.ticker import FuncFormatter, NullFormatter
+    """Log axes with plain-number tick labels and no minor ticks: mathtext labels and the minor ticks
+    cost most of a redraw (the legends most of the rest, so only the responses have one)."""
+    from matplotlib.ticker import FuncFormatter, NullLocator
 
     plain = FuncFormatter(lambda value, _: f"{value:g}")
     for axis, scale in ((ax.xaxis, ax.get_xscale()), (ax.yaxis, ax.get_yscale())):
         if scale == "log":
             axis.set_major_formatter(plain)
-            axis.set_minor_formatter(NullFormatter())
+            axis.set_minor_locator(NullLocator())
 
 
 def table_rows(data: ExplorerData, start: ExplorerData, units: Mapping) -> list:
