@@ -614,7 +614,7 @@ class ExplorerFigure:
                                            label="current design")[0]
             ax_P.set_xlabel(f"r.m.s. {x.replace('_', ' ')} [{units.get(x, '')}]")
             ax_P.set_ylabel(f"r.m.s. {y.replace('_', ' ')} [{units.get(y, '')}]")
-            ax_P.set_title(f"over the {data.axis} sweep (dark: not dominated); red: now, x: start", fontsize=8)
+            ax_P.set_title(f"{data.axis} sweep; dark: undominated; red: now; x: start", fontsize=8)
         else:
             ax_P.set_axis_off()
             ax_P.text(0.5, 0.5, f"{explorer.model.name} has no comfort and road-holding outputs", ha="center",
