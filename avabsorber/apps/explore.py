@@ -33,7 +33,7 @@ from __future__ import annotations
 import io
 import math
 import numbers
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from types import MappingProxyType
 from typing import Mapping
 
