@@ -35,20 +35,22 @@ their grid indices and reasons in :attr:`SweepResult.outcome`, and issues one
 An empty grid (an axis of length 0) gives an empty result.
 
 Distributed: pass ``client=`` (a ``dask.distributed.Client``) to evaluate the
-chunks on a Dask cluster, or give any parameter as a ``dask.array`` to get
-lazy Dask results (optional extra ``avabsorber[dask]``).
+chunks on a Dask cluster (the grid's definition is scattered once, every task
+cuts its own chunk: no array travels in the task graph), or give any parameter
+as a ``dask.array`` to get lazy Dask results (optional extra
+``avabsorber[dask]``).  ``examples/dask_cluster.py`` runs a sweep, a
+many-start optimisation and a Pareto front on one client.
 """
 
 from __future__ import annotations
 
-import sys
-import time
 from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
 
 from ...numerics._checks import _array, _flag, _real_option
+from ...numerics._progress import _check_progress, _progress
 from ...numerics.outcome import BatchOutcome, _check_errors, _quiet_members, _warn
 from ..designs.design import design as _loop_of
 from ..models.model import load_model
@@ -173,19 +175,6 @@ def _is_dask(value) -> bool:
     return type(value).__module__.startswith("dask.array")
 
 
-def _progress_printer(stream=sys.stderr) -> Callable:
-    start = time.perf_counter()
-
-    def report(done: int, total: int) -> None:
-        elapsed = time.perf_counter() - start
-        eta = elapsed / done * (total - done) if done else float("nan")
-        end = "\n" if done == total else "\r"
-        stream.write(f"sweep: {done}/{total} chunks, {elapsed:.1f} s elapsed, ~{eta:.1f} s left{end}")
-        stream.flush()
-
-    return report
-
-
 def sweep(model, *, control: str | None = None, active: bool | None = None, W=None, road=None, V=None,
           order: int | None = None,
           chunk_size: int = 4096, progress=None, client=None, errors: str = "raise", rtol: float = 1e-10,
@@ -218,11 +207,17 @@ def sweep(model, *, control: str | None = None, active: bool | None = None, W=No
         The Pade order of the preview controller's road filter.
     chunk_size : int
         Designs evaluated at a time (the results do not depend on it).
-    progress : bool or callable(done, total), optional
-        Report progress; by default shown on a terminal for sweeps of more
-        than 10 chunks.
+    progress : None, bool or callable(done, total)
+        A progress bar over the chunks on standard error: None (default) at a
+        terminal or in a notebook once the sweep has run for a second,
+        nothing otherwise; True or False force it on or off; a callable is
+        called with (chunks done, chunks) instead
+        (:mod:`avabsorber.numerics._progress`).
     client : dask.distributed.Client, optional
-        Evaluate the chunks on this cluster.
+        Evaluate the chunks on this cluster.  The grid's definition (its
+        values before broadcasting) is scattered to the workers once and each
+        task is sent the bounds of its chunk, which it cuts there; the
+        results are those of the same sweep without a client, bit for bit.
     errors : {"raise", "nan"}
         What a grid point that fails does (see the module docstring).
     rtol : float
@@ -241,8 +236,7 @@ def sweep(model, *, control: str | None = None, active: bool | None = None, W=No
     errors = _check_errors(errors)
     rtol = _real_option("rtol", rtol)
     chunk_size = _count("chunk_size", chunk_size)
-    if not (progress is None or isinstance(progress, (bool, np.bool_)) or callable(progress)):
-        raise TypeError(f"progress must be True, False, None or a callable(done, total); got {type(progress).__name__}")
+    _check_progress(progress)
     if client is not None and not callable(getattr(client, "map", None)):
         raise TypeError(f"client must be a dask.distributed.Client (with a map method); got {type(client).__name__}")
     model.split_values(values)  # names the unknown or missing ones
@@ -277,13 +271,10 @@ def sweep(model, *, control: str | None = None, active: bool | None = None, W=No
         empty = np.empty(shape)
         return SweepResult(empty, {o: np.empty(shape) for o in model.outputs}, shape, control != "passive",
                            BatchOutcome.none(shape), mode.control, delayed)
-    flat = [np.broadcast_to(a, shape).reshape(-1) for a in arrays]
-    flat_W = np.broadcast_to(W_batch, shape + W_core).reshape((size,) + W_core)
+    grid = _Grid(tuple(arrays), W_batch, W_core, isinstance(W, IntensityMatrix), shape)
     starts = list(range(0, size, chunk_size))
-    chunks = [[f[s:s + chunk_size] for f in flat] for s in starts]
-    Ws = [_chunk_intensity(flat_W[s:s + chunk_size], W) for s in starts]
-    report = _reporter(progress, len(chunks))
-    out, outcome = _run_chunks(model, model_ref, mode, names, chunks, Ws, starts, shape, errors, client, report)
+    with _progress(progress, len(starts), "sweep", "chunk") as bar:
+        out, outcome = _run_chunks(model, model_ref, mode, names, grid, starts, chunk_size, errors, client, bar)
     _warn("sweep", outcome)
     return SweepResult(out[..., 0], {o: out[..., i + 1] for i, o in enumerate(model.outputs)},
                        shape, control != "passive", outcome, mode.control, delayed)
@@ -369,38 +360,62 @@ def _grid(names: tuple, values: dict, W, q: int) -> tuple:
     return arrays, W_batch, W_core, shape
 
 
-def _run_chunks(model, model_ref, mode, names, chunks, Ws, starts, shape, errors, client, report) -> tuple:
+@dataclass(frozen=True)
+class _Grid:
+    """The small definition of a grid: its values before broadcasting, from which any chunk is cut.
+
+    ``arrays`` broadcast to ``shape`` (numpy rules), ``W_batch`` to ``shape + W_core``; ``matrix``: W is
+    an :class:`~avabsorber.vehicle.road.IntensityMatrix`.  Workers are sent this (once) and the bounds
+    of their chunks, never the chunks themselves.
+    """
+
+    arrays: tuple
+    W_batch: np.ndarray
+    W_core: tuple
+    matrix: bool
+    shape: tuple
+
+    def chunk(self, start: int, stop: int) -> tuple:
+        """(flat columns, intensities) of the grid points start .. stop - 1 (C order)."""
+        shape = self.shape or (1,)  # a single point as a batch of one
+        where = np.unravel_index(np.arange(start, stop), shape)
+        columns = [np.broadcast_to(a, shape)[where] for a in self.arrays]
+        W = np.broadcast_to(self.W_batch, shape + self.W_core)[where]
+        return columns, (IntensityMatrix(np.ascontiguousarray(W)) if self.matrix else W)
+
+
+def _evaluate_chunk(model_ref, mode: _Mode, names: tuple, grid: _Grid, start: int, stop: int, errors: str) -> tuple:
+    """:func:`_evaluate` of the grid points start .. stop - 1, cut from ``grid`` where it runs (a worker)."""
+    return _evaluate(model_ref, mode, names, *grid.chunk(start, stop), errors)
+
+
+def _run_chunks(model, model_ref, mode, names, grid: _Grid, starts, chunk_size, errors, client, bar) -> tuple:
     """Evaluate every chunk (here or on ``client``); return (grid of J and r.m.s., grid outcome).
 
-    ``mode`` is a :class:`_Mode`.
+    ``mode`` is a :class:`_Mode`.  On a client the grid's definition is scattered once and every task
+    gets the bounds of its chunk, so that the task graph stays small whatever the grid's size.
     """
-    if client is not None:
-        futures = client.map(_evaluate, [model_ref] * len(chunks), [mode] * len(chunks),
-                             [names] * len(chunks), chunks, Ws, [errors] * len(chunks), pure=False)
-        results = (_located(fut.result, model, mode, names, c, Wc, _in_grid(s0, shape))
-                   for fut, c, Wc, s0 in zip(futures, chunks, Ws, starts))
-    else:
-        results = (_located(lambda c=c, Wc=Wc: _evaluate(model, mode, names, c, Wc, errors),
-                            model, mode, names, c, Wc, _in_grid(s0, shape))
-                   for c, Wc, s0 in zip(chunks, Ws, starts))
+    shape = grid.shape
     size = int(np.prod(shape, dtype=int))
+    stops = [min(size, s + chunk_size) for s in starts]
+    if client is not None:
+        definition = client.scatter(grid, broadcast=True)
+        n = len(starts)
+        futures = client.map(_evaluate_chunk, [model_ref] * n, [mode] * n, [names] * n, [definition] * n,
+                             starts, stops, [errors] * n, pure=False)
+        runs = [fut.result for fut in futures]
+    else:
+        runs = [lambda s0=s0, s1=s1: _evaluate_chunk(model, mode, names, grid, s0, s1, errors)
+                for s0, s1 in zip(starts, stops)]
     parts, failed, reasons = [], np.zeros(size, dtype=bool), {}
-    for i, (part, outcome) in enumerate(results):
+    for run, s0, s1 in zip(runs, starts, stops):
+        part, outcome = _located(run, model, mode, names, lambda s0=s0, s1=s1: grid.chunk(s0, s1),
+                                 _in_grid(s0, shape))
         parts.append(part)
-        _collect(outcome, starts[i], shape, failed, reasons)
-        if report:
-            report(i + 1, len(chunks))
+        _collect(outcome, s0, shape, failed, reasons)
+        bar.advance()
     out = np.concatenate(parts, axis=0).reshape(shape + (parts[0].shape[-1],))
     return out, BatchOutcome(failed.reshape(shape), reasons)
-
-
-def _reporter(progress, chunks: int):
-    """The progress callback: by default a printer on a terminal for sweeps of more than 10 chunks."""
-    if progress is None:
-        progress = chunks > 10 and sys.stderr.isatty()
-    if progress is True or progress is np.True_:
-        return _progress_printer()
-    return progress or None
 
 
 def _grid_intensity(W, q: int) -> tuple:
@@ -414,10 +429,6 @@ def _grid_intensity(W, q: int) -> tuple:
     if (w < 0).any():
         raise ValueError(f"W (noise intensity) must be finite and nonnegative; got {W!r}")
     return w, ()
-
-
-def _chunk_intensity(flat_W: np.ndarray, W):
-    return IntensityMatrix(np.ascontiguousarray(flat_W)) if isinstance(W, IntensityMatrix) else flat_W
 
 
 def _collect(outcome: BatchOutcome, start: int, shape: tuple, failed: np.ndarray, reasons: dict) -> None:
@@ -443,8 +454,10 @@ def _in_block(offset: tuple, block: tuple) -> Callable:
     return lambda j: tuple(int(o + i) for o, i in zip(offset, np.unravel_index(j, block)))
 
 
-def _located(run: Callable, model, mode, names, columns, W, where: Callable) -> tuple:
+def _located(run: Callable, model, mode, names, data: Callable, where: Callable) -> tuple:
     """``run()``; if it raises, raise the same error type naming grid indices, not the chunk's.
+
+    ``data()`` gives the chunk's (columns, W), needed only then.
 
     Members that fail for a solver (not Hurwitz, not stabilisable) are found by
     evaluating the chunk again with errors="nan"; any other error (a parameter
@@ -455,6 +468,7 @@ def _located(run: Callable, model, mode, names, columns, W, where: Callable) -> 
         return run()
     except (ValueError, TypeError, ArithmeticError) as exc:
         error = exc
+    columns, W = data()
     try:
         _, outcome = _evaluate(model, mode, names, columns, W, "nan")
     except Exception:
@@ -513,7 +527,8 @@ def _sweep_dask_arrays(model, model_ref, mode, W, names, checked, errors) -> Swe
         # errors name grid indices, not the block's: its offset in the grid
         offset = tuple(lo for lo, _ in block_info[0]["array-location"]) if block_info else (0,) * len(shape)
         run = lambda: _evaluate(model_ref, mode, names[:-1], flat[:-1], flat[-1], errors)
-        res, _ = _located(run, model_ref, mode, names[:-1], flat[:-1], flat[-1], _in_block(offset, shape))
+        res, _ = _located(run, model_ref, mode, names[:-1], lambda: (flat[:-1], flat[-1]),
+                          _in_block(offset, shape))
         return res.reshape(shape + (1 + p,))
 
     out = da.map_blocks(block, *arrays, new_axis=arrays[0].ndim, chunks=arrays[0].chunks + ((1 + p,),),
