@@ -204,3 +204,11 @@ def _block(M: np.ndarray, shape: tuple, part: slice) -> np.ndarray:
         return np.ascontiguousarray(M)[None][part]
     idx = np.unravel_index(np.arange(part.start, part.stop), shape)
     return np.ascontiguousarray(M[idx])
+
+
+def _check_client(client: object) -> None:
+    """Refuse a ``client=`` that is not a Dask client (anything with ``map`` and ``scatter``), by name."""
+    if client is not None and not (callable(getattr(client, "map", None))
+                                   and callable(getattr(client, "scatter", None))):
+        raise TypeError(f"client must be a dask.distributed.Client (with map and scatter methods); "
+                        f"got {type(client).__name__}")

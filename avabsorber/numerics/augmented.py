@@ -68,14 +68,15 @@ def _kkt(c: np.ndarray, lam: np.ndarray, mu: np.ndarray) -> np.ndarray:
 
 
 def _minimise_constrained(evaluate, z0: np.ndarray, lo: np.ndarray, hi: np.ndarray, gtol: float, ftol: float,
-                          maxiter: int, ctol: float) -> dict:
+                          maxiter: int, ctol: float, report=None) -> dict:
     """Minimise f within the box subject to c <= 0 from every row of z0, all starts at once.
 
     ``evaluate(i, Z)`` returns (f (K,), g (K, V), c (K, C), dc (K, C, V)) at the rows of Z for
     the starts i (one batched call of the model; NaN where the design fails).  Returns a dict of
     arrays over the starts: z, f, c, multipliers, penalty, converged, infeasible, messages (of the
     last inner minimisation), iterations (accepted inner steps in all), calls (batched
-    evaluations, the one at z0 included).
+    evaluations, the one at z0 included).  ``report(done)``, optional, is told after every outer
+    round how many starts are done.
     """
     N, V = z0.shape
     z = z0.copy()
@@ -122,6 +123,8 @@ def _minimise_constrained(evaluate, z0: np.ndarray, lo: np.ndarray, hi: np.ndarr
         stuck = ~finished & (now > ctol) & ((mu_r >= _MAX_PENALTY) | (stalled[run] >= _STALLED))
         infeasible[run[stuck]] = True
         done[run[finished | stuck | ~np.isfinite(kkt)]] = True
+        if report is not None:
+            report(int(np.count_nonzero(done)))
     left = ~done & (np.maximum(c, 0.0).max(-1) > ctol)
     converged &= ~left
     infeasible |= left

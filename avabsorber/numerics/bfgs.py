@@ -171,7 +171,8 @@ def _backtrack(run: _Run, i, ft, pred, ok) -> None:
 
 
 def _minimise(evaluate, z0: np.ndarray, g0: np.ndarray, lo: np.ndarray, hi: np.ndarray, gtol: float,
-              ftol: float, maxiter: int, f0: np.ndarray | None = None, B0: np.ndarray | None = None) -> tuple:
+              ftol: float, maxiter: int, f0: np.ndarray | None = None, B0: np.ndarray | None = None,
+              report=None) -> tuple:
     """Minimise F / F(start) from every row of z0 within lo <= z <= hi, all starts at once.
 
     ``gtol`` is a number or one per start.  ``evaluate(i, Z)`` returns F / F(start) and its gradient at
@@ -182,7 +183,8 @@ def _minimise(evaluate, z0: np.ndarray, g0: np.ndarray, lo: np.ndarray, hi: np.n
     trial of every still-running start in one call.  Returns (z, f, g, iterations, stop codes,
     calls).  ``B0`` (N, V, V), optional: the starts' Hessian approximations from an earlier run of a
     nearby objective (an outer loop's previous round), used instead of the scaled identity and
-    overwritten with the final ones.
+    overwritten with the final ones.  ``report(stopped)``, optional, is told after every round how
+    many starts have stopped.
     """
     N, V = z0.shape
     gtol = np.broadcast_to(np.asarray(gtol, dtype=float), (N,))  # one per start (an outer loop's own tolerances)
@@ -209,6 +211,8 @@ def _minimise(evaluate, z0: np.ndarray, g0: np.ndarray, lo: np.ndarray, hi: np.n
         reject = ~accept
         _backtrack(run, i[reject], ft[reject], pred[reject], ok[reject])
         _give_up(run, i[reject], moved[reject], lo, hi)
+        if report is not None:
+            report(int(np.count_nonzero(run.stop != _RUNNING)))
     if B0 is not None:
         B0[...] = run.B
     return run.z, run.f, run.g, run.nit, run.stop, calls

@@ -68,7 +68,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ...numerics._checks import _MEMORY_BUDGET
+from ...numerics._checks import _MEMORY_BUDGET, _count
+from ...numerics._parallel import _check_client
+from ...numerics._progress import _check_progress, _progress
 from ...numerics.augmented import _minimise_constrained
 from ...numerics.bfgs import _minimise, _projected_gradient, _verdicts
 from ...numerics.outcome import _quiet_members
@@ -776,11 +778,12 @@ def _check_batch(problem: _Problem, N: int) -> None:
         raise ValueError(f"starts: {N} starts are more than the {limit} that one batched evaluation of "
                          f"{problem.model.name} varying {len(problem.vary)} parameters holds in "
                          f"{_MEMORY_BUDGET / 2**30:g} GiB (about {need:.3g} GiB needed); give at most {limit} "
-                         "starts, or split them over several calls")
+                         "starts, or chunk_size= to run them in groups")
 
 
-def _starts(problem: _Problem, starts, given: dict, seed) -> np.ndarray:
-    """The starting points (N, V) in parameter units, each inside the bounds."""
+def _starts(problem: _Problem, starts, given: dict, seed, batch: int | None = None) -> np.ndarray:
+    """The starting points (N, V) in parameter units, each inside the bounds; ``batch``: the most of
+    them evaluated at once (all by default), which must fit the memory budget."""
     vary = problem.vary
     first = np.array([[given[n] for n in vary]]) if all(n in given for n in vary) else np.empty((0, len(vary)))
     if starts is None:
@@ -792,7 +795,7 @@ def _starts(problem: _Problem, starts, given: dict, seed) -> np.ndarray:
     elif isinstance(starts, numbers.Integral) and not isinstance(starts, bool):
         if starts < 1:
             raise ValueError(f"starts must be a positive number of starting points; got {starts}")
-        _check_batch(problem, int(starts))
+        _check_batch(problem, min(int(starts), batch or int(starts)))
         rng = np.random.default_rng(seed)
         u = rng.random((int(starts) - first.shape[0], len(vary)))
         zlo, zhi = np.array(problem.z_bounds()).T
@@ -808,7 +811,7 @@ def _starts(problem: _Problem, starts, given: dict, seed) -> np.ndarray:
         if X0.ndim != 2 or X0.shape[1] != len(vary) or X0.shape[0] == 0 or not np.isfinite(X0).all():
             raise ValueError(f"starts must be finite, of shape (N, {len(vary)}) (one column per varied name "
                              f"{', '.join(vary)}); got shape {X0.shape}")
-        _check_batch(problem, X0.shape[0])
+        _check_batch(problem, min(X0.shape[0], batch or X0.shape[0]))
     outside = (X0 < problem.low) | (X0 > problem.high)
     if outside.any():
         i, j = np.argwhere(outside)[0]
@@ -827,7 +830,8 @@ def _control_of(control, design) -> str:
 def optimise(model, vary: Sequence, bounds: Mapping | None = None, objective="J", *, noise=None,
              control: str | None = None, design: str | None = None, starts=None, W: float = 1.0,
              seed: int | None = 0, gtol: float = 1e-10, ftol: float = 1e-15, maxiter: int = 500,
-             constraints: Sequence | None = None, ctol: float = 1e-9, **fixed) -> OptimisationResult:
+             constraints: Sequence | None = None, ctol: float = 1e-9, chunk_size: int | None = None,
+             client=None, progress=None, **fixed) -> OptimisationResult:
     """Minimise an H2 objective over some parameters of a model, from one or many starts at once.
 
     Parameters
@@ -891,6 +895,24 @@ def optimise(model, vary: Sequence, bounds: Mapping | None = None, objective="J"
     ctol : float
         With constraints: the relative violation v / v_max - 1 allowed at a
         converged optimum (and its complementarity, max |min(-c, lambda / mu)|).
+    chunk_size : int, optional
+        Optimise the starts in groups of this many, one batched run each (by
+        default all in one; each group must fit the memory budget, not all
+        of them).  The starts are drawn first, so the groups share them; a
+        start's result depends on the size of its group only by rounding
+        (the batched solvers take other paths for small batches).
+        ``evaluations`` is then the sum over the groups.
+    client : dask.distributed.Client, optional
+        Run the groups (``chunk_size``; by default one per worker thread of
+        the cluster) on this cluster, as :func:`~avabsorber.vehicle.sweep.sweep`
+        does its chunks: each task is sent the problem's definition and its
+        starts, never arrays of designs.  The result equals that of the same
+        ``chunk_size`` without a client, bit for bit.
+    progress : None, bool or callable(done, total)
+        A progress bar of the starts that have stopped: None (default) at a
+        terminal or in a notebook once the run has taken a second, nothing
+        otherwise; True or False force it on or off; a callable is called
+        with (starts stopped, starts) instead.
     **fixed
         Every parameter not varied (and the weights for ``"J"`` or
         ``design="lqr"``); a varied name's value is its start.
@@ -922,54 +944,141 @@ def optimise(model, vary: Sequence, bounds: Mapping | None = None, objective="J"
     if seed is not None and (isinstance(seed, bool) or not isinstance(seed, numbers.Integral) or seed < 0):
         error = ValueError if isinstance(seed, numbers.Integral) and not isinstance(seed, bool) else TypeError
         raise error(f"seed must be a nonnegative integer or None; got {seed!r}")
+    chunk = None if chunk_size is None else _count("chunk_size", chunk_size)
+    _check_client(client)
+    _check_progress(progress)
     given = {k: float(v) for k, v in fixed.items()}
-    X0 = _starts(problem, starts, given, seed)
+    if client is not None and chunk is None:
+        chunk = _client_chunk(client, starts)
+    X0 = _starts(problem, starts, given, seed, batch=chunk)
+    N = X0.shape[0]
+    chunk = N if chunk is None else min(chunk, N)
+    bounds_ = [(s0, min(N, s0 + chunk)) for s0 in range(0, N, chunk)]
+    tolerances = (float(gtol), float(ftol), int(maxiter), float(ctol))
+    with _progress(progress, N, "optimise", "start") as bar:
+        if client is None:
+            parts = []
+            for s0, s1 in bounds_:
+                parts.append(_run_starts(problem, X0[s0:s1], *tolerances,
+                                         report=lambda done, s0=s0: bar.to(s0 + done)))
+        else:
+            definition = (problem.model.source, tuple(problem.vary), bounds, objective, noise, design, W,
+                          dict(fixed), constraints)
+            n = len(bounds_)
+            futures = client.map(_run_definition, [definition] * n, [X0[s0:s1] for s0, s1 in bounds_],
+                                 [tolerances] * n, pure=False)
+            parts = []
+            for fut, (s0, s1) in zip(futures, bounds_):
+                parts.append(fut.result())
+                bar.to(s1)
+    if not any(p["any_ok"] for p in parts):
+        raise ValueError(f"the objective is not finite and positive at any start (the {design} design fails: "
+                         "an undamped mode, or no output that the noise reaches)")
+    return _merged(problem, parts)
+
+
+def _client_chunk(client, starts) -> int:
+    """Starts per group on a client: the starts (None, a count or an array) spread evenly over the
+    cluster's worker threads."""
+    if starts is None:
+        return 1
+    if isinstance(starts, numbers.Integral) and not isinstance(starts, bool):
+        count = max(1, int(starts))
+    else:
+        count = max(1, int(np.shape(starts)[0]) if np.ndim(starts) else 1)
+    try:
+        threads = max(1, sum(client.nthreads().values()))
+    except Exception:  # a client without a scheduler's thread counts: one group
+        threads = 1
+    return -(-count // threads)
+
+
+def _run_definition(definition: tuple, X0: np.ndarray, tolerances: tuple) -> dict:
+    """:func:`_run_starts` where it runs (a worker): the problem made again from its picklable definition."""
+    model_ref, vary, bounds, objective, noise, design, W, fixed, constraints = definition
+    problem = _problem(model_ref, vary, bounds, objective, noise, design, W, fixed, constraints)
+    return _run_starts(problem, X0, *tolerances)
+
+
+def _run_starts(problem: _Problem, X0: np.ndarray, gtol: float, ftol: float, maxiter: int, ctol: float,
+                report=None) -> dict:
+    """Optimise the starts X0 in one batched run: the per-start fields of :class:`OptimisationResult`
+    (and ``any_ok``: some start's design works); ``report(stopped)`` is told of the starts that stopped."""
+    report = report or (lambda done: None)
     N = X0.shape[0]
     F0, G0 = _evaluate_theta(problem, X0)  # at X0 itself: fun0 is F at the start as given
     ok = np.isfinite(F0) & (F0 > 0) & np.isfinite(G0).all(axis=-1)
-    if not ok.any():
-        raise ValueError(f"the objective is not finite and positive at any start (the {design} design fails: "
-                         "an undamped mode, or no output that the noise reaches)")
     idx = np.flatnonzero(ok)
+    failed = N - idx.size
+    if not idx.size:  # a group of them only (optimise refuses a problem where every start fails)
+        report(N)
+        C = len(problem.limits)
+        constrained = dict(constraints=tuple(str(l.constraint) for l in problem.limits),
+                           constraint_values=np.full((N, C), np.nan), active_constraints=((),) * N,
+                           violated_constraints=((),) * N, feasible=np.zeros(N, dtype=bool),
+                           multipliers=np.full((N, C), np.nan)) if C else {}
+        return _fields(X0, F0, problem.to_theta(problem.to_z(X0)), np.full(N, np.nan), np.zeros(N, dtype=bool),
+                       ["the design fails at this start (not finite)"] * N, np.zeros(N, dtype=int), 1,
+                       [{} for _ in range(N)], any_ok=False, **constrained)
     scale = F0[idx]
     lo, hi = (np.array(b) for b in zip(*problem.z_bounds()))
     if problem.limits:
-        return _optimise_constrained(problem, X0, F0, idx, lo, hi, float(gtol), float(ftol), int(maxiter),
-                                     float(ctol))
+        return _optimise_constrained(problem, X0, F0, idx, lo, hi, gtol, ftol, maxiter, ctol,
+                                     lambda done: report(failed + done))
 
     def evaluate(i, Z):
         F, G = _evaluate(problem, Z)
         return F / scale[i], G / scale[i, None]
 
     z, f, g, iterations, stop, calls = _minimise(evaluate, problem.to_z(X0[idx]), G0[idx] / scale[:, None], lo, hi,
-                                                 float(gtol), float(ftol), int(maxiter))
+                                                 gtol, ftol, maxiter, report=lambda done: report(failed + done))
+    report(N)
     X, F = problem.to_theta(problem.to_z(X0)), np.full(N, np.nan)
     X[idx], F[idx] = problem.to_theta(z), f * scale
     converged, nit = np.zeros(N, dtype=bool), np.zeros(N, dtype=int)
     messages = ["the design fails at this start (not finite)"] * N
-    converged[idx], verdicts = _verdicts(stop, _projected_gradient(z, g, lo, hi), int(maxiter))
+    converged[idx], verdicts = _verdicts(stop, _projected_gradient(z, g, lo, hi), maxiter)
     nit[idx] = iterations
     active = [{} for _ in range(N)]
     for k, i in enumerate(idx):
         active[i] = _active_bounds(problem.vary, z[k], lo, hi)
         messages[i] = verdicts[k] + _bound_note(active[i])
-    return _result(problem, X0, F0, X, F, converged, messages, nit, calls + 1, active)
+    return _fields(X0, F0, X, F, converged, messages, nit, calls + 1, active)
 
 
-def _result(problem: _Problem, X0, F0, X, F, converged, messages, nit, evaluations, active, **constrained):
+def _fields(X0, F0, X, F, converged, messages, nit, evaluations, active, any_ok: bool = True, **constrained) -> dict:
+    """The per-start fields of one batched run (picklable: no model), to be merged by :func:`_merged`."""
+    return dict(x0=X0, fun0=F0, x=X, fun=F, converged=converged, messages=tuple(messages), iterations=nit,
+                evaluations=evaluations, active_bounds=tuple(active), any_ok=any_ok, **constrained)
+
+
+_PER_START = ("x0", "fun0", "x", "fun", "converged", "iterations", "constraint_values", "feasible", "multipliers")
+_PER_START_TUPLES = ("messages", "active_bounds", "active_constraints", "violated_constraints")
+
+
+def _merged(problem: _Problem, parts: list) -> OptimisationResult:
+    """One :class:`OptimisationResult` of the groups' fields, in the order of their starts."""
+    first = parts[0]
+    out = {"evaluations": sum(p["evaluations"] for p in parts)}
+    for key in _PER_START:
+        if key in first:
+            out[key] = np.concatenate([p[key] for p in parts]) if first[key] is not None else None
+    for key in _PER_START_TUPLES:
+        if key in first:
+            out[key] = sum((tuple(p[key]) for p in parts), ())
+    if "constraints" in first:
+        out["constraints"] = first["constraints"]
     return OptimisationResult(
         model=problem.model, vary=problem.vary, design=problem.design, objective=problem.texts[0],
-        noise=problem.texts[1], x0=X0, x=X, fun0=F0, fun=F, converged=converged, messages=tuple(messages),
-        iterations=nit, evaluations=evaluations, fixed=dict(problem.fixed), active_bounds=tuple(active),
-        bounds={n: (float(lo), float(hi)) for n, lo, hi in zip(problem.vary, problem.low, problem.high)},
-        **constrained)
+        noise=problem.texts[1], fixed=dict(problem.fixed),
+        bounds={n: (float(lo), float(hi)) for n, lo, hi in zip(problem.vary, problem.low, problem.high)}, **out)
 
 
 # Within this relative distance of the variance it bounds a constraint is on its bound (active).
 _ACTIVE_CONSTRAINT = 1e-6
 
 
-def _optimise_constrained(problem: _Problem, X0, F0, idx, lo, hi, gtol, ftol, maxiter, ctol) -> OptimisationResult:
+def _optimise_constrained(problem: _Problem, X0, F0, idx, lo, hi, gtol, ftol, maxiter, ctol, report=None) -> dict:
     """The constrained optimum from the starts ``idx`` (those where the design works): the augmented
     Lagrangian of :mod:`avabsorber.numerics.augmented` on F / F(start) and v / v_max - 1."""
     N, limits = X0.shape[0], problem.limits
@@ -982,7 +1091,7 @@ def _optimise_constrained(problem: _Problem, X0, F0, idx, lo, hi, gtol, ftol, ma
         v, dv = _constraints_theta(problem, theta)
         return F / scale[i], G / scale[i, None], v / v_max - 1, dv / v_max[:, None]
 
-    out = _minimise_constrained(evaluate, problem.to_z(X0[idx]), lo, hi, gtol, ftol, maxiter, ctol)
+    out = _minimise_constrained(evaluate, problem.to_z(X0[idx]), lo, hi, gtol, ftol, maxiter, ctol, report)
     X, F = problem.to_theta(problem.to_z(X0)), np.full(N, np.nan)
     X[idx], F[idx] = problem.to_theta(out["z"]), out["f"] * scale
     C = len(limits)
@@ -1004,7 +1113,9 @@ def _optimise_constrained(problem: _Problem, X0, F0, idx, lo, hi, gtol, ftol, ma
         off[i] = tuple(t for t, cj in zip(texts, c) if not cj <= ctol)
         messages[i] = _constrained_verdict(out["messages"][k], converged[i], bool(out["infeasible"][k]), texts,
                                            c, values[i], on[i]) + _bound_note(active[i])
-    return _result(problem, X0, F0, X, F, converged, messages, nit, out["calls"], active, constraints=texts,
+    if report is not None:
+        report(len(idx))
+    return _fields(X0, F0, X, F, converged, messages, nit, out["calls"], active, constraints=texts,
                    constraint_values=values, active_constraints=tuple(on), violated_constraints=tuple(off),
                    feasible=feasible, multipliers=multipliers)
 

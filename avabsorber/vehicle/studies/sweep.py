@@ -50,6 +50,7 @@ from typing import Callable
 import numpy as np
 
 from ...numerics._checks import _array, _flag, _real_option
+from ...numerics._parallel import _check_client
 from ...numerics._progress import _check_progress, _progress
 from ...numerics.outcome import BatchOutcome, _check_errors, _quiet_members, _warn
 from ..designs.design import design as _loop_of
@@ -237,8 +238,7 @@ def sweep(model, *, control: str | None = None, active: bool | None = None, W=No
     rtol = _real_option("rtol", rtol)
     chunk_size = _count("chunk_size", chunk_size)
     _check_progress(progress)
-    if client is not None and not callable(getattr(client, "map", None)):
-        raise TypeError(f"client must be a dask.distributed.Client (with a map method); got {type(client).__name__}")
+    _check_client(client)
     model.split_values(values)  # names the unknown or missing ones
     if "V" in model.parameters:
         raise ValueError(f"{model.name}: a parameter is named 'V', which sweep reserves for the speed")
