@@ -22,6 +22,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ..numerics._parallel import _check_client
+from ..numerics._progress import _check_progress, _progress
 from ..vehicle.designs.design import design as _loop_of
 from ..vehicle.models.model import load_model
 from ..vehicle.studies.optimisation import optimise
@@ -97,7 +99,8 @@ def nondominated(points: np.ndarray) -> np.ndarray:
 
 
 def pareto_front(model="absorber", vary=("kd", "cd", "c"), outputs=OUTPUTS, weights=None, *, W, bounds=None,
-                 control: str | None = None, design: str | None = None, **values) -> ParetoFront:
+                 control: str | None = None, design: str | None = None, client=None, progress=None,
+                 **values) -> ParetoFront:
     """Optimise the weighted sum of normalised variances for each weighting; see the module docstring.
 
     Parameters
@@ -118,6 +121,17 @@ def pareto_front(model="absorber", vary=("kd", "cd", "c"), outputs=OUTPUTS, weig
         As in :func:`~avabsorber.vehicle.optimisation.optimise` (noise through the roads).
     design : str, optional
         Deprecated name of ``control`` (warns).
+    client : dask.distributed.Client, optional
+        Optimise the points on this cluster, one task per weighting (sent the
+        model's name or path, the weighting and the values; as
+        :func:`~avabsorber.vehicle.sweep.sweep` and
+        :func:`~avabsorber.vehicle.optimisation.optimise` take it).  The
+        front equals the one computed without a client, bit for bit.
+    progress : None, bool or callable(done, total)
+        A progress bar of the points optimised: None (default) at a terminal
+        or in a notebook once the run has taken a second, nothing otherwise;
+        True or False force it on or off; a callable is called with (points
+        done, points) instead.
     **values
         Every parameter (and weight for ``control="lqr"``) of the model.
     """
@@ -144,19 +158,37 @@ def pareto_front(model="absorber", vary=("kd", "cd", "c"), outputs=OUTPUTS, weig
         raise ValueError(f"{expected}; got shape {w.shape}")
     w = w / w.sum(axis=1, keepdims=True)
     design = _control_of(control, design)
+    _check_client(client)
+    _check_progress(progress)
     reference = _variances(model, outputs, design, W, values)
-    rms, params, converged = [], [], []
-    for row in w:
-        objective = {o: float(wi / v) for o, wi, v in zip(outputs, row, reference) if wi > 0}
-        r = optimise(model, list(vary), bounds, objective, control=design, W=W, **values)
-        b = r.best
-        rms.append(np.sqrt(_variances(model, outputs, design, W, r.values(b))))
-        params.append(r.x[b])
-        converged.append(bool(r.converged[b]))
+    objectives = [{o: float(wi / v) for o, wi, v in zip(outputs, row, reference) if wi > 0} for row in w]
+    point = (list(vary), bounds, design, W, values, outputs)
+    with _progress(progress, len(w), "pareto_front", "point") as bar:
+        if client is None:
+            points = []
+            for objective in objectives:
+                points.append(_point(model, objective, *point))
+                bar.advance()
+        else:
+            futures = client.map(_point, [model.source] * len(w), objectives, *([p] * len(w) for p in point),
+                                 pure=False)
+            points = []
+            for fut in futures:
+                points.append(fut.result())
+                bar.advance()
+    rms, params, converged = (list(column) for column in zip(*points))
     rms = np.array(rms)
     units = tuple(model.output_units[model.output_index(o)] if model.output_units else "" for o in outputs)
     return ParetoFront(outputs, w, rms, np.array(params), tuple(vary), np.sqrt(reference), nondominated(rms),
                        np.array(converged), units)
+
+
+def _point(model, objective: dict, vary: list, bounds, design: str, W, values: dict, outputs: tuple) -> tuple:
+    """One point of the front (here or on a worker): (r.m.s. of the outputs, optimum, converged)."""
+    model = load_model(model)
+    r = optimise(model, vary, bounds, objective, control=design, W=W, progress=False, **values)
+    b = r.best
+    return np.sqrt(_variances(model, outputs, design, W, r.values(b))), r.x[b], bool(r.converged[b])
 
 
 def _control_of(control, design) -> str:
