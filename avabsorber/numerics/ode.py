@@ -287,7 +287,7 @@ def _locate(prob: _Problem, tc, x, hs, K, sign, f0, f1, pm, pe, members, seg, ev
 def integrate(f: Callable, t, x0, *, events: Callable | None = None, quadrature: Callable | None = None,
               rtol: float = 1e-8, atol=1e-10, event_tol: float | None = None, first_step: float | None = None,
               max_step: float = np.inf, max_steps: int = 100_000, segments: bool = False,
-              errors: str = "raise") -> OdeResult:
+              errors: str = "raise", report: Callable | None = None) -> OdeResult:
     """Integrate x' = f(t, x) for a batch of members at once, output on a common grid, with events.
 
     Parameters
@@ -323,6 +323,9 @@ def integrate(f: Callable, t, x0, *, events: Callable | None = None, quadrature:
         taken from the interval being integrated at both of its ends.
     errors : {"raise", "nan"}
         A member that fails (step size underflow, ``max_steps``) raises, or is NaN from there on.
+    report : callable, optional
+        ``report(samples)``: told, as the run goes on, how many grid points every member has
+        reached (a progress bar's; T at the end).
 
     Returns
     -------
@@ -545,6 +548,8 @@ def integrate(f: Callable, t, x0, *, events: Callable | None = None, quadrature:
                 if fresh.size:
                     k1[fresh] = prob.rhs(tc[fresh], x[fresh], act[fresh], nxt[fresh] - 1)
         h = h_new
+        if report is not None and arrived.size:
+            report(int(nxt[live].min()) if live.any() else T)
 
         # failures: step-size underflow and too many attempts
         tiny = live & (h < tiny_step[nxt - 1])
@@ -576,6 +581,8 @@ def integrate(f: Callable, t, x0, *, events: Callable | None = None, quadrature:
         else:
             h[~live] = 0.0  # idle members take steps of zero length at their end time
 
+    if report is not None:
+        report(T)
     outcome = verdicts.finish("integrate", errors)
     if log:
         em, ee, et, ed, ex = (np.concatenate(a) for a in zip(*log))

@@ -21,7 +21,7 @@ from ._checks import _at, _transpose
 __all__ = ["lti_recursion"]
 
 
-def lti_recursion(Phi, G, C, u, x=None) -> tuple:
+def lti_recursion(Phi, G, C, u, x=None, report=None) -> tuple:
     """(y, x_end) of x[k+1] = Phi x[k] + G u[k], y[k] = C x[k] over the T samples of u.
 
     Parameters
@@ -33,6 +33,8 @@ def lti_recursion(Phi, G, C, u, x=None) -> tuple:
         Inputs (broadcasting to that shape: shared by designs or realisations).
     x : ndarray, shape (*S, R, n), optional
         Initial state; zero if omitted.
+    report : callable, optional
+        ``report(steps done)`` after each chunk of the time axis (a progress bar's).
 
     Returns
     -------
@@ -61,6 +63,8 @@ def lti_recursion(Phi, G, C, u, x=None) -> tuple:
             stop = min(T, start + block)
             drive = np.broadcast_to(u[start:stop] @ GT, (stop - start,) + shape + (R, n))
             y[start:stop], x = recursion(PhiT, drive, CT, x)
+            if report is not None:
+                report(stop)
     if not (np.isfinite(y).all() and np.isfinite(x).all()):
         finite_y = np.isfinite(np.moveaxis(y, 0, -1)).reshape(shape + (-1,)).all(axis=-1)
         bad = ~(finite_y & np.isfinite(x).reshape(shape + (-1,)).all(axis=-1))

@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from ...numerics._checks import _array, _broadcast, _input_matrix, _output_matrix, _real_option, _square
+from ...numerics._progress import _progress
 from ...numerics.recursion import lti_recursion
 from ..roads.tracks import RoadTracks, _tracks
 
@@ -56,7 +57,7 @@ def _delayed_steps(A: np.ndarray, B: np.ndarray, delay: np.ndarray, dt: float) -
     return Phi, Ge, Gl, m.astype(int)
 
 
-def simulate_delayed_lti(A, B, C, d, tracks: RoadTracks, dt: float) -> np.ndarray:
+def simulate_delayed_lti(A, B, C, d, tracks: RoadTracks, dt: float, progress=None) -> np.ndarray:
     """Outputs y[k] = C x[k] of x' = A x + sum_j b_j d_{k_j}(t - tau_j) for held samples d, exactly.
 
     d(t) is held over each step (zero-order hold) and zero before t = 0; the
@@ -75,6 +76,8 @@ def simulate_delayed_lti(A, B, C, d, tracks: RoadTracks, dt: float) -> np.ndarra
         r columns, q tracks.
     dt : float
         Step [s], finite and positive.
+    progress : None, bool or callable(done, total)
+        A progress bar of the steps, as :func:`~avabsorber.vehicle.simulate.simulate_lti`'s.
 
     Returns
     -------
@@ -105,5 +108,6 @@ def simulate_delayed_lti(A, B, C, d, tracks: RoadTracks, dt: float) -> np.ndarra
             taken = np.take_along_axis(d[..., track], np.maximum(idx, 0)[..., None], axis=0)
             u[..., col] = np.where((idx >= 0)[..., None], taken, 0.0)
     G = np.stack([Ge, Gl], axis=-1).reshape(shape + (n, 2 * r))
-    y, _ = lti_recursion(Phi, G, C, u)
+    with _progress(progress, T, "simulate", "step") as bar:
+        y, _ = lti_recursion(Phi, G, C, u, report=bar.to)
     return np.moveaxis(y, 0, -2)

@@ -52,6 +52,7 @@ from typing import Mapping
 import numpy as np
 
 from ...numerics._checks import _array, _real_option
+from ...numerics._progress import _check_progress, _progress
 from ...numerics.ode import integrate
 from ..models.nonlinear import nonlinear_values
 from ..models.actuator_forces import _actuator_rate, _saturate, _semi_active_force, _semi_active_range
@@ -508,7 +509,7 @@ def _selected(info, elements) -> list:
 
 def simulate_nonlinear(closed_loop, road, *, elements=True, limits: bool = True, values: Mapping | None = None,
                        outputs=None, tracks=None, g: float = G, rtol: float = 1e-8, atol: float = 1e-12,
-                       x0=None) -> NonlinearRun:
+                       x0=None, progress=None) -> NonlinearRun:
     """Simulate designs with the model's nonlinear elements and actuator limits (see the module docstring).
 
     Parameters
@@ -536,6 +537,11 @@ def simulate_nonlinear(closed_loop, road, *, elements=True, limits: bool = True,
         Gravity [m/s^2] for the static loads.
     rtol, atol : float
         The integrator's tolerances (relative, and absolute in the states' units).
+    progress : None, bool or callable(done, total)
+        A progress bar of the time samples every member has reached: None
+        (default) at a terminal or in a notebook once the run has taken a
+        second, nothing otherwise; True or False force it on or off; a
+        callable is called with (samples done, samples) instead.
 
     Returns
     -------
@@ -560,6 +566,7 @@ def simulate_nonlinear(closed_loop, road, *, elements=True, limits: bool = True,
                         f"got {limits!r}")
     g = _real_option("g", g)
     rtol, atol = _real_option("rtol", rtol), _real_option("atol", atol)
+    _check_progress(progress)
     names = _output_names(loop, outputs)
     chosen = _tracks(roads[0], _loop_track_names(loop), tracks)
     info = model.nonlinear
@@ -665,7 +672,9 @@ def simulate_nonlinear(closed_loop, road, *, elements=True, limits: bool = True,
             raise ValueError(f"x0 must give the loop's {N} states ({', '.join(loop.state_names)}) last; got shape "
                              f"{start.shape}")
         X0[:, :N] = flat(start)
-    result = integrate(system.rhs, t, X0, events=system.events if labels else None, rtol=rtol, atol=atol)
+    with _progress(progress, t.shape[0], "simulate_nonlinear", "sample") as bar:
+        result = integrate(system.rhs, t, X0, events=system.events if labels else None, rtol=rtol, atol=atol,
+                           report=bar.to)
     X = result.x  # (M, T, N_aug)
     # the outputs, forces and element loads at the samples, from the states (exact: algebraic in them)
     Tn = t.shape[0]

@@ -25,6 +25,7 @@ from ...numerics.discretize import discretize
 from ...numerics.recursion import lti_recursion
 from ...numerics.lyapunov import NotStableError, solve_discrete_lyapunov, state_covariance
 from ...numerics.outcome import _quiet_members
+from ...numerics._progress import _check_progress, _progress
 from ..roads.road import IntensityMatrix, _intensity, white_noise
 
 __all__ = ["simulate_lti", "Simulation", "simulate_road", "actuator_power", "CoarseStepWarning",
@@ -50,7 +51,7 @@ class CoarseStepWarning(RuntimeWarning):
     """The step dt resolves the fast modes only coarsely (variance error of an output above 1 %)."""
 
 
-def simulate_lti(A, B, C, d, dt: float, x0=None) -> tuple:
+def simulate_lti(A, B, C, d, dt: float, x0=None, progress=None) -> tuple:
     """Outputs y[k] = C x[k] of the ZOH-discretised system driven by samples d.
 
     Exact for inputs held constant over each step:
@@ -71,6 +72,11 @@ def simulate_lti(A, B, C, d, dt: float, x0=None) -> tuple:
         Step [s], finite and positive.
     x0 : array_like, shape (n,), (R, n) or (*S, R, n), optional
         Initial state (zero if omitted), broadcast to (*S, R, n).
+    progress : None, bool or callable(done, total)
+        A progress bar of the steps: None (default) at a terminal or in a
+        notebook once the run has taken a second, nothing otherwise; True or
+        False force it on or off; a callable is called with (steps done,
+        steps) instead.
 
     Returns
     -------
@@ -80,6 +86,7 @@ def simulate_lti(A, B, C, d, dt: float, x0=None) -> tuple:
         State after the last step.
     """
     dt = _real_option("dt", dt)
+    _check_progress(progress)
     A = _array("A", A, 2)
     n = _square("A", A)
     C = _output_matrix("C", C, n)
@@ -97,7 +104,8 @@ def simulate_lti(A, B, C, d, dt: float, x0=None) -> tuple:
     if d.shape[1:-2] != shape:
         raise ValueError(f"d's design axes {d.shape[1:-2]} must equal the systems' batch shape {shape}")
     x = None if x0 is None else _initial_state(x0, shape + (R, n))
-    y, x = lti_recursion(Phi, Gamma, C, d, x)
+    with _progress(progress, d.shape[0], "simulate", "step") as bar:
+        y, x = lti_recursion(Phi, Gamma, C, d, x, report=bar.to)
     return np.moveaxis(y, 0, -2), x
 
 
@@ -251,7 +259,7 @@ def _request(closed_loop, dt, steps, realisations, outputs) -> tuple:
 
 
 def simulate_road(closed_loop, W, dt: float, steps: int, realisations: int = 1,
-                  outputs=None, rng=None) -> Simulation:
+                  outputs=None, rng=None, progress=None) -> Simulation:
     """Simulate a :class:`~avabsorber.vehicle.design.ClosedLoop` on white road velocity.
 
     The road velocity is held over each step with variance W/dt
@@ -296,6 +304,11 @@ def simulate_road(closed_loop, W, dt: float, steps: int, realisations: int = 1,
     outputs : str or sequence of str, optional
         Output names to keep (all by default).
     rng : numpy Generator or seed
+    progress : None, bool or callable(done, total)
+        A progress bar of the steps: None (default) at a terminal or in a
+        notebook once the run has taken a second, nothing otherwise; True or
+        False force it on or off; a callable is called with (steps done,
+        steps) instead.
 
     Returns
     -------
@@ -309,6 +322,7 @@ def simulate_road(closed_loop, W, dt: float, steps: int, realisations: int = 1,
         raise TypeError(f"closed_loop must be a ClosedLoop (from design); got {type(closed_loop).__name__}")
     loop = closed_loop
     dt, steps, realisations, names, rows = _request(loop, dt, steps, realisations, outputs)
+    _check_progress(progress)
     shape, q = loop.shape, loop.tracks.q
     Wm = _intensity(W, q, shape)  # checks W against the batch before any work
     C = loop.C[..., rows, :]
@@ -322,7 +336,7 @@ def simulate_road(closed_loop, W, dt: float, steps: int, realisations: int = 1,
         else:  # a scalar intensity per design: independent samples, scaled
             noise_W = Wm[..., :1, 0][..., None, :]
         d = white_noise(noise_W, dt, steps, shape + (realisations, q), rng)
-        y, _ = simulate_lti(loop.A, loop.B1, C, d, dt)
+        y, _ = simulate_lti(loop.A, loop.B1, C, d, dt, progress=progress)
         return Simulation(np.arange(steps) * dt, {n: y[..., i] for i, n in enumerate(names)}, d, kept, dt)
     from .delayed_simulation import simulate_delayed_lti
     from ..roads.tracks import RoadTracks
@@ -334,7 +348,7 @@ def simulate_road(closed_loop, W, dt: float, steps: int, realisations: int = 1,
     pre = int(np.floor(tracks.delay.max(initial=0.0) / dt + 1e-9)) + 1 if loop.delayed else 0
     d = white_noise(IntensityMatrix(full[..., None, :, :]), dt, pre + steps, shape + (realisations, Q), rng)
     delays = RoadTracks(tracks.track, np.broadcast_to(tracks.delay, shape + (r,)))
-    y = simulate_delayed_lti(loop.A, B, C, d, delays, dt)[..., pre:, :]
+    y = simulate_delayed_lti(loop.A, B, C, d, delays, dt, progress=progress)[..., pre:, :]
     return Simulation(np.arange(steps) * dt, {n: y[..., i] for i, n in enumerate(names)}, d[pre:, ..., :q], kept, dt)
 
 
