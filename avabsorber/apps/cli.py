@@ -76,8 +76,16 @@ def _add_results_command(sub, name: str, help: str, description: str, func):
                        formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--out", type=out_folder, default=Path("results"), help="output folder (default ./results)")
     p.add_argument("--force", action="store_true", help="overwrite results already in the folder")
+    _add_progress(p)
     p.set_defaults(func=func)
     return p
+
+
+def _add_progress(p) -> None:
+    """--progress / --no-progress: progress bars of long work on standard error (by default only when
+    it is a terminal, and only for work that runs for more than a second)."""
+    p.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
+                   help="progress bars on standard error (default: when it is a terminal)")
 
 
 _VALUES_HELP = """\
@@ -128,12 +136,16 @@ def _run_reproduce(args: argparse.Namespace) -> int:
     from .paper.reproduce import reproduce
     from .results import results_folder
 
+    from ..numerics._progress import _steps
+
     start = time.perf_counter()
+    bar = _steps(None, "reproduce")  # --progress / --no-progress, through main's default
 
     def say(message: str) -> None:
-        print(f"[{time.perf_counter() - start:5.1f} s] {message}", flush=True)
+        bar.write(f"[{time.perf_counter() - start:5.1f} s] {message}")
+        bar.step(message)
 
-    with results_folder(args.out, [*FIGURES, "report.md", "report.json"], force=args.force) as staging:
+    with bar, results_folder(args.out, [*FIGURES, "report.md", "report.json"], force=args.force) as staging:
         result = reproduce(progress=say)
         say("writing figures")
         figures = write_figures(result, staging)
@@ -370,6 +382,7 @@ def _add_optimise(sub) -> None:
             "      --objective var:primary_displacement --set M=1 K=1 m=0.1 kd=0.1 cd=0.02 --starts 4"),
         epilog=_EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("model", metavar="MODEL", help="shipped model name or generated .py file")
+    _add_progress(p)
     p.add_argument("--vary", nargs="+", required=True, metavar="NAME", help="the parameters to vary")
     p.add_argument("--objective", type=_objective_arg, default="J", metavar="J|var:OUTPUT|aw:OUTPUT|OUT=W,...",
                    help="what to minimise (default J, the model's cost; aw: the ISO 2631-1 a_w of an acceleration)")
@@ -656,7 +669,10 @@ def main(argv: list | None = None) -> int:
         except SystemExit as exc:  # --help and --version (0), usage errors (2): argparse has printed why
             return EXIT_OK if exc.code is None else exc.code if isinstance(exc.code, int) else EXIT_USAGE
         command = f"avabsorber {args.command}"
-        return int(args.func(args) or EXIT_OK)
+        from ..numerics._progress import _default_progress
+
+        with _default_progress(getattr(args, "progress", None)):
+            return int(args.func(args) or EXIT_OK)
     except OSError as exc:
         print(f"{command}: {_os_message(exc)}", file=sys.stderr)
         return EXIT_FAILURE

@@ -25,6 +25,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ...numerics._progress import _steps
 from .alternatives import alternatives as _alternatives
 from .beyond import beyond_the_paper
 from .compute import DT, REALISATIONS, SEED, Computation, compute
@@ -80,8 +81,11 @@ def reproduce(progress=None, realisations: int = REALISATIONS, alternatives: boo
 
     Parameters
     ----------
-    progress : callable, optional
-        Called with a message before each step.
+    progress : None, bool or callable(message)
+        A progress bar of the steps on standard error: None (default) at a
+        terminal or in a notebook once the run has taken a second, nothing
+        otherwise; True or False force it on or off; a callable is called
+        with a message before each step instead.
     realisations : int
         Seeded 250 m road realisations behind C9's spread and C10's medians
         (also in the alternative readings).  The default, 200, is what
@@ -100,7 +104,8 @@ def reproduce(progress=None, realisations: int = REALISATIONS, alternatives: boo
         raise TypeError(f"alternatives must be True or False; got {alternatives!r}")
     if not isinstance(limits, bool):
         raise TypeError(f"limits must be True or False; got {limits!r}")
-    say = progress or (lambda message: None)
+    bar = _steps(progress, "reproduce")
+    say = bar.step
     t0 = time.perf_counter()
     r = compute(progress=say, realisations=realisations)
     claims = judge(r)
@@ -121,6 +126,7 @@ def reproduce(progress=None, realisations: int = REALISATIONS, alternatives: boo
         study = limits_and_semi_active(r.designs, r.W, weights=r.weights)
         timings["limits and semi-active"] = time.perf_counter() - t4
     timings["total"] = time.perf_counter() - t0
+    bar.close()
     return Reproduction(
         parameters=r.parameters, weights=r.weights, W=r.W, xi=r.xi, sweeps=r.sweeps, xi_opt=r.xi_opt, J=r.J,
         designs=r.designs, omega=r.omega, responses=r.responses, simulation=r.simulation,
