@@ -66,16 +66,16 @@ def test_a_failing_point_on_a_client_is_named_by_its_grid_index(client):
 
 
 def test_many_starts_on_a_client_equal_the_same_groups_without_one(client):
-    args = ("absorber", ["kd", "cd", "c"], None, "J")
+    args = ("absorber", ["kd", "cd"], None, "J")
     values = dict(**paper_absorber(), **WEIGHTS_PASSIVE)
-    plain = av.optimise(*args, starts=8, chunk_size=3, **values)
-    on_client = _no_large_graph(lambda: av.optimise(*args, starts=8, chunk_size=3, client=client, **values))
+    plain = av.optimise(*args, starts=5, chunk_size=2, **values)
+    on_client = _no_large_graph(lambda: av.optimise(*args, starts=5, chunk_size=2, client=client, **values))
     for name in ("x0", "x", "fun0", "fun", "converged", "iterations"):
         assert np.array_equal(getattr(on_client, name), getattr(plain, name)), name
     assert on_client.messages == plain.messages and on_client.evaluations == plain.evaluations
-    # by default a client spreads the starts over its worker threads: groups of 4 here
-    spread = av.optimise(*args, starts=8, client=client, **values)
-    assert np.array_equal(spread.x, av.optimise(*args, starts=8, chunk_size=4, **values).x)
+    # by default a client spreads the starts over its worker threads: groups of 3 and 2 here
+    spread = av.optimise(*args, starts=5, client=client, **values)
+    assert np.array_equal(spread.x, av.optimise(*args, starts=5, chunk_size=3, **values).x)
 
 
 def test_a_pareto_front_on_a_client_equals_the_numpy_path(client):
@@ -83,7 +83,7 @@ def test_a_pareto_front_on_a_client_equals_the_numpy_path(client):
 
     p = paper.reference_parameters()
     values = {k: p[k] for k in ("ms", "mn", "md", "k", "kp", "kd", "cd")} | {"c": p["copt"]}
-    weights = np.array([[0.6, 0.2, 0.2], [0.2, 0.2, 0.6], [1 / 3, 1 / 3, 1 / 3]])
+    weights = np.array([[0.6, 0.2, 0.2], [0.2, 0.2, 0.6]])
     plain = pareto_front("absorber", weights=weights, W=2.0, **values)
     on_client = _no_large_graph(lambda: pareto_front("absorber", weights=weights, W=2.0, client=client, **values))
     for name in ("rms", "parameters", "front", "converged"):

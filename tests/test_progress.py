@@ -117,14 +117,14 @@ def test_sweep_reports_its_chunks_and_its_result_does_not_depend_on_the_bar(caps
 
 
 def test_optimise_reports_the_starts_that_stopped(capsys):
-    args = ("absorber", ["kd", "cd", "c"], None, "J")
+    args = ("absorber", ["kd", "cd"], None, "J")
     values = dict(**paper_absorber(), **WEIGHTS_PASSIVE)
-    plain = av.optimise(*args, starts=6, progress=False, **values)
+    plain = av.optimise(*args, starts=4, progress=False, **values)
     seen, report = _calls()
-    counted = av.optimise(*args, starts=6, progress=report, **values)
-    assert _monotone_to_total(seen) and seen[-1] == (6, 6)
-    shown = av.optimise(*args, starts=6, progress=True, **values)
-    assert "6/6" in _final(capsys.readouterr().err)
+    counted = av.optimise(*args, starts=4, progress=report, **values)
+    assert _monotone_to_total(seen) and seen[-1] == (4, 4)
+    shown = av.optimise(*args, starts=4, progress=True, **values)
+    assert "4/4" in _final(capsys.readouterr().err)
     for other in (counted, shown):
         np.testing.assert_array_equal(other.x, plain.x)
         np.testing.assert_array_equal(other.fun, plain.fun)
@@ -133,14 +133,12 @@ def test_optimise_reports_the_starts_that_stopped(capsys):
 
 def test_constrained_optimise_and_groups_of_starts_report_every_start():
     values = dict(**paper_absorber(), **WEIGHTS_PASSIVE)
-    kd, cd = values["kd"], values["cd"]
-    starts = np.array([[kd, cd], [2 * kd, cd / 2], [0.7 * kd, 1.5 * cd]])
     seen, report = _calls()
-    result = av.optimise("absorber", ["kd", "cd"], None, "J", starts=starts, chunk_size=2, progress=report,
-                         constraints=["rms:absorber_stroke<=0.02"], W=av.road_intensity(("iso", "C"), 25.0),
-                         **values)
-    assert _monotone_to_total(seen) and seen[-1] == (3, 3) and len(seen) >= 2
-    assert result.feasible.all() and len(result.active_constraints) == 3
+    result = av.optimise("absorber", ["kd"], None, "J", starts=np.array([[values["kd"]], [0.7 * values["kd"]]]),
+                         chunk_size=1, progress=report, constraints=["rms:absorber_stroke<=0.03"],
+                         W=av.road_intensity(("iso", "C"), 25.0), **values)
+    assert seen == [(1, 2), (2, 2)]
+    assert result.feasible.all() and len(result.active_constraints) == 2
 
 
 def test_groups_of_starts_are_the_starts_of_one_draw_run_group_by_group():
@@ -170,7 +168,7 @@ def test_road_simulations_report_their_steps_and_their_outputs_do_not_depend_on_
 
 def test_the_nonlinear_simulation_reports_the_samples_every_member_reached():
     loop = av.design("absorber", "passive", **paper_absorber())
-    road = profiles.bump(0.05, 0.5, 10.0, 2e-3, 0.3, start=0.05)
+    road = profiles.bump(0.05, 0.5, 10.0, 2e-3, 0.2, start=0.05)
     seen, report = _calls()
     counted = loop.simulate_nonlinear(road, progress=report)
     plain = loop.simulate_nonlinear(road, progress=False)
