@@ -60,6 +60,24 @@ def test_an_automatic_bar_is_silent_on_a_stream_that_is_not_a_terminal(monkeypat
     assert "3/3" in _final(terminal.getvalue())
 
 
+def test_a_jupyter_kernels_standard_error_counts_as_interactive(monkeypatch):
+    """A notebook shows a kernel's standard error live, though it is no terminal (checked in a real kernel
+    too: the sweep's bar arrives as its stderr output)."""
+    import sys
+    import types
+
+    class ZMQInteractiveShell:
+        pass
+
+    stream = io.StringIO()
+    monkeypatch.setattr(sys, "stderr", stream)
+    assert not progress_module._interactive(stream)
+    monkeypatch.setitem(sys.modules, "IPython", types.SimpleNamespace(get_ipython=ZMQInteractiveShell))
+    monkeypatch.setitem(sys.modules, "ipykernel", types.ModuleType("ipykernel"))
+    assert progress_module._interactive(stream)
+    assert not progress_module._interactive(io.StringIO())  # another stream than the kernel's stderr
+
+
 def test_automatic_bars_inside_a_drawing_bar_stay_silent_and_false_draws_nothing(monkeypatch):
     monkeypatch.setattr(progress_module, "_DELAY", 0.0)
     outer, inner, off = io.StringIO(), _Terminal(), _Terminal()
