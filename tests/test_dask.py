@@ -98,3 +98,12 @@ def test_a_pareto_front_on_a_client_equals_the_numpy_path(client):
 def test_a_client_that_is_not_a_dask_client_is_refused_by_name(call):
     with pytest.raises(TypeError, match=r"client must be a dask.distributed.Client \(with map and scatter"):
         call()
+
+
+@pytest.mark.parametrize("chunk_size, match", [(0, r"chunk_size must be a positive integer; got 0"),
+                                               (True, r"chunk_size must be a positive integer; got True"),
+                                               (2.5, r"chunk_size must be a positive integer; got 2.5")])
+def test_groups_of_starts_must_be_a_positive_whole_number(chunk_size, match):
+    with pytest.raises(ValueError, match=match):
+        av.optimise("absorber", ["kd"], None, "J", starts=2, chunk_size=chunk_size, **paper_absorber(),
+                    **WEIGHTS_PASSIVE)

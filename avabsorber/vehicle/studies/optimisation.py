@@ -953,22 +953,22 @@ def optimise(model, vary: Sequence, bounds: Mapping | None = None, objective="J"
     X0 = _starts(problem, starts, given, seed, batch=chunk)
     N = X0.shape[0]
     chunk = N if chunk is None else min(chunk, N)
-    bounds_ = [(s0, min(N, s0 + chunk)) for s0 in range(0, N, chunk)]
+    groups = [(s0, min(N, s0 + chunk)) for s0 in range(0, N, chunk)]
     tolerances = (float(gtol), float(ftol), int(maxiter), float(ctol))
     with _progress(progress, N, "optimise", "start") as bar:
         if client is None:
             parts = []
-            for s0, s1 in bounds_:
+            for s0, s1 in groups:
                 parts.append(_run_starts(problem, X0[s0:s1], *tolerances,
                                          report=lambda done, s0=s0: bar.to(s0 + done)))
         else:
             definition = (problem.model.source, tuple(problem.vary), bounds, objective, noise, design, W,
                           dict(fixed), constraints)
-            n = len(bounds_)
-            futures = client.map(_run_definition, [definition] * n, [X0[s0:s1] for s0, s1 in bounds_],
+            n = len(groups)
+            futures = client.map(_run_definition, [definition] * n, [X0[s0:s1] for s0, s1 in groups],
                                  [tolerances] * n, pure=False)
             parts = []
-            for fut, (s0, s1) in zip(futures, bounds_):
+            for fut, (s0, s1) in zip(futures, groups):
                 parts.append(fut.result())
                 bar.to(s1)
     if not any(p["any_ok"] for p in parts):
