@@ -98,7 +98,7 @@ def main() -> None:
                (f"Dask, 1 process x {args.workers} threads",
                 dict(n_workers=1, threads_per_worker=args.workers, processes=False), {}))
     for label, options, config in engines:
-        with dask.config.set(config), LocalCluster(dashboard_address=None, **options) as cluster, \
+        with dask.config.set(config), LocalCluster(dashboard_address=":0", **options) as cluster, \
                 Client(cluster) as client:
             sweep_small(client=client)  # the workers' imports and model loads outside the clock
             elapsed, result, large = _timed(lambda: sweep(client=client))

@@ -45,7 +45,7 @@ def main() -> None:
     environ = {k: v for k, v in dask.config.get("distributed.nanny.pre-spawn-environ").items()
                if k != "MALLOC_TRIM_THRESHOLD_"}
     with dask.config.set({"distributed.nanny.pre-spawn-environ": environ}), \
-            LocalCluster(n_workers=2, threads_per_worker=1, dashboard_address=None) as cluster, \
+            LocalCluster(n_workers=2, threads_per_worker=1, dashboard_address=":0") as cluster, \
             Client(cluster) as client:
         t0 = time.perf_counter()
         sweep = av.sweep("absorber", control="lqr", W=W, client=client, chunk_size=2000,

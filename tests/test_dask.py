@@ -21,7 +21,7 @@ THRESHOLD = "50kB"
 @pytest.fixture(scope="module")
 def client():
     """A cluster of threads in this process: cheap to start, and the same code path as processes."""
-    with distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=False, dashboard_address=None) \
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=False, dashboard_address=":0") \
             as cluster, distributed.Client(cluster) as c:
         yield c
 
