@@ -120,11 +120,23 @@ def test_the_reproductions_live_rows_equal_the_shipped_search(reproduction, sear
 
 
 def test_rho3_zero_has_no_stabilising_active_absorber(search):
-    """The named reading rho3 = 0 is infeasible: SciPy finds no stabilising Riccati solution either."""
+    """The named reading rho3 = 0 is infeasible: what SciPy's Riccati solver returns there does not stabilise
+    the loop either (a closed-loop eigenvalue on the imaginary axis, within rounding, at every xi tried)."""
+    import scipy.linalg as sl
+
     names = {r["name"] for r in search["infeasible"]}
     assert "rho3=0" in names
-    with pytest.raises((np.linalg.LinAlgError, ValueError)):
-        absorber(0.3, {"rho1": 5e4, "rho2": 5e3, "rho3": 0.0}, True)
+    for xi in (0.1, 0.3, 0.7, 1.2):
+        A, B1, B2, C = absorber_plant(car(xi))
+        a, b = A[1][:, None], B2[1, 0]
+        Q = a @ a.T + np.diag([5e4, 0, 5e3, 0, 0, 0])
+        try:
+            P = sl.solve_continuous_are(A, B2, Q, np.array([[b * b]]), s=a * b)
+        except (np.linalg.LinAlgError, ValueError):
+            continue  # no solution at all
+        G = (P @ B2 + a * b).T / (b * b)
+        eig = np.linalg.eigvals(A - B2 @ G)
+        assert eig.real.max() > -1e-6 * np.abs(eig).max(), xi
 
 
 def _bound_design(x):
@@ -133,14 +145,23 @@ def _bound_design(x):
     return design(absorber_plant, p, {k: x[k] for k in ("rho1", "rho2", "rho3")}, True)
 
 
-def test_the_c9_bound_is_a_feasible_design_whose_reduction_scipy_recomputes(search):
-    b = search["c9_bound"]
+@pytest.mark.parametrize("key", ["c9_bound", "c9_bound_travel"])
+def test_the_c9_bound_is_a_feasible_design_whose_reduction_scipy_recomputes(search, key):
+    """Without a travel limit the bound's design sits where kd, rho3 -> 0 (the absorber a free reaction mass
+    of r.m.s. travel ~1e6 m per unit intensity): its covariance is so ill-conditioned that two Lyapunov
+    solvers agree on the acceleration to 1e-4 only, which is the tolerance there; within the 8 cm, to 1e-6."""
+    b = search[key]
+    rel = 1e-4 if key == "c9_bound" else 1e-6
     conv = design(conventional_plant, car(), {"rho1": 1.0, "rho2": 1.0}, False)[4]
     limit = (1 - paper.C9_BOUND["acceleration_reduction"] / 100) * conv[0]
     assert b["acceleration_limit"] == pytest.approx(limit, rel=1e-9)
     rms = _bound_design(b["design"])[4]
-    assert rms[0] <= limit * (1 + 1e-6)
-    assert b["tyre_reduction"] == pytest.approx(100 * (1 - rms[2] / conv[2]), rel=1e-6, abs=1e-6)
+    assert rms[0] <= limit * (1 + rel)
+    assert b["tyre_reduction"] == pytest.approx(100 * (1 - rms[2] / conv[2]), rel=rel, abs=rel)
+    if b["absorber_stroke_limit"] is not None:
+        W = 2 * np.pi * 64e-7 * 25.0  # Section 4.2: sigma_d = 2 pi Gr V, class C, 25 m/s
+        assert b["absorber_stroke_limit"] == pytest.approx(0.08 / 3 / np.sqrt(W), rel=1e-12)
+        assert rms[3] <= b["absorber_stroke_limit"] * (1 + rel)
     assert b["tyre_reduction"] < paper.claim("C9").paper["tyre_deflection"]
     assert "C9" in quantitative_reasons(search)["never_reproduced"]
 

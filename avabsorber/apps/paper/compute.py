@@ -29,7 +29,7 @@ from . import data as paper
 from .readings import DT, STATED, Reading, intensity, parameters, road_hold
 
 __all__ = ["Computation", "compute", "PER_UNIT_W", "SEED", "OMEGA", "DT", "REALISATIONS", "absorber_values",
-           "quarter_car_values", "optimal_xi", "improvement", "figure_2", "c2_c6", "frequency_responses", "peak_gains",
+           "quarter_car_values", "optimal_xi", "absorber_designs", "improvement", "figure_2", "c2_c6", "frequency_responses", "peak_gains",
            "c7_ratios", "reductions", "peaks", "pareto", "dominated_fraction", "time_domain", "road_steps"]
 
 # J is linear in the road intensity W; the claims compare J per unit W (Section 4.1).
@@ -238,12 +238,12 @@ def figure_2(p: dict, wp: dict, wa: dict, reading: Reading = STATED) -> tuple:
     conventional car at copt or, under the reading, at its own least J, both
     absorbers at their xi_opt, the active suspension).
     """
-    xi_opt, J, sweeps, designs = _absorbers(p, wp, wa, reading)
+    xi_opt, J, sweeps, designs = absorber_designs(p, wp, wa, reading)
     return xi_opt, J, sweeps, designs | {"active_suspension": _active_suspension(p, wa, reading.active_suspension)}
 
 
-def _absorbers(p: dict, wp: dict, wa: dict, reading: Reading) -> tuple:
-    """:func:`figure_2` without the active suspension."""
+def absorber_designs(p: dict, wp: dict, wa: dict, reading: Reading) -> tuple:
+    """:func:`figure_2` without the active suspension (what C2-C6 need)."""
     xp, Jp, sp = optimal_xi(p, wp, active=False)
     xa, Ja, sa = optimal_xi(p, wa, active=True)
     xc, Jc, _ = optimal_xi(p, wp, active=False, model="conventional")
@@ -388,7 +388,7 @@ def compute(progress=None, realisations: int = REALISATIONS, reading: Reading = 
     o = reading.options()
     key = (reading.rho1, reading.rho2, reading.rho3, o["mapping"], o["tuning"], o["absorber_mass"],
            o["conventional"])
-    xi_opt, J, sweeps, designs = _cached(cache, ("absorbers",) + key, lambda: _absorbers(p, wp, wa, reading))
+    xi_opt, J, sweeps, designs = _cached(cache, ("absorbers",) + key, lambda: absorber_designs(p, wp, wa, reading))
     designs = designs | {"active_suspension": _cached(
         cache, ("active suspension", o["active_suspension"]) + key,
         lambda: _active_suspension(p, wa, o["active_suspension"]))}

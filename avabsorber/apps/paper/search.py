@@ -52,12 +52,13 @@ from ...vehicle.designs.tuning import damping_from_ratio
 from ...vehicle.models.model import load_model
 from ...vehicle.studies.sweep import sweep
 from . import data as paper
-from .compute import PER_UNIT_W, absorber_values, compute, improvement, quarter_car_values
+from .compute import PER_UNIT_W, absorber_designs, absorber_values, c2_c6, compute, improvement, quarter_car_values
 from .judge import judge
-from .readings import STATED, Reading, parameters
+from .readings import STATED, Reading, intensity, parameters
 
 __all__ = ["RHO1", "RHO2", "RHO3", "XI", "SCREEN_MARGIN", "FIT_CLAIMS", "fit_distance", "screen",
-           "named_readings", "score", "search", "c9_bound", "passes", "reading_row"]
+           "named_readings", "score", "search", "c9_bound", "passes", "reading_row", "excess",
+           "refine_weights"]
 
 RHO1 = np.logspace(1, 7, 13)  # half decades
 RHO2 = np.logspace(1, 7, 13)
@@ -73,11 +74,25 @@ _DESIGN_DIMENSIONS = ("tuning", "absorber_mass")
 # chosen group by group: the active suspension moves C11, C12; the time domain and the intensity C9, C10.
 _LATER_GROUPS = ((("active_suspension",), ("C11", "C12")), (("time_domain", "intensity"), ("C9", "C10")))
 EVALUATED_PER_OPTION = 1  # best screened weight triples evaluated in full per discrete design option
+REFINED_OPTIONS = 3  # the admissible discrete options of least screened distance whose weights are refined
 
 
 def fit_distance(values: dict):
     """sum over C2-C6 of ((computed - printed) / fit_scale)^2; arrays broadcast."""
     return sum(((values[k] - paper.claim(k).paper) / paper.claim(k).fit_scale) ** 2 for k in FIT_CLAIMS)
+
+
+def excess(values: dict):
+    """sum over C2-C6 of (|computed - printed| / tolerance - 1/2)^2 beyond half the tolerance, 0 within it,
+    plus the fit distance / 1e4 (which orders the points where every claim is that close).
+
+    Half the tolerance: a refined reading lies well inside each claim's tolerance, not on its edge.
+    """
+    out = fit_distance(values) * 1e-4
+    for k in FIT_CLAIMS:
+        c = paper.claim(k)
+        out = out + np.maximum(np.abs(values[k] - c.paper) / c.tolerance - 0.5, 0) ** 2
+    return out
 
 
 def passes(claims: dict) -> int:
@@ -188,6 +203,33 @@ def _best_screened(screened: dict) -> list:
     return out
 
 
+def refine_weights(reading: Reading, maxfev: int = 150) -> tuple:
+    """The weights under ``reading``'s options that bring C2-C6 within their tolerances, or closest to them.
+
+    Nelder-Mead in log10 (rho1, rho2, rho3) on :func:`excess`, from the reading's weights (a screened grid
+    point); every evaluation designs Figure 2 as :func:`.compute.compute` does.  Returns (the refined
+    reading, its excess).
+    """
+    from scipy.optimize import minimize  # here: `avabsorber derive` imports this package's names
+
+    def distance(z) -> float:
+        r = Reading(**(reading.to_dict() | dict(zip(("rho1", "rho2", "rho3"), (float(10 ** v) for v in z)))))
+        wp, wa = r.weights()
+        try:
+            xi_opt, J, _, _ = absorber_designs(parameters(r), wp, wa, r)
+        except (RiccatiError, ValueError):
+            return np.inf
+        return float(excess(c2_c6(xi_opt, J, r.comparison)))
+
+    z0 = np.log10([reading.rho1, reading.rho2, reading.rho3])
+    res = minimize(distance, z0, method="Nelder-Mead",
+                   options={"xatol": 1e-3, "fatol": 1e-4, "maxfev": maxfev, "initial_simplex": z0 + 0.25 * np.vstack(
+                       [np.zeros(3), np.eye(3)])})
+    z = res.x if res.fun <= distance(z0) else z0
+    return Reading(**(reading.to_dict() | dict(zip(("rho1", "rho2", "rho3"), (float(10 ** v) for v in z))))), \
+        float(min(res.fun, distance(z0)))
+
+
 def _best_later_options(base: Reading, claims_of) -> Reading:
     """``base`` with, for each group of later open points, the options under which most of its claims hold.
 
@@ -232,17 +274,24 @@ def search(progress=None, realisations: int = 50) -> dict:
     def claims_of(reading: Reading) -> dict:
         return judge(compute(realisations=realisations, reading=reading, cache=cache))
 
-    for base in [STATED] + _best_screened(screened):
+    bases = _best_screened(screened)
+    say(f"refining the weights of the {REFINED_OPTIONS} admissible options closest to the printed C2-C6")
+    admissible = sorted((b for b in bases if not b.contradictions()), key=lambda b: float(
+        screened[(b.tuning, b.absorber_mass, b.conventional, b.comparison)]["distance"].min()))
+    refined = [refine_weights(b)[0] for b in admissible[:REFINED_OPTIONS]]
+    for base in [STATED] + refined + bases:
         try:
             reading = _best_later_options(base, claims_of)
         except (RiccatiError, ValueError) as e:
             infeasible.append({"name": f"fit: {base.describe()}", "reading": base.to_dict(),
                                "describe": base.describe(), "error": str(e).split(";")[0]})
             continue
-        evaluate(f"fit: {reading.describe()}", reading, "fit")
+        evaluate(f"fit {len([r for r in rows if r['kind'] == 'fit']) + 1}", reading, "fit")
         cache.clear()  # the next base shares no design
     say("the bound of C9: constrained optimisation from many starts")
     bound = c9_bound()
+    say("the bound of C9 within the paper's 8 cm of absorber travel")
+    bound_travel = c9_bound(travel=True)
     admissible = [r for r in rows if not r["contradicts"]]
     best = max(admissible, key=lambda r: score(Reading(**r["reading"]), r["claims"]))
     summary = {
@@ -255,10 +304,11 @@ def search(progress=None, realisations: int = 50) -> dict:
                      "xi": [float(XI[0]), float(XI[-1]), int(XI.size)], "screen_margin": SCREEN_MARGIN,
                      "realisations": realisations},
             "best": best["name"], "rows": rows, "infeasible": infeasible, "screen": summary, "c9_bound": bound,
+            "c9_bound_travel": bound_travel,
             "seconds": time.perf_counter() - t0}
 
 
-def c9_bound(starts: int = 12, seed: int = 2016) -> dict:
+def c9_bound(starts: int = 12, seed: int = 2016, travel: bool = False) -> dict:
     """The largest tyre-deflection reduction of an active absorber that cuts the acceleration by 21.1 %.
 
     Minimises var(tyre deflection) over kd, cd, c, rho1, rho2, rho3 (md =
@@ -266,6 +316,11 @@ def c9_bound(starts: int = 12, seed: int = 2016) -> dict:
     conventional car's (c = copt), under white road velocity (the reductions
     do not depend on its intensity), with the exact gradients
     (:func:`~avabsorber.vehicle.studies.optimisation.optimise`, ``control="lqr"``).
+    Without a travel limit the supremum lies where the absorber mass becomes
+    a free reaction mass (kd, rho3 -> 0) of unbounded travel; ``travel=True``
+    also keeps 3 sigma of the absorber stroke within the paper's own 8 cm
+    (Section 5: 'the limited travel of the vibration absorber (within 8 cm)')
+    on the paper's road.
     """
     from ...vehicle.designs.design import design
     from ...vehicle.studies.optimisation import optimise
@@ -277,9 +332,13 @@ def c9_bound(starts: int = 12, seed: int = 2016) -> dict:
     limit = (1 - cut / 100) * rms_c["sprung_acceleration"]
     bounds = {k: tuple(v) for k, v in paper.C9_BOUND["bounds"].items()}
     start = absorber_values(p, p["copt"]) | dict(paper.WEIGHTS_ACTIVE)
+    constraints = [f"rms:sprung_acceleration<={limit!r}"]
+    stroke_limit = None
+    if travel:  # 3 sigma <= 8 cm on the paper's road, per unit intensity
+        stroke_limit = paper.claim("C10").paper["absorber_stroke"] / 3 / math.sqrt(intensity(STATED))
+        constraints.append(f"rms:absorber_stroke<={stroke_limit!r}")
     res = optimise("absorber", list(bounds), bounds=bounds, objective="var:tyre_deflection", control="lqr",
-                   starts=starts, seed=seed, W=PER_UNIT_W, constraints=[f"rms:sprung_acceleration<={limit!r}"],
-                   **start)
+                   starts=starts, seed=seed, W=PER_UNIT_W, constraints=constraints, **start)
     ok = np.asarray(res.feasible) & np.asarray(res.converged)
     if not ok.any():
         raise RuntimeError("c9_bound: no start converged to a feasible optimum; " + res.messages[0])
@@ -287,7 +346,9 @@ def c9_bound(starts: int = 12, seed: int = 2016) -> dict:
     x = dict(zip(list(bounds), (float(v) for v in res.x[i])))
     tyre = math.sqrt(float(res.fun[i]))
     return {"label": "the largest stationary tyre-deflection reduction of an active absorber (md = ms/20, any kd, "
-                     "cd, c and weights of eq. 12) that cuts the sprung-mass acceleration by 21.1 %",
+                     "cd, c and weights of eq. 12) that cuts the sprung-mass acceleration by 21.1 %"
+                     + (", its 3 sigma absorber travel within 8 cm on the paper's road" if travel else ""),
+            "absorber_stroke_limit": stroke_limit, "absorber_stroke_rms": float(np.asarray(res.constraint_values)[i, 1]) if travel else None,
             "acceleration_reduction": cut, "conventional_rms": rms_c, "acceleration_limit": limit,
             "tyre_reduction": improvement(tyre, rms_c["tyre_deflection"]), "design": x,
             "active_bounds": dict(res.active_bounds[i]), "starts": starts,

@@ -67,7 +67,8 @@ def table(rows: list) -> list:
     for r in rows:
         admissible = "yes" if not r["contradicts"] else "no: " + "; ".join(c.split(":")[0] for c in r["contradicts"])
         cells = " | ".join(cell(r["claims"][k], k) for k in keys)
-        out.append(f"| {r['name']} ({r['describe']}) | {admissible} | {r['passes']} | {cells} |")
+        name = r["name"] if r["kind"] != "fit" else f"fit: {r['describe']}"
+        out.append(f"| {name} | {admissible} | {r['passes']} | {cells} |")
     return out
 
 
@@ -96,6 +97,12 @@ def quantitative_reasons(data: dict) -> dict:
                  f"(stationary, white road velocity; constrained optimisation over kd, cd, c, rho1-rho3 from "
                  f"{b['starts']} starts, {b['converged_feasible_starts']} converged and feasible); the paper "
                  f"prints {c9.paper['tyre_deflection']:g} %")
+    t = data.get("c9_bound_travel")
+    if t:
+        out["C9_travel"] = (f"within the paper's own 8 cm of absorber travel (3 sigma on its road) the largest is "
+                            f"{t['tyre_reduction']:.2f} % ({t['converged_feasible_starts']} of {t['starts']} starts "
+                            "converged and feasible); without a travel limit the supremum above is reached only as "
+                            "kd and rho3 -> 0, the absorber a free reaction mass of unbounded travel")
     ratio = _c10_ratio(rows)
     out["C10_ratio"] = ratio
     out["C10"] = (f"peak power over squared peak stroke, which no intensity convention changes: printed "
@@ -137,7 +144,8 @@ def readings_markdown(data: dict, rows: list | None = None) -> list:
     reasons = quantitative_reasons(data)
     out += ["### Why the rest is out of reach", "",
             f"Claims no evaluated reading reproduces: {', '.join(reasons['never_reproduced']) or 'none'}.", ""]
-    out += [f"- **C9**: {reasons['C9']}.", f"- **C10**: {reasons['C10']}.", f"- **C2-C6**: {reasons['C2-C6']}.",
+    out += [f"- **C9**: {reasons['C9']}" + (f"; {reasons['C9_travel']}." if "C9_travel" in reasons else "."),
+            f"- **C10**: {reasons['C10']}.", f"- **C2-C6**: {reasons['C2-C6']}.",
             f"- **The paper's own statements**: {reasons['consistency']}.", ""]
     out += ["The time domain read with one road sample per metre (`time_domain=per_metre`) depends on that step, "
             "an artefact: it is never the headline; the table shows how C9 and C10 move with it.", ""]
