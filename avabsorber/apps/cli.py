@@ -4,7 +4,7 @@ Sub-commands of the runtime live here; ``derive`` belongs to the symbolic side
 and is found as a plug-in through the ``avabsorber.commands`` entry point, so
 the runtime never imports it (nor SymPy) unless that command is asked for.
 The command line parses arguments and reports; the applications compute and
-write (:mod:`.paper`, :mod:`.compare`, :mod:`.figures`, :mod:`.results`).
+write (:mod:`~avabsorber.apps.paper`, :mod:`~avabsorber.apps.compare`, :mod:`~avabsorber.apps.figures`, :mod:`~avabsorber.apps.results`).
 
 Exit status: 0 success; 1 failure (results already there without
 ``--force``, a folder that cannot be written, a design that fails, ...); 2

@@ -29,8 +29,8 @@ wheels see the front road tau = L / V later (L = a + b) and the left and
 right tracks are independent, each of intensity W (intensity matrix
 W I, :func:`~avabsorber.vehicle.delay.left_right_intensity`).  Every number
 is exact in the delay: the state covariance in closed form
-(:meth:`~avabsorber.vehicle.delay.DelayedClosedLoop.exact_rms`,
-``exact_J``, ``weighted_rms``), no Pade approximant (the LQR gain is the
+(:func:`~avabsorber.vehicle.loop.closed_loop.rms`,
+:func:`~avabsorber.vehicle.loop.closed_loop.J`, :func:`~avabsorber.vehicle.measures.iso2631.weighted_rms`), no Pade approximant (the LQR gain is the
 model's own, which ignores the delay).  Beside the half car stands its
 quarter-car view: the front and rear corners as two independent quarter
 cars of sprung masses ms b / L and ms a / L
@@ -450,7 +450,7 @@ def table(results: list) -> list:
 
     Each column reads the output of a role (``Model.output_roles``), never a
     name: acceleration and a_w the body's comfort acceleration, driver the
-    driver's (:func:`~.figures._quarter_accelerations`), tyre the first road_holding
+    driver's (``figures._quarter_accelerations``), tyre the first road_holding
     output, stroke the first travel output (the suspension's, listed before
     an absorber's in the shipped layouts), force the first control_effort.
 

@@ -8,7 +8,7 @@ method is Bertsekas' projected quasi-Newton method on the box lo <= z <= hi:
 coordinates held at a bound that the gradient pushes out of the box move by
 the gradient only, the rest by the BFGS step; Armijo backtracking along the
 projected path; a reset of B when the step is no longer a descent direction.
-Stops are coded per member and judged by :func:`_verdicts` (converged, or why
+Stops are coded per member and judged by ``_verdicts`` (converged, or why
 not).  Used by :func:`avabsorber.vehicle.studies.optimisation.optimise`.
 """
 

@@ -81,7 +81,7 @@ _HARD_STEPS = 8
 
 
 def care_residual(A, B, Q, R, N, P) -> np.ndarray:
-    """Relative residual of eq. (15), per batch member (see :func:`_care_residual`).
+    """Relative residual of eq. (15), per batch member (see ``_care_residual``).
 
     A, B, Q, R, N (N may be None) and P as in :func:`solve_care`, batch axes
     broadcasting; shape and type errors are named.  NaN where P is NaN (a
@@ -148,7 +148,7 @@ def _residual_terms(A, B, Q, R, N, P) -> np.ndarray:
 
 
 def care_error_estimate(A, B, Q, R, N, P) -> np.ndarray:
-    """First-order estimate of the relative error of P, per batch member (see :func:`._refine._care_error_estimate`).
+    """First-order estimate of the relative error of P, per batch member (see ``_refine._care_error_estimate``).
 
     Arguments as in :func:`care_residual`; inf where the closed loop is not
     stable, NaN where P is NaN.

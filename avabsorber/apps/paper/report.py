@@ -5,7 +5,7 @@
 ``alternatives``, the ``assumptions`` and, in a section of its own that is
 no claim of the paper, ``beyond_the_paper`` (ISO 2631-1 a_w, tyre load; see
 :mod:`.beyond`) and ``limits_and_semi_active`` (stroke and force limits,
-semi-active absorbers, nonlinear runs; see :mod:`.limits`); numbers are plain floats in each claim's own units.  The
+semi-active absorbers, nonlinear runs; see :mod:`~avabsorber.apps.paper.limits`); numbers are plain floats in each claim's own units.  The
 file is strict JSON (:mod:`avabsorber.apps.strict_json`): a non-finite number
 is ``null``.
 """

@@ -93,7 +93,7 @@ def reproduce(progress=None, realisations: int = REALISATIONS, alternatives: boo
         ``Reproduction.alternatives`` is empty; the claims are the same.
     limits : bool
         Also compute the stroke, force-limit and semi-active section
-        (:mod:`.limits`, nonlinear simulations: about 10 s).  Without it
+        (:mod:`~avabsorber.apps.paper.limits`, nonlinear simulations: about 10 s).  Without it
         ``Reproduction.limits`` is None and figure 10 is not drawn.
     """
     if not isinstance(alternatives, bool):

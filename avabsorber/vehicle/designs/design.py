@@ -6,7 +6,7 @@
 - ``"passive"``: u = 0 (the passive absorber, or a conventional suspension);
 - ``"lqr"``: u = -G x with the LQR gain of the cost (eqs. 12-16);
 - ``"lqg"``: the LQR gain on a Kalman estimate from named ``sensors``
-  (:mod:`.lqg`);
+  (:mod:`~avabsorber.vehicle.designs.lqg`);
 - ``"shaped"``: the LQR of the plant with an ISO 2631-1 weighting filter in
   series with an acceleration, whose weighted value replaces it in the cost
   (:mod:`.shaped`);

@@ -204,7 +204,7 @@ def static_equilibrium(system, g: float = G, **params) -> StaticEquilibrium:
         A model with its parameters (``**params``), or a closed loop (its
         plant's open-loop A is used: the static state does not depend on
         the controller, which acts on deviations from it; a
-        :class:`~avabsorber.vehicle.delay.DelayedClosedLoop` gives its
+        :class:`~avabsorber.vehicle.loop.closed_loop.ClosedLoop` with delays gives its
         model's states, without the Pade states of the road).
     g : float
         Gravity [m/s^2] (the velocity states' unit per time unit), finite
@@ -362,7 +362,7 @@ def tyre_load(closed_loop, W, *, tyre=None, g: float = G):
     Parameters
     ----------
     closed_loop : ClosedLoop
-        Any closed loop (a :class:`~avabsorber.vehicle.delay.DelayedClosedLoop`
+        Any closed loop (one with delays, ``loop.delayed``,
         takes its r.m.s. with the exact delay).
     W : float, array_like or IntensityMatrix
         Road-velocity intensity [m^2/s] (required).

@@ -72,8 +72,10 @@ SEMI_ACTIVE_CONTROLS = SEMI_ACTIVE_LAWS
 class NonlinearRun(Transient):
     """A nonlinear simulation of designs over one road: the outputs, forces and events, and their measures.
 
-    Attributes (beyond :class:`~avabsorber.vehicle.transient.Transient`'s)
-    ------------------------------------------------------------------
+    Its attributes beyond :class:`~avabsorber.vehicle.transient.Transient`'s are these.
+
+    Attributes
+    ----------
     state : ndarray, shape (*S, T, N)
         The loop's states at the samples (deviations from static equilibrium).
     command, force : ndarray, shape (*S, T, m)

@@ -1,7 +1,7 @@
 """Transient simulation of a closed loop on a road profile or event, and transient measures.
 
 The closed loop x' = A x + B1 d, y = C x (:class:`~avabsorber.vehicle.design.ClosedLoop`,
-or the road loop of an :class:`~avabsorber.vehicle.lqg.LQGDesign`) is driven by
+of any design, LQG included) is driven by
 the road velocity samples d_k = h'(t_k) of a
 :class:`~avabsorber.vehicle.profiles.RoadInput`, discretised exactly for the
 hold chosen:

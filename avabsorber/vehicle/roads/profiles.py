@@ -32,7 +32,7 @@ Single events (:func:`bump`, :func:`pothole`, :func:`step`, :func:`sine_sweep`)
 
 Memory
     A record must fit the runtime's memory budget (1 GiB, ``_MEMORY_BUDGET``
-    of :mod:`avabsorber.numerics._checks`) at ``_DOUBLES_PER_SAMPLE`` float64
+    of ``avabsorber.numerics._checks``) at ``_DOUBLES_PER_SAMPLE`` float64
     working values a sample (of the time grid, or of the ISO 8608 spatial
     grid when that is longer): a mistyped dt or duration is refused, naming
     them, before anything is allocated.

@@ -71,7 +71,7 @@ equation, A_e dP_f + dP_f A_e^T + (dA - L dC_m) P_f + P_f (dA - L dC_m)^T
 + dB1 W B1^T + B1 W dB1^T = 0 with A_e = A - L C_m, and
 dL = (dP_f C_m^T + P_f dC_m^T) V^-1.
 
-Preview and LQG on delayed roads (:func:`~.delay._preview`, :func:`~.lqg._lqg`).  Their gains are
+Preview and LQG on delayed roads (``delay._preview``, ``lqg._lqg``).  Their gains are
 designed on the Pade plant of the delay (:func:`~.delay.pade_augment`): A_a = [[A, b_j C_p], [0, A_p]],
 B_a from the q tracks, B2_a = [B2; 0], C_a = [C, 0] (Q_a = blkdiag(Q, 0), N_a = [N; 0]), C_m,a =
 [C_m, 0]; the Pade blocks of column j are (A_1 / tau_j, B_1 / sqrt(tau_j), C_1 / sqrt(tau_j), D_1), so

@@ -48,7 +48,7 @@ rejected and the line search backtracks from it; where F changes by no more
 than its rounding, a step is judged by the exact gradients (the trapezoid of
 the chord), so that a start converges to the gradient's accuracy, not F's.
 A start is reported converged only where its projected gradient is small
-(see :func:`_verdicts`); a stalled line search elsewhere is not convergence.
+(see ``avabsorber.numerics.bfgs._verdicts``); a stalled line search elsewhere is not convergence.
 The starts must fit one batched evaluation in memory (``_MEMORY_BUDGET``,
 estimated per design from the model's size): more are refused, by name.
 
