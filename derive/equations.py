@@ -406,7 +406,7 @@ def derive_model(layout: Layout, road_velocity_outputs: frozenset = frozenset())
 
     An output that depends on the white road velocity d is refused, except
     those named in ``road_velocity_outputs``, whose columns in d are ``D1``
-    (the rates of the nonlinear elements, :mod:`.nonlinear`).
+    (the rates of the nonlinear elements, :mod:`~avabsorber.derive.nonlinear`).
     """
     eoms, s, g = _equations(layout)
     z = _Heights(layout, s)

@@ -57,7 +57,7 @@ travel, control_effort or none), given as ``role=`` or inferred by
 :meth:`Layout.output_roles`; the runtime's defaults (tables, a_w, tyre
 load, comparisons) read roles, never output names.
 
-Validation runs part by part (:func:`_validate` calls one short check per
+Validation runs part by part (``_validate`` calls one short check per
 part); the tree of bodies is the one :meth:`Layout.parents` answers.
 
 A :class:`Layout` holds plain values only.  Before validating, it copies every
@@ -832,7 +832,7 @@ class Layout:
         return tuple(out)
 
     def nonlinear_parameter_kinds(self) -> dict:
-        """Symbol of ``limits`` -> its kind (:data:`PARAMETER_KINDS`), in order of first use."""
+        """Symbol of ``limits`` -> its kind (``PARAMETER_KINDS``), in order of first use."""
         kinds: dict = {}
         for part in self.limits:
             for attr, kind in _LIMIT_SYMBOLS[type(part)]:

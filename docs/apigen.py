@@ -167,9 +167,22 @@ def literal_notation(line: str) -> str:
     return "".join(pieces)
 
 
+_ROLE = re.compile(r"(:[a-z]+:`)(~?)([A-Za-z_][\w.]*)`")
+
+
 def _summary(obj: object) -> str:
+    """The first paragraph of ``obj``'s docstring, its references qualified by the module that holds ``obj``."""
     doc = inspect.getdoc(obj) if not isinstance(obj, (str, int, float, tuple, dict, frozenset, list)) else None
-    return literal_notation((doc or "").strip().split("\n\n")[0].replace("\n", " "))
+    text = literal_notation((doc or "").strip().split("\n\n")[0].replace("\n", " "))
+    module = sys.modules.get(getattr(obj, "__module__", "") or "")
+
+    def qualify(m: re.Match) -> str:
+        role, tilde, target = m.groups()
+        if module is None or target.startswith("avabsorber") or not hasattr(module, target.split(".")[0]):
+            return m.group(0)
+        return f"{role}~{module.__name__}.{target}`"
+
+    return _ROLE.sub(qualify, text)
 
 
 def _role(kind: str) -> str:

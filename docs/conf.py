@@ -116,6 +116,11 @@ def _rewrite(target: str) -> str | None:
     parts = target.split(".")
     for cut in range(len(parts), 0, -1):
         head = ".".join(parts[:cut])
+        # ``avabsorber.vehicle.design`` is a function and, imported, a former module path: followed by more
+        # parts (``avabsorber.vehicle.design.ClosedLoop``) it is the module
+        module = sys.modules.get(head)
+        if cut < len(parts) and module is not None and module.__name__ != head:
+            return ".".join([module.__name__, *parts[cut:]])
         if head in _ALIASES:
             return ".".join([_ALIASES[head], *parts[cut:]])
     return _through_namespace(parts)

@@ -2,7 +2,7 @@
 
 The design (passive, LQR, a semi-active law, ...) is made on the linear model
 and judged by the nonlinear simulation
-(:func:`~avabsorber.vehicle.nonlinear_simulation.simulate_nonlinear`: the
+(:func:`~avabsorber.vehicle.measures.nonlinear_simulation.simulate_nonlinear`: the
 layout's stops, unilateral tyres, asymmetric dampers, actuator limits and
 semi-active dampers).  The command writes the time histories as CSV (one
 column per output, actuator force and element force, and a second file of the

@@ -2,7 +2,7 @@
 
 Minimise f(z) subject to c_j(z) <= 0 (j = 1..C) and lo <= z <= hi, every start
 a member of the batch.  Each start has its own multipliers lambda (C,) and
-penalty mu; the bounds stay with the projected BFGS (:func:`.bfgs._minimise`),
+penalty mu; the bounds stay with the projected BFGS (``bfgs._minimise``),
 the constraints enter the inner objective of Powell, Hestenes and Rockafellar,
 
     Phi(z) = f(z) + sum_j (max(0, lambda_j + mu c_j(z))^2 - lambda_j^2) / (2 mu),

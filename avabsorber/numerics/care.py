@@ -10,28 +10,28 @@ symmetric (indefinite Q is allowed) and R symmetric positive definite; the
 LQR conditions (Q - N R^-1 N^T positive semidefinite) belong to
 :func:`~avabsorber.numerics.lqr.lqr`.
 
-Method for a single design (arguments without batch axes; :func:`_solve_small`):
-the ordered Schur form of the balanced Hamiltonian (:mod:`._schur`), kept when
+Method for a single design (arguments without batch axes; ``_solve_small``):
+the ordered Schur form of the balanced Hamiltonian (``_schur``), kept when
 its units-free residual is small and its closed loop is proved Hurwitz; else,
 and for every batch, per member and all members together:
 
-1. the structure-preserving doubling algorithm (:mod:`._sda`) on the
+1. the structure-preserving doubling algorithm (``_sda``) on the
    given coordinates (inputs equilibrated);
 2. the residual (:func:`care_residual`, itself units-free: the verdict
    "solved" does not depend on the units of states, inputs or cost);
-   members above 1e-13 get Newton steps (:mod:`._refine`);
+   members above 1e-13 get Newton steps (``_refine``);
 3. members still above ``rtol`` (or where the SDA failed) are solved again
-   in balanced coordinates (:mod:`._balance`: states, inputs and cost
+   in balanced coordinates (``_balance``: states, inputs and cost
    rescaled by powers of two, so what follows is the same in any units):
    SDA, Newton, then SciPy and Newton again;
-4. members left above ``rtol`` are diagnosed (:mod:`._stabilisability`) and
+4. members left above ``rtol`` are diagnosed (``_stabilisability``) and
    raise (``errors="raise"``) or come back as NaN (``errors="nan"``).
    There is no check before solving; every solution kept has a closed loop
-   proved Hurwitz (:func:`._refine._hurwitz`): the SDA's E_k -> 0 alone is
-   not a certificate in floating point (see :func:`_drop_unstabilising`).
-   A slow closed loop (:func:`._axis._slow`) is kept only if no eigenvalue of
+   proved Hurwitz (``_refine._hurwitz``): the SDA's E_k -> 0 alone is
+   not a certificate in floating point (see ``_drop_unstabilising``).
+   A slow closed loop (``_axis._slow``) is kept only if no eigenvalue of
    the Hamiltonian is within rounding of the imaginary axis
-   (:func:`._axis._within_rounding`): else the problem has no stabilising
+   (``_axis._within_rounding``): else the problem has no stabilising
    solution to working precision, and whether a solver finds a "stable" one
    changes from one float of the data to the next (the absorber LQR without
    a stroke weight, rho3 = 0, whose cost sees the absorber stroke only
@@ -112,7 +112,7 @@ def _care_residual(A, B, Q, R, N, P) -> np.ndarray:
     """Relative residual of eq. (15) in units-free coordinates, per batch member.
 
     With Res = A^T P + P A - K R^-1 K^T + Q, K = P B + N, and the diagonal
-    D = diag(d) of :func:`._refine._natural_scale` (each state measured by the size of
+    D = diag(d) of ``_refine._natural_scale`` (each state measured by the size of
     its own terms),
 
         ||D Res D|| / (||D Q D|| + 2 ||D A^T P D|| + ||D K R^-1 K^T D||)
@@ -262,7 +262,7 @@ def _plainly_valid(A, B, Q, R, N) -> bool:
     """Every member finite, with Q and R exactly symmetric: then no member fails these checks.
 
     One test of the whole block (a handful of numpy calls, not a few per check
-    and member); when it fails, :func:`_checked` runs the per-member checks,
+    and member); when it fails, ``_checked`` runs the per-member checks,
     so the verdicts are the same either way.
     """
     return (all(np.isfinite(M).all() for M in (A, B, Q, R, N))
@@ -301,7 +301,7 @@ def _care_chunk(A, B, Q, R, N, rtol: float, lqr: bool, small: bool = False) -> t
     cannot solve (codes of ``_KINDS``); NaN where a member failed.  A
     module-level function of arrays only, so worker processes can run it.
     ``small``: the call is a single design (no batch axes), first solved by
-    :func:`_solve_small`.
+    ``_solve_small``.
     """
     b, n, m = B.shape
     A, B, Q, R, N = (np.ascontiguousarray(M) for M in (A, B, Q, R, N))
@@ -343,7 +343,7 @@ def _blame_spread_R(R, code, detail) -> None:
 
 
 def _run(A, B, Q, R, N, shape: tuple, rtol: float, lqr: bool, workers) -> tuple:
-    """The batch block by block (:func:`._parallel._map_chunks`): (P, res, G or None, verdicts), flat."""
+    """The batch block by block (``_parallel._map_chunks``): (P, res, G or None, verdicts), flat."""
     b = int(np.prod(shape))
     n, m = B.shape[-2:]
     P, res = np.empty((b, n, n)), np.empty(b)
@@ -480,17 +480,17 @@ def _solve_flat(A, B, Q, R, N, rtol) -> tuple:
 
 
 def _solve_small(A, B, Q, R, N, rtol) -> tuple:
-    """(P, residual, code, detail) as :func:`_solve_flat`, for a single design (written for a few members).
+    """(P, residual, code, detail) as ``_solve_flat``, for a single design (written for a few members).
 
-    The ordered Schur form of the balanced Hamiltonian (:mod:`._schur`), one
+    The ordered Schur form of the balanced Hamiltonian (``_schur``), one
     member at a time.  A member is kept when its units-free residual is at
-    most min(rtol, 1e-12) (Newton steps, :func:`._refine._refine`, above
+    most min(rtol, 1e-12) (Newton steps, ``_refine._refine``, above
     1e-13, as on the batched path) and its closed loop is proved Hurwitz in
-    the balanced coordinates (:func:`._refine._cayley_certified`) and, if it
-    is slow (:func:`._axis._slow` of the Schur form's stable eigenvalues),
-    stable to working precision (:func:`._axis._within_rounding`: the test
-    of the batched path, :func:`._refine._stabilising`); every other member
-    is solved by :func:`_solve_flat`, which also diagnoses it.
+    the balanced coordinates (``_refine._cayley_certified``) and, if it
+    is slow (``_axis._slow`` of the Schur form's stable eigenvalues),
+    stable to working precision (``_axis._within_rounding``: the test
+    of the batched path, ``_refine._stabilising``); every other member
+    is solved by ``_solve_flat``, which also diagnoses it.
     """
     b, n, m = B.shape
     with np.errstate(all="ignore"):
@@ -530,7 +530,7 @@ def _drop_unstabilising(A, B, Q, R, N, P, res) -> None:
     not see, the exact solutions form a family P + alpha P_mode (none
     stabilising); H_k grows like 2^k along it until rounding swamps the mode,
     E_k then collapses and a P with a tiny residual comes out.  Every
-    candidate is therefore checked (:func:`._refine._hurwitz`, a cheap
+    candidate is therefore checked (``_refine._hurwitz``, a cheap
     certificate with eigenvalues as the fallback).
     """
     idx = np.flatnonzero(np.isfinite(res))

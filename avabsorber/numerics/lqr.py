@@ -5,7 +5,7 @@ G = R^-1 (B^T P + N^T) (eq. 16), the MATLAB and python-control convention;
 P is the stabilising solution of eq. (15) (:func:`~.care.solve_care`).  The
 cost must be nonnegative: Q - N R^-1 N^T positive semidefinite, decided in
 units-free coordinates (the congruence D (Q - N R^-1 N^T) D with D making the
-diagonal of D Q D one keeps the sign of every eigenvalue; :func:`.care._cost_low`).
+diagonal of D Q D one keeps the sign of every eigenvalue; ``care._cost_low``).
 """
 
 from __future__ import annotations

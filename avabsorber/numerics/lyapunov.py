@@ -55,14 +55,14 @@ def _smith(A: np.ndarray, Q: np.ndarray | None = None, F: np.ndarray | None = No
 
     The constant term is ``Q`` or, cheaper, its factor ``F`` with Q = F F^T.
     Each block of members is first balanced by a diagonal similarity of powers
-    of two (:func:`._balance._osborne`): with As = D^-1 A D, Fs = D^-1 F and
+    of two (``_balance._osborne``): with As = D^-1 A D, Fs = D^-1 F and
     Qs = D^-1 Q D^-1, the solution is X = D Xs D exactly.  Without it a state
     scaling such as x -> diag(10^-6 .. 10^6) x of a lightly damped absorber
     costs the doubling (and SciPy's Bartels-Stewart) most of their digits.
     ``balance=False`` is for callers that have balanced the problem already
-    (the Newton steps of the CARE, in the coordinates of :mod:`._balance`).
+    (the Newton steps of the CARE, in the coordinates of ``_balance``).
     Members left above the units-free residual ``polish`` are solved again by
-    SciPy (:func:`_polish`).  A Newton correction of the CARE needs fewer
+    SciPy (``_polish``).  A Newton correction of the CARE needs fewer
     digits (it is measured and kept only where it lowers the Riccati
     residual): re-solving every non-normal closed loop above 1e-12 one by one
     was most of the time of a batch of CAREs at n = 20.
@@ -118,7 +118,7 @@ def _polish(A, Q, F, X, ok, rtol: float = _LYAP_RTOL) -> None:
     magnitude before they decay, as in single-input LQR closed loops) it can
     stop at a residual of 1e-5 and return a covariance that is not even
     positive semidefinite.  On well-behaved members the residual of
-    :func:`_units_free_residual` is 1e-16 to 1e-14; members above ``rtol``
+    ``_units_free_residual`` is 1e-16 to 1e-14; members above ``rtol``
     (by default ``_LYAP_RTOL``) are solved again, one at a time, and the
     solution with the smaller residual is kept.
     """
@@ -167,7 +167,7 @@ def _solve_stable(A: np.ndarray, Q: np.ndarray, polish: float = _LYAP_RTOL) -> t
     The doubling gives up on some strongly non-normal Hurwitz matrices (n ~ 30,
     eigenvector condition ~1e10, as in single-input LQR closed loops); those
     few members, found by their eigenvalues, are solved by SciPy.  ``polish``
-    as in :func:`_smith`.
+    as in ``_smith``.
     """
     shape, n = A.shape[:-2], A.shape[-1]
     A, Q = A.reshape((-1, n, n)), np.broadcast_to(Q, A.shape).reshape((-1, n, n))
@@ -411,7 +411,7 @@ def _on_the_axis(A, X, Q, F, ok) -> np.ndarray:
 
 
 def _run(kinds: tuple, arrays: tuple, shape: tuple, option, workers) -> tuple:
-    """A batch block by block (:func:`._parallel._map_chunks`); returns (X, verdicts)."""
+    """A batch block by block (``_parallel._map_chunks``); returns (X, verdicts)."""
     b, n = int(np.prod(shape)), arrays[0].shape[-1]
     X, code = np.empty((b, n, n)), np.empty(b, dtype=np.int8)
     task = _lyapunov_chunk if kinds is _LYAPUNOV else _covariance_chunk
@@ -438,7 +438,7 @@ def state_covariance(A, B, W=1.0, *, errors: str = "raise", return_outcome: bool
     """Steady-state covariance X of x' = A x + B d, d white with intensity W.
 
     Solves A X + X A^T + B W B^T = 0 (MATLAB ``lyap``/``covar`` sign), in
-    coordinates where A is balanced (:func:`_smith`), block by block.
+    coordinates where A is balanced (``_smith``), block by block.
 
     Parameters
     ----------

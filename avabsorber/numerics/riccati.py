@@ -2,9 +2,9 @@
 
 :mod:`.care` solves the batched CARE (eq. 15) and measures it
 (:func:`care_residual`, :func:`care_error_estimate`); :mod:`.lqr` designs
-the gain (eq. 16).  The parts: :mod:`._balance` (units-free scaling),
-:mod:`._sda` (doubling), :mod:`._refine` (Newton and SciPy),
-:mod:`._stabilisability` (diagnosis of failures).
+the gain (eq. 16).  The parts: ``_balance`` (units-free scaling),
+``_sda`` (doubling), ``_refine`` (Newton and SciPy),
+``_stabilisability`` (diagnosis of failures).
 """
 
 from .care import NotStabilisableError, RiccatiError, care_error_estimate, care_residual, solve_care

@@ -1,6 +1,6 @@
 """Full car with the paper's active absorber at each corner of the body (11 DOF, 4 controls).
 
-The full car of :mod:`.full_car` with an absorber mass, spring, damper and
+The full car of :mod:`~avabsorber.derive.layouts.full_car` with an absorber mass, spring, damper and
 actuator (Reina and Delle Rose 2016, Figure 1) at each body point ``fl``,
 ``fr``, ``rl``, ``rr``.
 """

@@ -1,6 +1,6 @@
 """Half car with the paper's active absorber at the front and at the rear of the body.
 
-The half car of :mod:`.half_car`, with an absorber mass on a spring and a
+The half car of :mod:`~avabsorber.derive.layouts.half_car`, with an absorber mass on a spring and a
 damper and an actuator (Reina and Delle Rose 2016, Figure 1) at each of the
 body points ``front`` and ``rear``: 6 DOF, 2 controls, 2 roads.
 """

@@ -1,7 +1,7 @@
 """Frequency-shaped LQR: an ISO 2631-1 weighting filter in series with an acceleration.
 
 The weighted acceleration replaces the raw one in the cost of eq. (12); the
-filter's states are the loop's last states (:func:`_shaped`, reached as
+filter's states are the loop's last states (``_shaped``, reached as
 ``design(model, "shaped", output=..., weighting=...)``).
 """
 

@@ -1,9 +1,9 @@
 """The state-feedback loop of a plant and the assembly every design shares.
 
-:func:`_assemble` widens a design's matrices to one batch shape and makes the
-:class:`~avabsorber.vehicle.loop.closed_loop.ClosedLoop`; :func:`_lqr` is the
+``_assemble`` widens a design's matrices to one batch shape and makes the
+:class:`~avabsorber.vehicle.loop.closed_loop.ClosedLoop`; ``_lqr`` is the
 batched LQR of eqs. (15)-(16) under the loop's errors rule; the passive and LQR
-loops come from :func:`_state_feedback`.  The other designs (LQG, shaped,
+loops come from ``_state_feedback``.  The other designs (LQG, shaped,
 preview) build on these in their modules; :func:`~.design.design` chooses.
 """
 

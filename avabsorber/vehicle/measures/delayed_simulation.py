@@ -61,7 +61,7 @@ def simulate_delayed_lti(A, B, C, d, tracks: RoadTracks, dt: float) -> np.ndarra
 
     d(t) is held over each step (zero-order hold) and zero before t = 0; the
     delayed input of column j is that held signal shifted by tau_j exactly
-    (see :func:`_delayed_steps`), x(0) = 0.  With no delay it is
+    (see ``_delayed_steps``), x(0) = 0.  With no delay it is
     :func:`~avabsorber.vehicle.simulate.simulate_lti` of B E0 (E0 the tie).
 
     Parameters

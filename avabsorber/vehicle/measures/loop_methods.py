@@ -75,7 +75,7 @@ def _simulate_profile(self, road, **options):
 
 
 def _simulate_nonlinear(self, road, **options):
-    """:func:`~avabsorber.vehicle.nonlinear_simulation.simulate_nonlinear` of this loop."""
+    """:func:`~avabsorber.vehicle.measures.nonlinear_simulation.simulate_nonlinear` of this loop."""
     return simulate_nonlinear(self, road, **options)
 
 

@@ -1,7 +1,7 @@
 """The forces an actuator can give: a semi-active damper's quadrants, a force limit, a lag with a rate limit.
 
 Pure batched laws (numpy broadcasting), used by the nonlinear simulation
-(:mod:`avabsorber.vehicle.nonlinear_simulation`) to turn a controller's
+(:mod:`avabsorber.vehicle.measures.nonlinear_simulation`) to turn a controller's
 command into the force applied, and by the semi-active designs
 (:mod:`avabsorber.vehicle.designs.semi_active`).
 """

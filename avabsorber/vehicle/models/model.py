@@ -160,7 +160,7 @@ class Model:
         """``(dA, dB1, dB2)``: exact partial derivatives of eqs. (5)-(7), shape (*S, P, rows, cols).
 
         ``dA[..., k, i, j] = d A[..., i, j] / d wrt[k]``; ``wrt`` is a sequence of
-        parameter names (default all of :attr:`parameters`), printed from the
+        parameter names (default all of ``parameters``), printed from the
         symbolic derivatives by ``avabsorber derive``.
         """
         return self._derivatives("state_space_derivatives", wrt, self._split(params))
@@ -172,8 +172,8 @@ class Model:
     def cost_derivatives(self, wrt=None, **values) -> tuple:
         """``(dQ, dN, dR)``: exact partial derivatives of eq. (14) with respect to parameters and weights.
 
-        ``wrt`` names parameters or weights (default all of :attr:`parameters`
-        then :attr:`weights`); shapes (*S, P, rows, cols).
+        ``wrt`` names parameters or weights (default all of ``parameters``
+        then ``weights``); shapes (*S, P, rows, cols).
         """
         return self._derivatives(
             "cost_derivatives", wrt, self._pick(self.parameters + self.weights, values, "parameter or weight"))

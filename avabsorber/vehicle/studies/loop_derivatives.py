@@ -1,7 +1,7 @@
 """The derivative of every design's closed loop with respect to the model's parameters.
 
 For each control (passive, LQR, LQG, frequency-shaped, preview; on one road or
-on delayed roads) a :class:`_Loop`: the loop's matrices and their derivatives
+on delayed roads) a ``_Loop``: the loop's matrices and their derivatives
 dA, dB, dC along a parameter axis, the gains' derivatives (the Riccati
 sensitivities of the LQR and of the Kalman filter, on the Pade-augmented plant
 where the synthesis uses one) folded in.  The measures of
@@ -167,7 +167,7 @@ def _law_loop(model, names, W, control, errors, values, route) -> _Loop:
     """A skyhook, groundhook or hybrid loop: A - B2 G, C - D G with the law's gain G(p) and its derivative.
 
     The law's gain is not optimal for any cost, so nothing is stationary: the total derivatives
-    dA - dB2 G - B2 dG and dC - dD G - D dG (dG of :func:`~.semi_active._law_gain_derivative`).
+    dA - dB2 G - B2 dG and dC - dD G - D dG (dG of ``semi_active._law_gain_derivative``).
     """
     from ..designs.semi_active import _law_gain_derivative
 
@@ -189,7 +189,7 @@ def _shaped_derivatives(cl, dA, dB1, dB2, dC, dD, dw, D) -> tuple:
     """The derivatives of the plant with the weighting filter in series (the filter does not move).
 
     With A_a = [[A, 0], [Bw c, Aw]], B1_a = [B1; 0], B2_a = [B2; Bw d],
-    C_z = [[C, 0], [Dw c, Cw]], D_z = [D; Dw d] (:func:`~.iso2631._shaped`):
+    C_z = [[C, 0], [Dw c, Cw]], D_z = [D; Dw d] (``iso2631._shaped``):
     dA_a = [[dA, 0], [Bw dc, 0]], dB1_a = [dB1; 0], dB2_a = [dB2; Bw dd],
     dC_z = [[dC, 0], [Dw dc, 0]], dD_z = [dD; Dw dd]; and the weights w_z (the
     raw acceleration's weight moved to the weighted row) move as w does.
@@ -396,7 +396,7 @@ def _augmented_plant(model, names, values, route, cl, tracks: RoadTracks) -> tup
     """The Pade-augmented synthesis plant's matrices and derivatives (every name's row).
 
     Returns (plant, d, dw, own, D): plant = (A, B1, B2, C, D) of the model, widened; d = (dA, dB1, dB2,
-    dC, dD, dAa, dBa, dB2a, dCa) with the augmented ones of :func:`_augment_derivatives` and
+    dC, dD, dAa, dBa, dB2a, dCa) with the augmented ones of ``_augment_derivatives`` and
     dB2_a = [dB2; 0], dC_a = [dC, 0] (Q_a = blkdiag(Q, 0), N_a = [N; 0]).
     """
     S = cl.shape
@@ -425,7 +425,7 @@ def _augmented_gain(gain, plant, d, dw, w, errors) -> tuple:
 
 
 def _preview_loop(model, names, W, errors, rtol, values, route) -> _Loop:
-    """The preview loop (:func:`~.delay._preview_exact`) and its total derivatives.
+    """The preview loop (``delay._preview_exact``) and its total derivatives.
 
     Its gain K_a = [K_x, K_xi] is the LQR of the Pade plant; the exact loop is
     [[A - B2 K_x, -B2 K_xi], [0, A_p]] with the plant's road columns B1 (delayed) and the Pade filter's
@@ -454,7 +454,7 @@ def _preview_loop(model, names, W, errors, rtol, values, route) -> _Loop:
 
 
 def _lqg_delayed_loop(model, names, W, sensors, errors, rtol, values, route) -> _Loop:
-    """The LQG loop on delayed roads (:func:`~.lqg._lqg`) and its total derivatives, in z = (x, x_hat).
+    """The LQG loop on delayed roads (``lqg._lqg``) and its total derivatives, in z = (x, x_hat).
 
     K_a and L are the LQR and Kalman gains of the Pade plant (A_a, B_a, B2_a, C_m,a = [C_m, 0]); the loop
     A_z = [[A, -B2 K_a], [L C_m, A_a - L C_m,a - B2_a K_a]], inputs [B1; 0] (the delayed road) and
