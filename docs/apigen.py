@@ -14,7 +14,7 @@ through any of them resolve (``conf.py`` reads it in ``missing-reference``).
 from __future__ import annotations
 
 import importlib
-import ast
+import functools
 import importlib.util
 import inspect
 import re
@@ -45,10 +45,10 @@ _LITERAL = re.compile(r"(``.*?``|:[a-z:]+:`[^`]*`|`[^`]*`)")
 _LONG_VALUE = 240  # characters: a longer value is left to the docstring
 
 
-def public_modules() -> list:
-    """The public modules' names, each package before its modules, in dotted order."""
+def public_modules(packages: tuple = PACKAGES) -> list:
+    """The public modules' names in ``packages``, each package before its modules, in dotted order."""
     names = []
-    for pkg in PACKAGES:
+    for pkg in packages:
         module = importlib.import_module(pkg)
         names.append(pkg)
         for info in pkgutil.walk_packages(module.__path__, pkg + "."):
@@ -88,18 +88,17 @@ def _key(name: str, obj: object) -> tuple:
     return ("data", name, id(obj)) if _kind(obj) == "data" else ("object", id(obj))
 
 
-def _assigned(module: str) -> set:
-    """The names a module's source assigns at its top level (where a constant is defined)."""
+@functools.lru_cache(maxsize=None)
+def _source(module: str) -> str:
     spec = importlib.util.find_spec(module)
     if spec is None or not spec.origin or not spec.origin.endswith(".py"):
-        return set()
-    tree = ast.parse(Path(spec.origin).read_text(encoding="utf-8"))
-    out = set()
-    for node in tree.body:
-        targets = node.targets if isinstance(node, ast.Assign) else [node.target] if isinstance(node, ast.AnnAssign) else []
-        for t in targets:
-            out |= {n.id for n in ast.walk(t) if isinstance(n, ast.Name)}
-    return out
+        return ""
+    return Path(spec.origin).read_text(encoding="utf-8")
+
+
+def _assigns(module: str, name: str) -> bool:
+    """Whether a module's source assigns ``name`` at its top level (where a constant is defined)."""
+    return re.search(rf"^{re.escape(name)}\s*(?::[^=\n]*)?=(?!=)", _source(module), re.M) is not None
 
 
 def _homes(modules: list) -> dict:
@@ -115,7 +114,7 @@ def _homes(modules: list) -> dict:
     for key, places in listed.items():
         obj = objects[key]
         if key[0] == "data":  # a module that assigns the constant itself describes it (every generated model)
-            own = [p for p in places if p[1] in _assigned(p[0])]
+            own = [p for p in places if _assigns(*p)]
             for m, name in own:
                 homes[(m, name)] = f"{m}.{name}"
         else:
@@ -240,13 +239,13 @@ def _section(module: str) -> str:
     return max((p for p, _ in _SECTIONS if module == p or module.startswith(p + ".")), key=len)
 
 
-def write_pages(folder: Path) -> list:
+def write_pages(folder: Path, packages: tuple = PACKAGES) -> list:
     """Write ``index.rst`` and one page per public module into ``folder``; return the modules.
 
     Files whose text did not change are left as they are, so that Sphinx rebuilds only what changed.
     """
     folder.mkdir(parents=True, exist_ok=True)
-    modules = public_modules()
+    modules = public_modules(packages)
     homes = _homes(modules)
     pages = {f"{m}.rst": _module_page(m, homes) for m in modules}
     index = [_title("API reference"),
