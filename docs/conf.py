@@ -46,7 +46,7 @@ html_title = "avabsorber"
 html_static_path: list = []
 
 # MyST: $...$ and $$...$$ math, ::: fences; the guides run in a kernel, the stored notebooks never do.
-myst_enable_extensions = ["dollarmath", "amsmath", "colon_fence"]
+myst_enable_extensions = ["dollarmath", "amsmath", "colon_fence", "deflist"]
 myst_heading_anchors = 3
 nb_execution_mode = "off"
 nb_execution_raise_on_error = True
