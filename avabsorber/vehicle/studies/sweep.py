@@ -213,7 +213,7 @@ def sweep(model, *, control: str | None = None, active: bool | None = None, W=No
         terminal or in a notebook once the sweep has run for a second,
         nothing otherwise; True or False force it on or off; a callable is
         called with (chunks done, chunks) instead
-        (:mod:`avabsorber.numerics._progress`).
+        (``avabsorber.numerics._progress``).
     client : dask.distributed.Client, optional
         Evaluate the chunks on this cluster.  The grid's definition (its
         values before broadcasting) is scattered to the workers once and each
