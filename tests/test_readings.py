@@ -80,10 +80,10 @@ def test_every_checked_row_of_the_search_is_its_reading_recomputed_with_scipy(se
 
 def test_the_best_reading_is_the_admissible_row_under_which_most_claims_hold(search):
     best = search["rows_by_name"][search["best"]]
-    assert not best["contradicts"] and not Reading(**best["reading"]).contradictions()
+    assert not best["contradicts"] and not best["artefacts"] and Reading(**best["reading"]).admissible()
     for row in search["rows"]:
         assert row["passes"] == passes(row["claims"])
-        if not row["contradicts"]:
+        if Reading(**row["reading"]).admissible():
             assert score(Reading(**row["reading"]), row["claims"]) <= score(Reading(**best["reading"]), best["claims"])
     stated = search["rows_by_name"]["stated"]
     assert Reading(**stated["reading"]) == Reading() and best["passes"] >= stated["passes"]
@@ -92,7 +92,7 @@ def test_the_best_reading_is_the_admissible_row_under_which_most_claims_hold(sea
 def test_rows_of_readings_that_contradict_a_stated_fact_name_it(search):
     for row in search["rows"]:
         reading = Reading(**row["reading"])
-        assert row["contradicts"] == reading.contradictions()
+        assert row["contradicts"] == reading.contradictions() and row["artefacts"] == reading.artefacts()
         for dimension, key in reading.options().items():
             if paper.option(dimension, key).contradicts:
                 assert any(c.startswith(f"{dimension} = {key}: contradicts") for c in row["contradicts"])

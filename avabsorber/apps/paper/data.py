@@ -211,13 +211,15 @@ class Option:
     ``justification`` is the sentence of the paper (quoted, with its section)
     or the convention of the cited literature behind the option;
     ``contradicts`` names the stated fact the option contradicts (empty when
-    none): such a reading is computed and shown, and never the best reading.
+    none); ``artefact`` the numerical setting its numbers hang on (empty when
+    none).  Such a reading is computed and shown, and never the best reading.
     """
 
     key: str
     label: str
     justification: str
     contradicts: str = ""
+    artefact: str = ""
 
 
 _EQ12 = "eq. (12): J = int [zs''^2 + rho1 (zs - zn)^2 + rho2 (zn - h)^2 + rho3 u^2] dt"
@@ -286,8 +288,8 @@ _OPTIONS = {
                "Section 4.2: 'Representative results for a 250 m-long road segment are shown in Figure 5'"),
         Option("per_metre", "the same medians over records whose road velocity is one sample per metre, held "
                "(dt = 1/V = 40 ms; a numerical artefact of a coarse road file)",
-               "a road profile stored at 1 m spacing, as road data commonly are; never the headline (the step "
-               "moves the numbers)"),
+               "a road profile stored at 1 m spacing, as road data commonly are",
+               artefact="the road's sample spacing (the report shows C9 and C10 against it)"),
     ),
     "intensity": (
         Option("2piGrV", "W = 2 pi Gr V, the two-sided intensity of the road velocity", _SIGMA_42),

@@ -73,6 +73,15 @@ class Reading:
         return [f"{d} = {k}: contradicts {paper.option(d, k).contradicts}" for d, k in self.options().items()
                 if paper.option(d, k).contradicts]
 
+    def artefacts(self) -> list:
+        """The numerical settings this reading's numbers hang on (empty for none): never a headline."""
+        return [f"{d} = {k}: {paper.option(d, k).artefact}" for d, k in self.options().items()
+                if paper.option(d, k).artefact]
+
+    def admissible(self) -> bool:
+        """No contradiction of a stated fact and no numerical artefact: a reading that may be the best."""
+        return not self.contradictions() and not self.artefacts()
+
     def weights(self) -> tuple:
         """(passive, active) weights of the model's eq. (12): rho1 on the stroke, rho2 on the tyre."""
         stroke, tyre = (self.rho1, self.rho2) if self.mapping == "stated" else (self.rho2, self.rho1)

@@ -58,7 +58,7 @@ from .readings import STATED, Reading, intensity, parameters
 
 __all__ = ["RHO1", "RHO2", "RHO3", "XI", "SCREEN_MARGIN", "FIT_CLAIMS", "fit_distance", "screen",
            "named_readings", "score", "search", "c9_bound", "passes", "reading_row", "excess",
-           "refine_weights"]
+           "refine_weights", "SPACINGS", "road_spacing"]
 
 RHO1 = np.logspace(1, 7, 13)  # half decades
 RHO2 = np.logspace(1, 7, 13)
@@ -179,13 +179,13 @@ def named_readings() -> dict:
 def score(reading: Reading, claims: dict) -> tuple:
     """The order of readings: admissible first, most claims holding, fewest changes, closest C2-C6."""
     values = {k: claims[k]["computed"] for k in FIT_CLAIMS}
-    return (not reading.contradictions(), passes(claims), -len(reading.changes()), -float(fit_distance(values)))
+    return (reading.admissible(), passes(claims), -len(reading.changes()), -float(fit_distance(values)))
 
 
 def reading_row(name: str, reading: Reading, claims: dict, kind: str) -> dict:
     """One row of the table readings x claims."""
     return {"name": name, "kind": kind, "reading": reading.to_dict(), "describe": reading.describe(),
-            "contradicts": reading.contradictions(), "passes": passes(claims),
+            "contradicts": reading.contradictions(), "artefacts": reading.artefacts(), "passes": passes(claims),
             "distance": float(fit_distance({k: claims[k]["computed"] for k in FIT_CLAIMS})),
             "claims": {k: {"computed": c["computed"], "status": c["status"]} for k, c in claims.items()}}
 
@@ -241,7 +241,7 @@ def _best_later_options(base: Reading, claims_of) -> Reading:
         def rank(combo):
             reading = Reading(**(base.to_dict() | dict(zip(dimensions, combo))))
             claims = claims_of(reading)
-            admissible = not any(paper.option(d, k).contradicts for d, k in zip(dimensions, combo))
+            admissible = reading.admissible()
             held = sum(claims[k]["status"] in ("reproduced", "holds") for k in keys)
             return admissible, held, -sum(k != _option_keys(d)[0] for d, k in zip(dimensions, combo))
         best = max(itertools.product(*(_option_keys(d) for d in dimensions)), key=rank)
@@ -276,7 +276,7 @@ def search(progress=None, realisations: int = 50) -> dict:
 
     bases = _best_screened(screened)
     say(f"refining the weights of the {REFINED_OPTIONS} admissible options closest to the printed C2-C6")
-    admissible = sorted((b for b in bases if not b.contradictions()), key=lambda b: float(
+    admissible = sorted((b for b in bases if b.admissible()), key=lambda b: float(
         screened[(b.tuning, b.absorber_mass, b.conventional, b.comparison)]["distance"].min()))
     refined = [refine_weights(b)[0] for b in admissible[:REFINED_OPTIONS]]
     for base in [STATED] + refined + bases:
@@ -292,7 +292,7 @@ def search(progress=None, realisations: int = 50) -> dict:
     bound = c9_bound()
     say("the bound of C9 within the paper's 8 cm of absorber travel")
     bound_travel = c9_bound(travel=True)
-    admissible = [r for r in rows if not r["contradicts"]]
+    admissible = [r for r in rows if Reading(**r["reading"]).admissible()]
     best = max(admissible, key=lambda r: score(Reading(**r["reading"]), r["claims"]))
     summary = {
         "screened_readings": int(sum(s["may_hold"].size for s in screened.values())),
@@ -304,8 +304,34 @@ def search(progress=None, realisations: int = 50) -> dict:
                      "xi": [float(XI[0]), float(XI[-1]), int(XI.size)], "screen_margin": SCREEN_MARGIN,
                      "realisations": realisations},
             "best": best["name"], "rows": rows, "infeasible": infeasible, "screen": summary, "c9_bound": bound,
-            "c9_bound_travel": bound_travel,
+            "c9_bound_travel": bound_travel, "road_spacing": road_spacing(realisations),
             "seconds": time.perf_counter() - t0}
+
+
+SPACINGS = (0.025, 0.25, 0.5, 1.0, 2.0)  # m: the road's sample spacing, 1 ms at 25 m/s to 2 m
+
+
+def road_spacing(realisations: int = 50) -> dict:
+    """C9 (record medians) and C10 of the stated designs against the spacing of the held road samples.
+
+    How the per-metre reading's numbers move with its artefact, the spacing (1 m is
+    ``time_domain=per_metre``; 0.025 m is one sample per 1 ms step).
+    """
+    from .compute import DT, SEED, _figures_5_6, road_steps, time_domain
+
+    p = parameters(STATED)
+    wp, wa = STATED.weights()
+    _, _, _, designs = absorber_designs(p, wp, wa, STATED)
+    W, V = intensity(STATED), paper.ROAD["V"]
+    out = {"spacing_m": list(SPACINGS), "C9": [], "C10": []}
+    for spacing in SPACINGS:
+        hold = max(1, int(round(spacing / V / DT)))
+        sims = time_domain(designs, W, road_steps(), realisations, SEED, hold)
+        rms = {n: {o: float(v) for o, v in d.rms(W).items()} for n, d in designs.items()}
+        c9, c10, _ = _figures_5_6(sims, rms, "records")
+        out["C9"].append(c9)
+        out["C10"].append(c10)
+    return out
 
 
 def c9_bound(starts: int = 12, seed: int = 2016, travel: bool = False) -> dict:

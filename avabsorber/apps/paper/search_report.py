@@ -65,7 +65,8 @@ def table(rows: list) -> list:
     keys = list(paper.CLAIMS)
     out = ["| reading | admissible | holds | " + " | ".join(keys) + " |", "|---|---|---|" + "---|" * len(keys)]
     for r in rows:
-        admissible = "yes" if not r["contradicts"] else "no: " + "; ".join(c.split(":")[0] for c in r["contradicts"])
+        why = r["contradicts"] + r.get("artefacts", [])
+        admissible = "yes" if not why else "no: " + "; ".join(c.split(":")[0] for c in why)
         cells = " | ".join(cell(r["claims"][k], k) for k in keys)
         name = r["name"] if r["kind"] != "fit" else f"fit: {r['describe']}"
         out.append(f"| {name} | {admissible} | {r['passes']} | {cells} |")
@@ -147,8 +148,18 @@ def readings_markdown(data: dict, rows: list | None = None) -> list:
     out += [f"- **C9**: {reasons['C9']}" + (f"; {reasons['C9_travel']}." if "C9_travel" in reasons else "."),
             f"- **C10**: {reasons['C10']}.", f"- **C2-C6**: {reasons['C2-C6']}.",
             f"- **The paper's own statements**: {reasons['consistency']}.", ""]
-    out += ["The time domain read with one road sample per metre (`time_domain=per_metre`) depends on that step, "
-            "an artefact: it is never the headline; the table shows how C9 and C10 move with it.", ""]
+    spacing = data.get("road_spacing")
+    if spacing:
+        out += ["The time domain read with one road sample per metre (`time_domain=per_metre`) hangs on that "
+                "spacing, a numerical artefact, and is never the headline. How C9 and C10 of the stated designs move "
+                f"with the spacing of the held road samples (medians over {data['grid']['realisations']} seeded "
+                "250 m records):", "",
+                "| road sample spacing [m] | C9 acc [%] | C9 tyre [%] | C10 stroke [m] | C10 power [W] |",
+                "|---|---|---|---|---|"]
+        for s, c9, c10 in zip(spacing["spacing_m"], spacing["C9"], spacing["C10"]):
+            out.append(f"| {s:g} | {c9['sprung_acceleration']:.1f} | {c9['tyre_deflection']:.1f} | "
+                       f"{c10['absorber_stroke']:.3f} | {c10['power']:.0f} |")
+        out.append("")
     return out
 
 
