@@ -728,3 +728,23 @@ def test_a_numerically_singular_quasi_newton_block_marks_its_row_for_a_reset():
     d = _newton_steps(M, g)
     assert np.isnan(d[1]).all()
     np.testing.assert_allclose(d[[0, 2]], -np.linalg.solve(M[[0, 2]], g[[0, 2], :, None])[..., 0], rtol=1e-14)
+
+
+def test_a_held_coordinate_with_a_zero_curvature_resets_its_start_instead_of_stepping_to_nan():
+    """A coordinate held at its bound moves by -g_j / B_jj: with B_jj = 0 (rounding in the update) the step of
+    that start alone is reset to the scaled identity's, finite, and the other start keeps its step."""
+    from avabsorber.numerics import bfgs
+
+    z = np.array([[0.0, 0.5], [0.3, 0.5]])
+    g = np.array([[1.0, 0.2], [0.1, 0.2]])  # start 0 pushes out of the box through its lower bound z_0 = 0
+    B = np.stack([np.array([[0.0, 0.0], [0.0, 2.0]]), np.array([[2.0, 0.0], [0.0, 2.0]])])
+    run = bfgs._Run(z=z, f=np.ones(2), g=g, B=B.copy(), fresh=np.zeros(2, bool), d=np.zeros((2, 2)),
+                    slope=np.zeros(2), held=np.zeros((2, 2), bool), alpha=np.ones(2), trials=np.zeros(2, int),
+                    flat=np.zeros(2, int), nit=np.zeros(2, int), stop=np.zeros(2, int))
+    lo, hi = np.zeros(2), np.ones(2)
+    bfgs._directions(run, np.arange(2), lo, hi)
+    assert not np.isfinite(run.d[0]).all() and np.isfinite(run.d[1]).all()
+    broken = np.flatnonzero(~np.isfinite(run.d).all(-1))
+    bfgs._reset(run, broken)
+    bfgs._directions(run, broken, lo, hi)
+    assert np.isfinite(run.d).all() and run.fresh[0] and not run.fresh[1]

@@ -188,7 +188,8 @@ def _run_readings(args: argparse.Namespace) -> int:
 
     with results_folder(args.out, ["readings.json", "readings.md"], force=args.force) as staging:
         data = write_readings(search(progress=say, realisations=args.realisations), staging)
-    print(f"best reading: {data['best']} ({data['rows_by_name'][data['best']]['passes']} of 13 claims hold); "
+    best = data["rows_by_name"][data["best"]]
+    print(f"best reading: {data['best']} ({best['passes']} of {len(best['claims'])} claims hold); "
           f"wrote readings.json and readings.md to {args.out} in {time.perf_counter() - start:.1f} s")
     return EXIT_OK
 

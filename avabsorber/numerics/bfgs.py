@@ -249,7 +249,7 @@ def _advance(run: _Run, i, zt, ft, gt, armijo, lo, hi, gtol, ftol, maxiter) -> N
     free_g = np.where(run.held[going], 0.0, run.g[going])
     free_d = np.where(run.held[going], 0.0, run.d[going])
     scale = np.linalg.norm(free_g, axis=-1) * np.linalg.norm(free_d, axis=-1)
-    broken = going[(~(run.slope[going] < -_ANGLE * scale) & (scale > 0)) | ~np.isfinite(run.slope[going])]
+    broken = going[(~(run.slope[going] < -_ANGLE * scale) & (scale > 0)) | ~np.isfinite(run.d[going]).all(-1)]
     _reset(run, broken)
     _directions(run, broken, lo, hi)
 

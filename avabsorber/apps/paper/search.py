@@ -291,7 +291,10 @@ def search(progress=None, realisations: int = 50) -> dict:
     say("the bound of C9: constrained optimisation from many starts")
     bound = c9_bound()
     say("the bound of C9 within the paper's 8 cm of absorber travel")
-    bound_travel = c9_bound(travel=True)
+    try:
+        bound_travel = c9_bound(travel=True)
+    except (RuntimeError, ValueError) as e:  # reported as such: the table then has no travel bound
+        bound_travel = {"error": str(e)}
     admissible = [r for r in rows if Reading(**r["reading"]).admissible()]
     best = max(admissible, key=lambda r: score(Reading(**r["reading"]), r["claims"]))
     summary = {

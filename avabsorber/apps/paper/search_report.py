@@ -99,7 +99,9 @@ def quantitative_reasons(data: dict) -> dict:
                  f"{b['starts']} starts, {b['converged_feasible_starts']} converged and feasible); the paper "
                  f"prints {c9.paper['tyre_deflection']:g} %")
     t = data.get("c9_bound_travel")
-    if t:
+    if t and "error" in t:
+        out["C9_travel"] = f"within the paper's own 8 cm of absorber travel the optimiser failed: {t['error']}"
+    elif t:
         out["C9_travel"] = (f"within the paper's own 8 cm of absorber travel (3 sigma on its road) the largest is "
                             f"{t['tyre_reduction']:.2f} % ({t['converged_feasible_starts']} of {t['starts']} starts "
                             "converged and feasible); without a travel limit the supremum above is reached only as "
