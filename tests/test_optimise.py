@@ -744,7 +744,40 @@ def test_a_held_coordinate_with_a_zero_curvature_resets_its_start_instead_of_ste
     lo, hi = np.zeros(2), np.ones(2)
     bfgs._directions(run, np.arange(2), lo, hi)
     assert not np.isfinite(run.d[0]).all() and np.isfinite(run.d[1]).all()
-    broken = np.flatnonzero(~np.isfinite(run.d).all(-1))
-    bfgs._reset(run, broken)
-    bfgs._directions(run, broken, lo, hi)
+    kept = run.d[1].copy()
+    bfgs._descent_directions(run, np.arange(2), lo, hi)
     assert np.isfinite(run.d).all() and run.fresh[0] and not run.fresh[1]
+    np.testing.assert_array_equal(run.d[1], kept)
+
+
+def test_a_warm_start_whose_first_step_is_not_finite_resets_and_still_minimises(monkeypatch):
+    """_minimise from an outer loop's previous B0: where its first quasi-Newton step is not finite (a B0 that
+    rounding made singular, here the step itself made NaN) the start resets to the scaled identity instead of
+    stepping to NaN, and reaches the minimum of a convex quadratic."""
+    from avabsorber.numerics import bfgs
+
+    solve = bfgs._newton_steps
+    calls = []
+
+    def first_step_singular(M, g):
+        calls.append(1)
+        d = solve(M, g)
+        return np.full_like(d, np.nan) if len(calls) == 1 else d
+
+    monkeypatch.setattr(bfgs, "_newton_steps", first_step_singular)
+
+    H = np.array([[3.0, 1.0], [1.0, 2.0]])
+    x_min = np.array([0.3, 0.6])
+
+    def evaluate(i, Z):
+        if not np.isfinite(Z).all():  # as a model refuses a non-finite parameter
+            raise ValueError(f"non-finite trial point {Z}")
+        r = Z - x_min
+        return 0.5 * np.einsum("ni,ij,nj->n", r, H, r) + 1.0, r @ H
+
+    z0 = np.array([[0.9, 0.1]])
+    f0, g0 = evaluate(None, z0)
+    B0 = np.array([[[2.0, 0.5], [0.5, 1.0]]])  # positive definite: taken as the warm start
+    z, f, g, nit, stop, calls = bfgs._minimise(evaluate, z0, g0, np.zeros(2), np.ones(2), 1e-12, 0.0, 200,
+                                              f0=f0, B0=B0)
+    np.testing.assert_allclose(z[0], x_min, atol=1e-8)

@@ -210,7 +210,7 @@ def _minimise(evaluate, z0: np.ndarray, g0: np.ndarray, lo: np.ndarray, hi: np.n
         warm = np.isfinite(B0).all(axis=(-2, -1)) & (np.linalg.eigvalsh(np.where(np.isfinite(B0), B0, 0.0)) > 0).all(-1)
         run.B[warm], run.fresh[warm] = B0[warm], False
     run.stop[_projected_gradient(run.z, run.g, lo, hi) <= gtol] = _GTOL
-    _directions(run, everyone, lo, hi)
+    _descent_directions(run, everyone, lo, hi)  # a warm B0 may be singular by now
     calls = 0
     while (i := np.flatnonzero(run.stop == _RUNNING)).size:
         zt = np.clip(run.z[i] + run.alpha[i, None] * run.d[i], lo, hi)
@@ -242,14 +242,22 @@ def _advance(run: _Run, i, zt, ft, gt, armijo, lo, hi, gtol, ftol, maxiter) -> N
     stop = np.select([pg <= gtol, armijo & small & (pg <= _STATIONARY_GRADIENT), run.flat[i] >= _FLAT_STEPS,
                       run.nit[i] >= maxiter], [_GTOL, _FTOL, _FLAT, _MAXITER], _RUNNING)
     run.stop[i] = stop
-    going = i[stop == _RUNNING]
+    _descent_directions(run, i[stop == _RUNNING], lo, hi)
+
+
+def _descent_directions(run: _Run, going: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> None:
+    """:func:`_directions` from each start's B, and from the scaled identity where B gives none.
+
+    B too ill-conditioned to give a descent direction along a nonzero free gradient (the cosine of
+    the angle between d_F and -g_F below _ANGLE), or singular (a non-finite step, held coordinates
+    included): that start begins again from the scaled identity.
+    """
     _directions(run, going, lo, hi)
-    # B too ill-conditioned to give a descent direction along a nonzero free gradient (the cosine of
-    # the angle between d_F and -g_F below _ANGLE), or singular: start again from the scaled identity
     free_g = np.where(run.held[going], 0.0, run.g[going])
     free_d = np.where(run.held[going], 0.0, run.d[going])
-    scale = np.linalg.norm(free_g, axis=-1) * np.linalg.norm(free_d, axis=-1)
-    broken = going[(~(run.slope[going] < -_ANGLE * scale) & (scale > 0)) | ~np.isfinite(run.d[going]).all(-1)]
+    with np.errstate(invalid="ignore"):
+        scale = np.linalg.norm(free_g, axis=-1) * np.linalg.norm(free_d, axis=-1)
+        broken = going[(~(run.slope[going] < -_ANGLE * scale) & (scale > 0)) | ~np.isfinite(run.d[going]).all(-1)]
     _reset(run, broken)
     _directions(run, broken, lo, hi)
 
