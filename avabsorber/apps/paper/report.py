@@ -17,7 +17,7 @@ from pathlib import Path
 
 from ..strict_json import dumps, plain
 from . import data as paper
-from .search_report import cell, ordered_rows, readings_markdown
+from .search_report import ordered_rows, readings_markdown
 
 __all__ = ["report_dict", "write_report", "summary_table"]
 
@@ -91,7 +91,9 @@ def summary_table(data: dict) -> str:
         computed = "fails" if qualitative and c["status"] == "fails" else "holds" if qualitative else _brief(c["computed"])
         line = f"{key:5s}  {c['status']:10s}  {paper_value:>24s}  {computed:>28s}"
         if best:
-            line += f"  {cell(best['claims'][key], key):>26s}"
+            b = best["claims"][key]
+            mark = "✓" if b["status"] in ("reproduced", "holds") else "✗"
+            line += f"  {mark + ' ' + (b['status'] if qualitative else _brief(b['computed'])):>26s}"
         lines.append(line)
     if best:
         lines += ["", f"best reading ({data['readings']['best_passes']} of {len(data['claims'])} hold, stated "

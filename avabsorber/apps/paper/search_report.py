@@ -111,12 +111,8 @@ def quantitative_reasons(data: dict) -> dict:
     out["C10"] = (f"peak power over squared peak stroke, which no intensity convention changes: printed "
                   f"{ratio['printed']:.0f} W/m^2 (within the tolerances {ratio['range'][0]:.0f}-{ratio['range'][1]:.0f}); "
                   f"the evaluated readings give {ratio['smallest']:.0f}-{ratio['largest']:.0f} W/m^2, "
-                  + (f"inside the range for {len(ratio['readings_inside'])} readings"
+                  + (f"inside the range only for {', '.join(ratio['readings_inside'])}"
                      if ratio["readings_inside"] else "never inside the range"))
-    distances = data["screen"]["best_distance"]
-    out["C2-C6"] = ("least distance of C2-C6 to the printed values over the whole weight grid (in units of each "
-                    "claim's printed precision, squared and summed; 0 is an exact fit, 5 one unit off each): "
-                    + ", ".join(f"{k}: {v:.2f}" for k, v in sorted(distances.items(), key=lambda kv: kv[1])[:4]))
     # Section 4.1's three percentages agree with each other; Section 5 restates one of them otherwise
     implied = 100 * (1 - (1 - paper.claim("C4").paper / 100) / (1 - paper.claim("C6").paper / 100))
     out["consistency"] = (f"C4 and C6 imply C5 = 100 (1 - 0.80 / 0.93) = {implied:.1f} % (printed about "
@@ -148,7 +144,7 @@ def readings_markdown(data: dict, rows: list | None = None) -> list:
     out += ["### Why the rest is out of reach", "",
             f"Claims no evaluated reading reproduces: {', '.join(reasons['never_reproduced']) or 'none'}.", ""]
     out += [f"- **C9**: {reasons['C9']}" + (f"; {reasons['C9_travel']}." if "C9_travel" in reasons else "."),
-            f"- **C10**: {reasons['C10']}.", f"- **C2-C6**: {reasons['C2-C6']}.",
+            f"- **C10**: {reasons['C10']}.",
             f"- **The paper's own statements**: {reasons['consistency']}.", ""]
     spacing = data.get("road_spacing")
     if spacing:
