@@ -148,16 +148,18 @@ def _bound_design(x):
 @pytest.mark.parametrize("key", ["c9_bound", "c9_bound_travel"])
 def test_the_c9_bound_is_a_feasible_design_whose_reduction_scipy_recomputes(search, key):
     """Without a travel limit the bound's design sits where kd, rho3 -> 0 (the absorber a free reaction mass
-    of r.m.s. travel ~1e6 m per unit intensity): its covariance is so ill-conditioned that two Lyapunov
-    solvers agree on the acceleration to 1e-4 only, which is the tolerance there; within the 8 cm, to 1e-6."""
+    of r.m.s. travel ~1e6 m per unit intensity): its covariance is so ill-conditioned that two Riccati and
+    Lyapunov routes agree there to 1e-4 on the acceleration and 0.05 percentage points on the reduction,
+    which are the tolerances there (the report gives that bound to two digits); within the 8 cm, 1e-6."""
     b = search[key]
     rel = 1e-4 if key == "c9_bound" else 1e-6
+    points = 0.05 if key == "c9_bound" else 1e-6
     conv = design(conventional_plant, car(), {"rho1": 1.0, "rho2": 1.0}, False)[4]
     limit = (1 - paper.C9_BOUND["acceleration_reduction"] / 100) * conv[0]
     assert b["acceleration_limit"] == pytest.approx(limit, rel=1e-9)
     rms = _bound_design(b["design"])[4]
     assert rms[0] <= limit * (1 + rel)
-    assert b["tyre_reduction"] == pytest.approx(100 * (1 - rms[2] / conv[2]), rel=rel, abs=rel)
+    assert b["tyre_reduction"] == pytest.approx(100 * (1 - rms[2] / conv[2]), abs=points)
     if b["absorber_stroke_limit"] is not None:
         W = 2 * np.pi * 64e-7 * 25.0  # Section 4.2: sigma_d = 2 pi Gr V, class C, 25 m/s
         assert b["absorber_stroke_limit"] == pytest.approx(0.08 / 3 / np.sqrt(W), rel=1e-12)
@@ -252,8 +254,8 @@ def test_the_readings_command_writes_its_table_and_refuses_to_overwrite(tmp_path
     for name, value in (("RHO1", [5e4]), ("RHO2", [5e3]), ("RHO3", [1e-5])):
         monkeypatch.setattr(S, name, np.array(value))
     monkeypatch.setattr(S, "_best_screened", lambda screened: [])
-    monkeypatch.setattr(S, "c9_bound", lambda: {"tyre_reduction": 1.0, "acceleration_reduction": 21.1,
-                                               "starts": 1, "converged_feasible_starts": 1})
+    monkeypatch.setattr(S, "c9_bound", lambda travel=False: {"tyre_reduction": 1.0, "acceleration_reduction": 21.1,
+                                                             "starts": 1, "converged_feasible_starts": 1})
     code, out, err = call_main("readings", "--out", tmp_path, "--realisations", "2")
     assert code == 0, err
     md = (tmp_path / "readings.md").read_text()

@@ -94,7 +94,7 @@ def quantitative_reasons(data: dict) -> dict:
     b = data["c9_bound"]
     c9 = paper.claim("C9")
     out["C9"] = (f"no active absorber of the paper's mass cuts the tyre deflection by more than "
-                 f"{b['tyre_reduction']:.2f} % while it cuts the sprung-mass acceleration by {b['acceleration_reduction']:g} % "
+                 f"{b['tyre_reduction']:.1f} % while it cuts the sprung-mass acceleration by {b['acceleration_reduction']:g} % "
                  f"(stationary, white road velocity; constrained optimisation over kd, cd, c, rho1-rho3 from "
                  f"{b['starts']} starts, {b['converged_feasible_starts']} converged and feasible); the paper "
                  f"prints {c9.paper['tyre_deflection']:g} %")
