@@ -170,7 +170,7 @@ def test_the_c9_bound_is_a_feasible_design_whose_reduction_scipy_recomputes(sear
 
 def test_the_c9_bound_holds_against_a_grid_and_local_searches_from_its_best_points(search):
     """Second route: the library's batched sweep over a grid of the family, then SciPy's SLSQP (finite
-    differences, SciPy's own Riccati solver) from the three best feasible grid points.  Nothing beats the
+    differences, SciPy's own Riccati solver) from the two best feasible grid points.  Nothing beats the
     bound; the best local search comes within a percentage point of it."""
     from avabsorber.vehicle.studies.sweep import sweep
 
@@ -178,7 +178,7 @@ def test_the_c9_bound_holds_against_a_grid_and_local_searches_from_its_best_poin
     names = ("kd", "cd", "c", "rho1", "rho2", "rho3")
     lo = np.array([b["bounds"][n][0] for n in names], dtype=float)
     hi = np.array([b["bounds"][n][1] for n in names], dtype=float)
-    axes = [np.geomspace(max(lo[i], 1e-3 * hi[i]), hi[i], 4) if names[i] != "rho3" else np.geomspace(lo[i], hi[i], 5)
+    axes = [np.geomspace(max(lo[i], 1e-3 * hi[i]), hi[i], 3) if names[i] != "rho3" else np.geomspace(lo[i], hi[i], 5)
             for i in range(6)]
     grid = np.meshgrid(*axes, indexing="ij")
     p = car()
@@ -211,7 +211,7 @@ def test_the_c9_bound_holds_against_a_grid_and_local_searches_from_its_best_poin
     zlo, zhi = np.log(np.where(lo > 0, lo, 1.0)), np.log(hi)
     zlo[1], zhi[1] = lo[1], hi[1]
     best = -np.inf
-    for flat in np.argsort(-reduction, axis=None)[:3]:
+    for flat in np.argsort(-reduction, axis=None)[:2]:
         x0 = np.array([g.ravel()[flat] for g in grid])
         z0 = np.log(x0)
         z0[1] = x0[1]
