@@ -213,11 +213,29 @@ def test_load_model_checks_every_route(tmp_path, monkeypatch):
         av.load_model("absorber")
 
 
+@pytest.fixture
+def python_sigint():
+    """Python's own Ctrl-C handler while the test runs, whatever the suite inherited: a suite started in the
+    background by a non-interactive shell ignores SIGINT, and so would the forked child loading the layout."""
+    import signal
+
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, previous)
+
+
+def _default_sigint() -> None:
+    """In a child before exec: SIGINT's default disposition (Python then installs its Ctrl-C handler)."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 @pytest.mark.parametrize("source", [
     "raise KeyboardInterrupt\n",
     "import os, signal, time\nos.kill(os.getpid(), signal.SIGINT)\ntime.sleep(5)\n",
 ], ids=["raised", "signalled"])
-def test_a_layout_interrupted_while_it_runs_exits_130(tmp_path, capsys, source):
+def test_a_layout_interrupted_while_it_runs_exits_130(tmp_path, capsys, source, python_sigint):
     path = tmp_path / "mine.py"
     path.write_text(source)
     code, _, err = derive_in_process(capsys, path, "--out", tmp_path / "out")
@@ -233,7 +251,8 @@ def test_ctrl_c_in_the_terminal_while_a_layout_runs_exits_130(tmp_path):
     path = tmp_path / "mine.py"
     path.write_text("import os, signal, time\nos.killpg(os.getpgid(0), signal.SIGINT)\ntime.sleep(30)\n")
     res = subprocess.run([sys.executable, "-m", "avabsorber", "derive", str(path), "--out", str(tmp_path / "out")],
-                         capture_output=True, text=True, timeout=120, start_new_session=True)
+                         capture_output=True, text=True, timeout=120, start_new_session=True,
+                         preexec_fn=_default_sigint)  # as a terminal's foreground job has it
     assert res.returncode == 130, res.stderr
     assert "interrupted" in res.stderr and "Traceback" not in res.stderr
     assert not (tmp_path / "out").exists()
