@@ -10,7 +10,7 @@ from avabsorber.apps.paper import data as paper
 from avabsorber.apps.paper.readings import Reading
 from avabsorber.apps.paper.search import passes, score
 from avabsorber.apps.paper.search_report import cached_readings, quantitative_reasons
-from paper_oracle import absorber, absorber_plant, car, conventional, conventional_plant, design, least, xi_opt
+from paper_oracle import absorber, absorber_plant, car, conventional, conventional_plant, design, gains, least, xi_opt
 
 # The live rows come from the session's one reproduction (pytest-xdist --dist loadgroup).
 pytestmark = pytest.mark.xdist_group("reproduction")
@@ -267,3 +267,49 @@ def test_the_readings_command_writes_its_table_and_refuses_to_overwrite(tmp_path
     assert data["rows"][0]["name"] == "stated" and data["best"] in {r["name"] for r in data["rows"]}
     code, _, err = call_main("readings", "--out", tmp_path, "--realisations", "2")
     assert code != 0 and "--force" in err
+
+
+def test_the_best_readings_frequency_claims_are_its_designs_solved_by_scipy(search):
+    """C7, C11 and C12 of the best reading from the oracle's closed loops at its xi_opt: Figure 3's peak gains,
+    the gain ratios of Figure 8 at the conventional car's body resonance, wheel hop and 0.5 Hz, and Figure 9's
+    force peaks, with the active suspension of the reading (its own cost: rho3 = 0, or the absorber's weights)."""
+    from avabsorber.apps.paper.compute import OMEGA
+
+    row = search["rows_by_name"][search["best"]]
+    r = Reading(**row["reading"])
+    assert r.active_suspension in ("own_cost", "absorber_weights") and r.conventional == "copt"
+    wp, wa = r.weights()
+    kw = {"tuning": r.tuning, "absorber_mass": r.absorber_mass}
+    got = row["claims"]
+    xp, xa = got["C2"]["computed"], got["C3"]["computed"]
+    conv, passive, active = conventional(wp), absorber(xp, wp, False, **kw), absorber(xa, wa, True, **kw)
+    suspension = conventional(wa | {"rho3": 0.0} if r.active_suspension == "own_cost" else wa, active=True)
+    g = {n: gains(d, OMEGA) for n, d in (("c", conv), ("p", passive), ("a", active), ("s", suspension))}
+    peak = {n: v.max(axis=0) for n, v in g.items()}
+    expected = {"acceleration_peak_ratio_to_conventional": peak["a"][0] / peak["c"][0],
+                "acceleration_peak_ratio_to_passive": peak["a"][0] / peak["p"][0],
+                "tyre_peak_ratio_to_conventional": peak["a"][2] / peak["c"][2],
+                "tyre_peak_ratio_to_passive": peak["a"][2] / peak["p"][2],
+                "stroke_peak_ratio_to_conventional": peak["a"][1] / peak["c"][1]}
+    assert got["C7"]["computed"] == pytest.approx(expected, rel=1e-5)
+    t = paper.claim("C11").thresholds
+    f = OMEGA / (2 * np.pi)
+    body = np.flatnonzero(f < t["body_band_hz"].value)[np.argmax(g["c"][f < t["body_band_hz"].value, 0])]
+    hop = np.flatnonzero(f > t["hop_band_hz"].value)[np.argmax(g["c"][f > t["hop_band_hz"].value, 2])]
+    low = np.argmin(np.abs(f - t["low_frequency_hz"].value))
+    ratio = g["s"][:, :3] / g["a"][:, :3]
+    c11 = got["C11"]["computed"]
+    assert (c11["acceleration_ratio_at_body"], c11["tyre_ratio_at_body"], c11["acceleration_ratio_at_hop"],
+            c11["tyre_ratio_at_hop"], c11["stroke_ratio_at_0_5_hz"]) == pytest.approx(
+        (ratio[body, 0], ratio[body, 2], ratio[hop, 0], ratio[hop, 2], ratio[low, 1]), rel=1e-5)
+    assert got["C12"]["computed"]["peak_force_ratio"] == pytest.approx(
+        g["s"][:, -1].max() / g["a"][:, -1].max(), rel=1e-5)
+    t7 = paper.claim("C7").thresholds
+    c7 = all(v < t7["outperforms"].value for k, v in expected.items() if not k.startswith("stroke")) \
+        and expected["stroke_peak_ratio_to_conventional"] > t7["somewhat_worse"].value
+    c11_holds = (ratio[body, 0] < t["much_lower"].value and ratio[body, 2] < t["much_lower"].value
+                 and ratio[hop, 0] > t["no_gain"].value and ratio[hop, 2] > t["no_gain"].value
+                 and ratio[low, 1] > t["larger"].value)
+    c12 = g["s"][:, -1].max() / g["a"][:, -1].max() > paper.claim("C12").threshold("far_above")
+    for key, holds in (("C7", c7), ("C11", c11_holds), ("C12", c12)):
+        assert got[key]["status"] == ("holds" if holds else "fails"), key
