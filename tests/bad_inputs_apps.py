@@ -87,6 +87,24 @@ def _reproduce(**kwargs):
     return reproduce(**kwargs)
 
 
+def _reading(**fields):
+    from avabsorber.apps.paper.readings import Reading
+
+    return Reading(**fields)
+
+
+def _compute(**kwargs):
+    from avabsorber.apps.paper.compute import compute
+
+    return compute(**kwargs)
+
+
+def _search(**kwargs):
+    from avabsorber.apps.paper.search import search
+
+    return search(**kwargs)
+
+
 def _compare(xi):
     from avabsorber.apps.compare import compare_layouts
 
@@ -164,6 +182,23 @@ CASES = [
                  id="reproduce-realisations-bool"),
     pytest.param(lambda: _reproduce(realisations="20"), ValueError, "realisations must be a positive integer.*'20'",
                  id="reproduce-realisations-str"),
+    pytest.param(lambda: _reproduce(realisations=10**9), ValueError,
+                 "realisations must be a positive integer .* of at most 2000; got 1000000000",
+                 id="reproduce-realisations-too-many"),
+    pytest.param(lambda: _search(realisations=0), ValueError, "realisations must be a positive integer.*got 0",
+                 id="search-realisations-zero-before-any-work"),
+    pytest.param(lambda: _search(progress=True), TypeError, r"progress must be None or a callable\(message\); got True",
+                 id="search-progress-not-callable"),
+    pytest.param(lambda: _compute(progress="yes"), TypeError, r"progress must be None or a callable\(message\)",
+                 id="compute-progress-not-callable"),
+    pytest.param(lambda: _reading(rho1=10**400), ValueError, "Reading: rho1 must be a finite positive number",
+                 id="reading-rho1-overflow"),
+    pytest.param(lambda: _reading(rho2=0), ValueError, "Reading: rho2 must be a finite positive number; got 0",
+                 id="reading-rho2-zero"),
+    pytest.param(lambda: _reading(rho3=True), ValueError, "Reading: rho3 must be a finite nonnegative number; got True",
+                 id="reading-rho3-bool"),
+    pytest.param(lambda: _reading(intensity="psd"), KeyError, "intensity must be one of 2piGrV, GrV, iso, "
+                 "sample_variance; got 'psd'", id="reading-intensity-unknown"),
     pytest.param(lambda: _reproduce(alternatives="yes"), TypeError, "alternatives must be True or False; got 'yes'",
                  id="reproduce-alternatives-not-bool"),
     pytest.param(lambda: _reproduce(limits="yes"), TypeError, "limits must be True or False; got 'yes'",

@@ -313,3 +313,25 @@ def test_the_best_readings_frequency_claims_are_its_designs_solved_by_scipy(sear
     c12 = g["s"][:, -1].max() / g["a"][:, -1].max() > paper.claim("C12").threshold("far_above")
     for key, holds in (("C7", c7), ("C11", c11_holds), ("C12", c12)):
         assert got[key]["status"] == ("holds" if holds else "fails"), key
+
+
+def test_a_reading_takes_numpy_numbers_and_reads_minus_zero_as_zero():
+    r = Reading(rho1=np.int64(3), rho2=np.float32(2.0), rho3=-0.0)
+    assert (r.rho1, r.rho2, r.rho3) == (3.0, 2.0, 0.0) and str(r.rho3) == "0.0"
+
+
+def test_the_table_shows_a_stated_reading_that_is_also_the_best_once(search):
+    from avabsorber.apps.paper.search_report import ordered_rows
+
+    stated = search["rows_by_name"]["stated"]
+    rows = ordered_rows(search, best=stated)
+    assert [r["name"] for r in rows].count("stated") == 1
+    with pytest.raises(ValueError, match=r"fits must be a nonnegative integer \(fitted rows shown\); got -1"):
+        ordered_rows(search, fits=-1)
+
+
+def test_the_live_best_row_keeps_its_kind_and_the_report_says_how_many_roads(reproduction):
+    readings = reproduction.alternatives
+    shipped = readings["search"]["rows_by_name"][readings["search"]["best"]]
+    assert readings["best"]["kind"] == shipped["kind"] and readings["stated"]["kind"] == "named"
+    assert readings["realisations"] == reproduction.simulation["active_absorber"].d.shape[1]

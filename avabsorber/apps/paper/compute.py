@@ -330,9 +330,11 @@ def _figures_7_9(responses: dict, peak: dict, rms_road: dict, omega: np.ndarray)
         "tyre_ratio_at_hop": ratio("tyre_deflection", hop),
         "stroke_ratio_at_0_5_hz": ratio("suspension_stroke", low),
     }
-    c12 = {"peak_force_ratio": peak["active_suspension"]["actuator_force"] / peak["active_absorber"]["actuator_force"],
-           "rms_force_ratio": rms_road["active_suspension"]["actuator_force"]
-           / rms_road["active_absorber"]["actuator_force"]}
+    # numpy division: an active absorber that applies no force (rho3 -> inf) gives an infinite ratio
+    c12 = {"peak_force_ratio": float(np.divide(peak["active_suspension"]["actuator_force"],
+                                               peak["active_absorber"]["actuator_force"])),
+           "rms_force_ratio": float(np.divide(rms_road["active_suspension"]["actuator_force"],
+                                              rms_road["active_absorber"]["actuator_force"]))}
     return c11, c12
 
 
@@ -342,14 +344,25 @@ def _scaled(sim: Simulation, W: float) -> Simulation:
     return Simulation(sim.t, {o: y * r for o, y in sim.outputs.items()}, sim.d * r, W, sim.dt)
 
 
+MAX_REALISATIONS = 2000  # each a 250 m road of 10^4 steps and 8 signals: 2000 of them hold about 1.3 GB
+
+
 def _check_realisations(realisations) -> int:
     try:
         n = operator.index(realisations)
     except TypeError:
         n = None
-    if n is None or isinstance(realisations, bool) or n < 1:
-        raise ValueError(f"realisations must be a positive integer (number of seeded roads); got {realisations!r}")
+    if n is None or isinstance(realisations, bool) or not 1 <= n <= MAX_REALISATIONS:
+        raise ValueError(f"realisations must be a positive integer (number of seeded roads) of at most "
+                         f"{MAX_REALISATIONS}; got {realisations!r}")
     return n
+
+
+def _check_progress(progress):
+    """A ``progress(message)`` callable or None."""
+    if progress is not None and not callable(progress):
+        raise TypeError(f"progress must be None or a callable(message); got {progress!r}")
+    return progress or (lambda message: None)
 
 
 def _cached(cache, key, make):
@@ -373,7 +386,7 @@ def compute(progress=None, realisations: int = REALISATIONS, reading: Reading = 
     realisations = _check_realisations(realisations)
     if not isinstance(reading, Reading):
         raise TypeError(f"reading must be an avabsorber.apps.paper.readings.Reading; got {type(reading).__name__}")
-    say = progress or (lambda message: None)
+    say = _check_progress(progress)
     timings = {}
     t0 = time.perf_counter()
     p = parameters(reading)

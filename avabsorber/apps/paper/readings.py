@@ -15,7 +15,10 @@ claim under any reading.
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass, fields
+
+import numpy as np
 
 from . import data as paper
 
@@ -52,11 +55,15 @@ class Reading:
     def __post_init__(self):
         for name in ("rho1", "rho2", "rho3"):
             value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
-                    or value < 0 or (name != "rho3" and value == 0):
-                bound = "nonnegative" if name == "rho3" else "positive"
+            bound = "nonnegative" if name == "rho3" else "positive"
+            try:  # numpy numbers included; bools and text are no weights
+                number = float(value) if isinstance(value, numbers.Real) and not isinstance(
+                    value, (bool, np.bool_)) else math.nan
+            except OverflowError:
+                number = math.inf
+            if not math.isfinite(number) or number < 0 or (name != "rho3" and number == 0):
                 raise ValueError(f"Reading: {name} must be a finite {bound} number; got {value!r}")
-            object.__setattr__(self, name, float(value))
+            object.__setattr__(self, name, number + 0.0)  # -0.0 is 0
         for dimension in DIMENSIONS:
             paper.option(dimension, getattr(self, dimension))  # names the allowed keys
 

@@ -54,7 +54,7 @@ def report_dict(r) -> dict:
     if r.alternatives:
         a = r.alternatives
         readings = {"stated": a["stated"], "best": a["best"], "stated_passes": a["stated_passes"],
-                    "best_passes": a["best_passes"],
+                    "best_passes": a["best_passes"], "realisations": a["realisations"],
                     "search": {k: v for k, v in a["search"].items() if k != "rows_by_name"}}
     return plain({"source": paper.CITATION, "claims": claims, "parameters": parameters,
                   "readings": readings, "assumptions": r.assumptions,
@@ -121,8 +121,9 @@ def _markdown(data: dict, figures: list) -> str:
         rd = data["readings"]
         search = dict(rd["search"], rows_by_name={r["name"]: r for r in rd["search"]["rows"]})
         out += readings_markdown(search, ordered_rows(search, stated=rd["stated"], best=rd["best"]))
-        out += ["The first two rows are computed in this run; the others come from the shipped search "
-                "(`avabsorber/apps/paper/readings.json`, `avabsorber readings`).", ""]
+        out += [f"The first two rows are computed in this run ({rd['realisations']} seeded roads behind C9's "
+                "records and C10); the others come from the shipped search (`avabsorber/apps/paper/readings.json`, "
+                f"`avabsorber readings`, {rd['search']['grid']['realisations']} roads).", ""]
     out += _beyond_markdown(data["beyond_the_paper"])
     out += _limits_markdown(data.get("limits_and_semi_active"))
     out += ["## Assumptions the paper leaves open", ""] + [f"- {a}" for a in data["assumptions"]]

@@ -79,18 +79,19 @@ def _assumptions(r: Computation) -> list:
     ]
 
 
-def _live_row(name: str, reading: Reading, claims: dict) -> dict:
-    return reading_row(name, reading, claims, "computed afresh")
+def _live_row(row: dict, claims: dict) -> dict:
+    """A shipped row's reading judged in this run (its kind kept: named or fit)."""
+    return reading_row(row["name"], Reading(**row["reading"]), claims, row["kind"])
 
 
 def _readings(r: Computation, claims: dict, realisations: int) -> dict:
     """The shipped search, with the stated and the best reading's rows computed in this run."""
     data = cached_readings()
-    best = Reading(**data["rows_by_name"][data["best"]]["reading"])
-    best_claims = judge(compute(realisations=realisations, reading=best))
-    return {"search": data, "stated": _live_row("stated", r.reading, claims),
-            "best": _live_row(data["best"], best, best_claims), "best_passes": passes(best_claims),
-            "stated_passes": passes(claims)}
+    best = data["rows_by_name"][data["best"]]
+    best_claims = judge(compute(realisations=realisations, reading=Reading(**best["reading"])))
+    return {"search": data, "stated": _live_row(data["rows_by_name"]["stated"], claims),
+            "best": _live_row(best, best_claims), "best_passes": passes(best_claims),
+            "stated_passes": passes(claims), "realisations": realisations}
 
 
 def reproduce(progress=None, realisations: int = REALISATIONS, alternatives: bool = True,

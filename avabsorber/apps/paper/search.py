@@ -131,7 +131,9 @@ def screen(progress=None) -> dict:
     Returns ``{options: {"C2".."C6": arrays (RHO1, RHO2, RHO3), "may_hold": count array, "distance": array}}``
     keyed by the tuple (tuning, absorber_mass, conventional, comparison).
     """
-    say = progress or (lambda message: None)
+    from .compute import _check_progress
+
+    say = _check_progress(progress)
     step = XI[1] - XI[0]
     out = {}
     for tuning, mass in itertools.product(*(tuple(o.key for o in paper.READING_OPTIONS[d])
@@ -251,7 +253,10 @@ def _best_later_options(base: Reading, claims_of) -> Reading:
 
 def search(progress=None, realisations: int = 50) -> dict:
     """Both stages and the bound of C9; the JSON-ready result that ``avabsorber readings`` writes."""
-    say = progress or (lambda message: None)
+    from .compute import _check_progress, _check_realisations
+
+    realisations = _check_realisations(realisations)  # before minutes of screening
+    say = _check_progress(progress)
     t0 = time.perf_counter()
     screened = screen(say)
     cache = {}
@@ -260,7 +265,7 @@ def search(progress=None, realisations: int = 50) -> dict:
     def evaluate(name: str, reading: Reading, kind: str) -> None:
         try:
             claims = judge(compute(realisations=realisations, reading=reading, cache=cache))
-        except (RiccatiError, ValueError) as e:  # no design of this reading exists
+        except RiccatiError as e:  # no design of this reading exists
             infeasible.append({"name": name, "reading": reading.to_dict(), "describe": reading.describe(),
                                "error": str(e).split(";")[0]})
             return
@@ -282,7 +287,7 @@ def search(progress=None, realisations: int = 50) -> dict:
     for base in [STATED] + refined + bases:
         try:
             reading = _best_later_options(base, claims_of)
-        except (RiccatiError, ValueError) as e:
+        except RiccatiError as e:
             infeasible.append({"name": f"fit: {base.describe()}", "reading": base.to_dict(),
                                "describe": base.describe(), "error": str(e).split(";")[0]})
             continue

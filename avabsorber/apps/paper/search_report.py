@@ -52,10 +52,15 @@ def cell(claim: dict, key: str) -> str:
 
 def ordered_rows(data: dict, stated: dict | None = None, best: dict | None = None, fits: int = 8) -> list:
     """The stated reading first, the best next, the named readings, then the best fitted readings."""
+    if isinstance(fits, bool) or not isinstance(fits, int) or fits < 0:
+        raise ValueError(f"fits must be a nonnegative integer (fitted rows shown); got {fits!r}")
     rows = data["rows_by_name"]
     head = [stated or rows["stated"], best or rows[data["best"]]]
-    named = [r for r in data["rows"] if r["kind"] == "named" and r["name"] not in (head[0]["name"], head[1]["name"])]
-    fitted = sorted((r for r in data["rows"] if r["kind"] == "fit" and r["name"] != head[1]["name"]),
+    if head[1]["name"] == head[0]["name"]:  # the stated reading is itself the best
+        head = head[:1]
+    shown = {r["name"] for r in head}
+    named = [r for r in data["rows"] if r["kind"] == "named" and r["name"] not in shown]
+    fitted = sorted((r for r in data["rows"] if r["kind"] == "fit" and r["name"] not in shown),
                     key=lambda r: (bool(r["contradicts"]), -r["passes"], r["distance"]))[:fits]
     return head + named + fitted
 
