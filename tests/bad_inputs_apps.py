@@ -185,6 +185,8 @@ CASES = [
     pytest.param(lambda: _reproduce(realisations=10**9), ValueError,
                  "realisations must be a positive integer .* of at most 2000; got 1000000000",
                  id="reproduce-realisations-too-many"),
+    pytest.param(lambda: _reproduce(progress="yes"), TypeError,
+                 r"progress must be True, False, None or a callable\(message\); got 'yes'", id="reproduce-progress-str"),
     pytest.param(lambda: _search(realisations=0), ValueError, "realisations must be a positive integer.*got 0",
                  id="search-realisations-zero-before-any-work"),
     pytest.param(lambda: _search(progress=True), TypeError, r"progress must be None or a callable\(message\); got True",

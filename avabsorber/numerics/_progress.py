@@ -173,4 +173,6 @@ def _steps(progress, desc: str) -> _Bar:
     :func:`_progress`, or a callable ``progress(message)`` called with each message instead."""
     if callable(progress) and not isinstance(progress, (bool, np.bool_)):
         return _Bar(None, desc, "step", on_step=progress)
+    if not (progress is None or isinstance(progress, (bool, np.bool_))):  # its callable takes a message
+        raise TypeError(f"progress must be True, False, None or a callable(message); got {progress!r}")
     return _progress(progress, None, desc, "step")
