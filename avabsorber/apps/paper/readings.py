@@ -119,18 +119,18 @@ def _warburton(ms: float, md: float, k: float) -> tuple:
 
 def parameters(reading: Reading = STATED) -> dict:
     """Table 1 with the reading's absorber mass and tuning: the parameters every design shares."""
+    from ...vehicle.designs.tuning import den_hartog
+
     p = paper.reference_parameters()
+    if reading.absorber_mass == "sprung" and reading.tuning == "eq17":
+        return p
     ms, mn, k = p["ms"], p["mn"], p["k"]
     md = paper.ABSORBER_MASS_RATIO * (ms if reading.absorber_mass == "sprung" else ms + mn)
-    kd = k * ms * md / (ms + md) ** 2
-    if reading.tuning == "eq17":
-        cd = md / (ms + md) * math.sqrt(1.5 * kd * ms ** 2 / (ms + md))
-    elif reading.tuning == "sqrt3_over_2":
-        cd = md / (ms + md) * math.sqrt(3) / 2 * math.sqrt(kd * ms ** 2 / (ms + md))
-    else:
+    if reading.tuning == "warburton":
         kd, cd = _warburton(ms, md, k)
-    if reading.absorber_mass == "sprung" and reading.tuning == "eq17":
-        return p  # the shared tuning functions' own values
+    else:  # eq. (17); its radical read as sqrt(3)/2 instead of sqrt(3/2) scales cd by 1/sqrt(2)
+        kd, cd = (float(v) for v in den_hartog(ms, md, k))
+        cd *= 1.0 if reading.tuning == "eq17" else (math.sqrt(3) / 2) / math.sqrt(1.5)
     return p | {"md": md, "kd": kd, "cd": cd}
 
 
